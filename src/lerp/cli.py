@@ -1,0 +1,219 @@
+"""The ``lerp`` command line: ``lerp run`` for the whole pipeline, one subcommand per stage.
+
+Every config field is an option (``--noise-levels 0.0,0.05``, ``--objective drex``, ``--rl-steps 1e6``);
+names shared by several stages carry the stage as a prefix. A subcommand run on an existing run folder
+starts from the config saved there, so options given to ``lerp run`` need not be repeated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import typing
+from pathlib import Path
+from typing import Any
+
+from lerp.config import OBJECTIVES, PRESETS, SECTIONS, Config, resolve
+from lerp.errors import LerpError
+from lerp.tasks import MUJOCO_TASKS
+
+STAGE_HELP = {
+    "demonstrator": "train the partially trained PPO demonstrator on the true reward (keeps checkpoints)",
+    "demos": "record demonstrations with the demonstrator, or import them with --demos FILE.npz",
+    "bc": "behavioural cloning with early stopping (--demos FILE.npz to bring your own)",
+    "rollouts": "noise-injected rollouts of BC, eq. (10), at every --noise-levels",
+    "pairs": "ranked snippet pairs with their noise labels",
+    "reward": "train the reward ensemble with --objective drex | lerp | lerp-l",
+    "rl": "PPO on the learned reward (the ground truth is hidden from the learner)",
+    "eval": "ground-truth evaluation of the learned policy, BC and a random policy",
+}
+
+
+def _fields() -> list[tuple[str, str, Any, str]]:
+    """(section, field, type, option name) for every config field."""
+    base = Config()
+    out = []
+    counts: dict[str, int] = {}
+    for section in SECTIONS:
+        for f in dataclasses.fields(getattr(base, section)):
+            counts[f.name] = counts.get(f.name, 0) + 1
+    for section in SECTIONS:
+        sub = getattr(base, section)
+        hints = typing.get_type_hints(type(sub))
+        for f in dataclasses.fields(sub):
+            name = f.name if counts[f.name] == 1 else f"{section}_{f.name}"
+            out.append((section, f.name, hints[f.name], "--" + name.replace("_", "-")))
+    return out
+
+
+def _parse_value(text: str, typ: Any) -> Any:
+    origin = typing.get_origin(typ)
+    try:
+        if typ is bool:
+            low = text.lower()
+            if low in ("1", "true", "yes", "on"):
+                return True
+            if low in ("0", "false", "no", "off"):
+                return False
+            raise ValueError(text)
+        if typ is int:
+            value = float(text)
+            if value != int(value):
+                raise ValueError(text)
+            return int(value)
+        if typ is float:
+            return float(text)
+        if origin is tuple:
+            inner = typing.get_args(typ)[0]
+            return tuple(_parse_value(t.strip(), inner) for t in text.split(",") if t.strip())
+        return text
+    except ValueError:
+        kind = "true/false" if typ is bool else getattr(typ, "__name__", "comma-separated list")
+        raise argparse.ArgumentTypeError(f"{text!r} is not a valid {kind}") from None
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, tuple):
+        return ",".join(str(v) for v in value)
+    return str(value)
+
+
+def _add_common(p: argparse.ArgumentParser, stage: str | None) -> None:
+    shown = resolve("HalfCheetah-v5", "quick")
+    g = p.add_argument_group("run")
+    g.add_argument("--task", default=None, help=f"task (default: HalfCheetah-v5; one of {', '.join(MUJOCO_TASKS)})")
+    g.add_argument("--preset", default=None, choices=PRESETS, help="budget preset (default: quick)")
+    g.add_argument("--seed", type=int, default=None, help="run seed (default: 0)")
+    g.add_argument("--out", default=None, help="run folder (default: runs/<task>-<objective>-<seed>)")
+    g.add_argument("--threads", type=int, default=None, help="torch threads (default: 1)")
+    g.add_argument("--overwrite", action="store_true",
+                   help="redo a finished stage whose config changed (the old one is kept in .replaced/)")
+    g.add_argument("--demos", default=None, metavar="FILE.npz",
+                   help="bring your own demonstrations instead of training a demonstrator (default: none)")
+    if stage is None:
+        g.add_argument("--reuse", default=None, metavar="RUN_DIR",
+                       help="copy finished stages with identical configs from another run folder "
+                            "(e.g. the same seed with another objective; default: none)")
+    groups: dict[str, argparse._ArgumentGroup] = {}
+    for section, name, typ, opt in _fields():
+        if section not in groups:
+            doc = (type(getattr(shown, section)).__doc__ or "").strip().splitlines()[0]
+            groups[section] = p.add_argument_group(section, doc)
+        meta = next(f for f in dataclasses.fields(getattr(shown, section)) if f.name == name).metadata
+        default = getattr(getattr(shown, section), name)
+        extra = f" (choices: {', '.join(OBJECTIVES)})" if name == "objective" else ""
+        groups[section].add_argument(opt, dest=f"{section}.{name}", default=None, metavar=_metavar(typ),
+                                     type=lambda t, typ=typ: _parse_value(t, typ),
+                                     help=f"{meta.get('help', '')}{extra} (default: {_show(default)})")
+
+
+def _metavar(typ: Any) -> str:
+    if typing.get_origin(typ) is tuple:
+        return "A,B,..."
+    return {bool: "BOOL", int: "N", float: "X"}.get(typ, "STR")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="lerp", description="Learn rewards from suboptimal demonstrations (LERP, LERP-L, D-REX) and "
+        "train policies that beat the demonstrator. Defaults shown are those of HalfCheetah-v5 with the quick "
+        "preset; --task and --preset change the budgets.")
+    sub = parser.add_subparsers(dest="command")
+    p = sub.add_parser("run", help="the whole pipeline, demonstrator to report (the default command)",
+                       description="Run every stage, skipping finished ones, then write report.json/md and plots.")
+    _add_common(p, None)
+    for stage, text in STAGE_HELP.items():
+        _add_common(sub.add_parser(stage, help=text, description=text.capitalize() + "."), stage)
+    p = sub.add_parser("report", help="(re)write report.json, report.md and plots of a run folder")
+    p.add_argument("--out", required=True, help="run folder")
+    return parser
+
+
+def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
+    """Resolve the config: saved run config (if any) < preset < explicit options."""
+    out = Path(args.out) if args.out else None
+    saved: dict[str, Any] = {}
+    if out is not None and (out / "config.json").exists():
+        from lerp.runs import read_json
+
+        saved = read_json(out / "config.json")
+    task = args.task or saved.get("task") or "HalfCheetah-v5"
+    preset = args.preset or saved.get("preset") or "quick"
+    seed = args.seed if args.seed is not None else int(saved.get("seed", 0))
+    threads = args.threads or int(saved.get("threads", 1))
+    overrides: dict[str, dict[str, Any]] = {}
+    if saved and task == saved.get("task") and preset == saved.get("preset"):
+        base = resolve(task, preset, seed)
+        for section in SECTIONS:
+            for key, value in saved.get(section, {}).items():
+                default = getattr(getattr(base, section), key, None)
+                value = tuple(value) if isinstance(value, list) else value
+                if default is not None and value != default:
+                    overrides.setdefault(section, {})[key] = value
+    for key, value in vars(args).items():
+        if "." in key and value is not None:
+            section, name = key.split(".", 1)
+            overrides.setdefault(section, {})[name] = value
+    cfg = resolve(task, preset, seed, overrides, threads)
+    if out is None:
+        out = Path("runs") / f"{task.replace('/', '_')}-{cfg.reward.objective}-{seed}"
+    return cfg, out
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
+        argv = ["run", *argv]
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return _dispatch(args)
+    except LerpError as exc:
+        print(f"lerp: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("lerp: interrupted; finished stages are kept, the interrupted one will be redone", file=sys.stderr)
+        return 130
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    from lerp import pipeline
+    from lerp.report import write_report
+    from lerp.config import to_dict
+    from lerp.runs import RunFolder, write_json
+
+    if args.command == "report":
+        out = Path(args.out)
+        if not (out / "config.json").exists():
+            raise LerpError(f"{out} is not a lerp run folder (no config.json)")
+        cfg, _ = config_from_args(argparse.Namespace(out=str(out), task=None, preset=None, seed=None,
+                                                     threads=None))
+        write_report(RunFolder(out, cfg.task, cfg.seed), cfg)
+        print(out / "report.md")
+        return 0
+    cfg, out = config_from_args(args)
+    if args.demos is not None and not Path(args.demos).exists():
+        raise LerpError(f"no such file: {args.demos}")
+    if args.command == "run":
+        report = pipeline.run_all(out, cfg, args.overwrite, args.reuse, args.demos)
+        print((out / "report.md").read_text())
+        rl = report.get("rl")
+        if rl and report.get("demos"):
+            print(f"final: {rl['mean']:.1f} +- {rl['std']:.1f} vs demonstrations {report['demos']['mean']:.1f}")
+        return 0
+    run = RunFolder(out, cfg.task, cfg.seed)
+    if args.command in ("demos", "bc") and args.demos is not None:
+        pipeline.run_demos(run, cfg, args.demos, args.overwrite)
+    elif args.command == "demos":
+        pipeline.run_demos(run, cfg, None, args.overwrite)
+    if args.command != "demos":
+        pipeline.STAGE_FUNCS[args.command](run, cfg, args.overwrite)
+    write_json(run.root / "config.json", to_dict(cfg))
+    write_report(run, cfg)
+    print(f"{args.command}: done ({run.stage_dir(args.command)})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,235 @@
+"""Configuration: one dataclass per pipeline stage, presets, and their resolution.
+
+Every field documents itself (``metadata["help"]``); the CLI turns each field into an option.
+A config is resolved as: dataclass defaults -> preset values (which may depend on the task) ->
+explicit overrides. The resolved config of each stage is written beside its artifacts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from lerp.errors import LerpError
+from lerp.tasks import get_task
+
+
+def _f(default: Any, help: str) -> Any:  # noqa: A002 - 'help' mirrors argparse
+    return field(default=default, metadata={"help": help})
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """Stable-Baselines3 PPO settings (MuJoCo defaults of the reference unless noted)."""
+
+    n_envs: int = _f(8, "parallel environments (DummyVecEnv)")
+    n_steps: int = _f(256, "steps per environment per rollout (8 x 256 = 2048)")
+    batch_size: int = _f(256, "minibatch size (reference: 64; 256 is 4x faster on CPU)")
+    n_epochs: int = _f(10, "optimisation epochs per rollout")
+    learning_rate: float = _f(3e-4, "Adam learning rate, linearly decayed to 0")
+    gamma: float = _f(0.99, "discount factor")
+    gae_lambda: float = _f(0.95, "GAE lambda")
+    clip_range: float = _f(0.2, "PPO clip range")
+    ent_coef: float = _f(0.0, "entropy bonus")
+    net_arch: tuple[int, ...] = _f((64, 64), "hidden sizes of policy and value MLPs")
+    norm_obs: bool = _f(True, "VecNormalize observations")
+    norm_reward: bool = _f(True, "VecNormalize rewards (scaling by the running return std)")
+
+
+@dataclass(frozen=True)
+class DemonstratorConfig:
+    """Stage 1: a partially trained PPO agent on the ground-truth reward."""
+
+    steps: int = _f(60_000, "PPO steps at which the demonstrator is frozen (task preset)")
+    unseen_steps: int = _f(0, "further PPO steps after the demonstrator, checkpointed as better 'unseen' agents")
+    checkpoint_every: int = _f(20_480, "save a checkpoint every this many steps")
+
+
+@dataclass(frozen=True)
+class DemosConfig:
+    """Stage 2: demonstrations recorded with the demonstrator."""
+
+    episodes: int = _f(5, "number of demonstrations")
+    deterministic: bool = _f(True, "demonstrator acts with its mean action (False: samples)")
+    max_steps: int = _f(1000, "episode length cap (the paper: 1000)")
+
+
+@dataclass(frozen=True)
+class BCConfig:
+    """Stage 3: behavioural cloning with early stopping on a held-out split."""
+
+    hidden: tuple[int, ...] = _f((256, 256, 256, 256), "hidden sizes (reference: 4 x 256)")
+    learning_rate: float = _f(1e-3, "Adam learning rate")
+    weight_decay: float = _f(1e-3, "L2 penalty (reference: 1e-3)")
+    batch_size: int = _f(128, "minibatch size")
+    max_epochs: int = _f(200, "epoch cap")
+    patience: int = _f(10, "epochs without validation improvement before stopping")
+    val_fraction: float = _f(0.2, "fraction of demonstration steps held out (by episode when possible)")
+
+
+@dataclass(frozen=True)
+class RolloutsConfig:
+    """Stage 4: noise-injected rollouts of BC, eq. (10): pi_eta = eta U + (1 - eta) pi_0."""
+
+    noise_levels: tuple[float, ...] = _f(tuple(round(0.05 * i, 2) for i in range(20)),
+                                         "noise levels eta (the paper: 0.00, 0.05, ..., 0.95)")
+    episodes_per_level: int = _f(5, "training rollouts per level (the paper: 10)")
+    heldout_per_level: int = _f(2, "extra rollouts per level kept out of training (for analysis)")
+    max_steps: int = _f(1000, "episode length cap")
+
+
+@dataclass(frozen=True)
+class PairsConfig:
+    """Stage 5: ranked snippet pairs carrying their noise labels."""
+
+    pairs_per_member: int = _f(5000, "training pairs per ensemble member (the paper: 5000)")
+    val_pairs: int = _f(500, "validation pairs (early stopping), from the training rollouts")
+    test_pairs: int = _f(1200, "test pairs from the held-out rollouts (preference accuracy)")
+    snippet_len: int = _f(50, "snippet length (shorter when an episode is shorter)")
+    min_eta_gap: float = _f(0.05, "smallest |eta_i - eta_j| of a pair")
+    progress_prior: bool = _f(True, "the better snippet starts no earlier than the worse one")
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Stage 6: the reward model, an ensemble of MLPs trained with a preference objective."""
+
+    objective: str = _f("lerp", "drex (eq. 11), lerp (eq. 14) or lerp-l (linear weight)")
+    eta_floor: float = _f(0.01, "eta below this is raised to it before log (log 0 = -inf)")
+    ensemble: int = _f(3, "ensemble members; their outputs are averaged")
+    hidden: tuple[int, ...] = _f((256, 256), "hidden sizes")
+    use_actions: bool = _f(False, "reward on (state, action) instead of state")
+    standardize_obs: bool = _f(True, "standardise inputs with the rollouts' mean/std")
+    learning_rate: float = _f(1e-4, "Adam learning rate (reference: 1e-4)")
+    weight_decay: float = _f(1e-2, "L2 penalty (reference: 1e-2)")
+    batch_size: int = _f(64, "pairs per optimiser step (reference: 64)")
+    max_updates: int = _f(3000, "optimiser steps per member (reference: 3000)")
+    eval_every: int = _f(100, "optimiser steps between validation checks")
+    patience: int = _f(8, "validation checks without improvement before stopping")
+
+
+@dataclass(frozen=True)
+class RLConfig:
+    """Stage 7: PPO on the learned reward; the ground truth is hidden from the learner."""
+
+    steps: int = _f(600_000, "PPO steps (task preset; the paper: about 10M)")
+    reward_norm: str = _f("running", "learned reward per member: running (mean/std, clip 100), fixed "
+                          "(training-data mean/std), sigmoid, or none")
+    ctrl_cost: float = _f(-1.0, "control penalty c * sum(a^2); negative = the task's preset value")
+    curve_every: int = _f(50_000, "steps between ground-truth evaluations (learning curve)")
+    curve_episodes: int = _f(3, "episodes per learning-curve point")
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Stage 8: ground-truth evaluation of the final policy, BC and a random policy."""
+
+    episodes: int = _f(10, "evaluation episodes per policy (reference: 20)")
+    deterministic: bool = _f(True, "PPO policy acts with its mean action (as the demonstrator did)")
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole run. ``task``, ``seed`` and ``preset`` identify it; the rest configures stages."""
+
+    task: str = "HalfCheetah-v5"
+    seed: int = 0
+    preset: str = "quick"
+    threads: int = 1
+    ppo: PPOConfig = PPOConfig()
+    demonstrator: DemonstratorConfig = DemonstratorConfig()
+    demos: DemosConfig = DemosConfig()
+    bc: BCConfig = BCConfig()
+    rollouts: RolloutsConfig = RolloutsConfig()
+    pairs: PairsConfig = PairsConfig()
+    reward: RewardConfig = RewardConfig()
+    rl: RLConfig = RLConfig()
+    eval: EvalConfig = EvalConfig()
+
+
+SECTIONS = ("ppo", "demonstrator", "demos", "bc", "rollouts", "pairs", "reward", "rl", "eval")
+OBJECTIVES = ("drex", "lerp", "lerp-l")
+PRESETS = ("smoke", "quick", "paper")
+
+
+def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
+    spec = get_task(task)
+    over: dict[str, dict[str, Any]] = {
+        "demonstrator": {"steps": spec.demonstrator_steps[preset]},
+        "rl": {"steps": spec.rl_steps[preset], "ctrl_cost": spec.ctrl_cost},
+    }
+    if preset == "smoke":
+        over["ppo"] = {"n_envs": 2, "n_steps": 256, "batch_size": 128, "n_epochs": 2}
+        over["demonstrator"].update(unseen_steps=512, checkpoint_every=1024)
+        over["demos"] = {"episodes": 2, "max_steps": 100}
+        over["bc"] = {"hidden": (32, 32), "max_epochs": 5, "patience": 2}
+        over["rollouts"] = {"noise_levels": (0.0, 0.25, 0.5, 0.75, 1.0), "episodes_per_level": 2,
+                            "heldout_per_level": 1, "max_steps": 100}
+        over["pairs"] = {"pairs_per_member": 64, "val_pairs": 32, "test_pairs": 36, "snippet_len": 20}
+        over["reward"] = {"ensemble": 2, "hidden": (32, 32), "max_updates": 40, "eval_every": 10,
+                          "batch_size": 16}
+        over["rl"].update(curve_every=1024, curve_episodes=1)
+        over["eval"] = {"episodes": 2}
+    elif preset == "quick":
+        over["demonstrator"]["unseen_steps"] = 0
+        over["pairs"] = {"pairs_per_member": 3000}
+        over["reward"] = {"max_updates": 1500}
+    elif preset == "paper":
+        over["ppo"] = {"batch_size": 64}
+        over["demonstrator"]["unseen_steps"] = 500_000
+        over["rollouts"] = {"episodes_per_level": 10, "heldout_per_level": 3}
+        over["rl"].update(curve_every=250_000, curve_episodes=5)
+        over["eval"] = {"episodes": 20}
+    return over
+
+
+def resolve(task: str = "HalfCheetah-v5", preset: str = "quick", seed: int = 0,
+            overrides: dict[str, dict[str, Any]] | None = None, threads: int = 1) -> Config:
+    """Build a :class:`Config` from a task, a preset and ``{section: {field: value}}`` overrides."""
+    if preset not in PRESETS:
+        raise LerpError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    get_task(task)
+    merged = _preset_overrides(preset, task)
+    for section, values in (overrides or {}).items():
+        merged.setdefault(section, {}).update(values)
+    base = Config()
+    parts: dict[str, Any] = {}
+    for section in SECTIONS:
+        sub = getattr(base, section)
+        known = {f.name for f in fields(sub)}
+        values = merged.get(section, {})
+        unknown = set(values) - known
+        if unknown:
+            raise LerpError(f"unknown option(s) for {section}: {', '.join(sorted(unknown))}")
+        parts[section] = dataclasses.replace(sub, **values)
+    cfg = Config(task=task, seed=seed, preset=preset, threads=threads, **parts)
+    validate(cfg)
+    return cfg
+
+
+def validate(cfg: Config) -> None:
+    """Reject values that would fail deep inside a library, with a message naming the field."""
+    if cfg.reward.objective not in OBJECTIVES:
+        raise LerpError(f"unknown objective {cfg.reward.objective!r}; choose one of {', '.join(OBJECTIVES)}")
+    for eta in cfg.rollouts.noise_levels:
+        if not 0.0 <= eta <= 1.0:
+            raise LerpError(f"noise level {eta} is outside [0, 1]")
+    if len(set(cfg.rollouts.noise_levels)) < 2:
+        raise LerpError("at least two distinct noise levels are needed to rank rollouts")
+    if cfg.rl.reward_norm not in ("running", "fixed", "sigmoid", "none"):
+        raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose running, fixed, sigmoid or none")
+    if not 0.0 < cfg.reward.eta_floor < 1.0:
+        raise LerpError(f"eta_floor must lie in (0, 1), got {cfg.reward.eta_floor}")
+    positive = [("demos.episodes", cfg.demos.episodes), ("rollouts.episodes_per_level",
+                cfg.rollouts.episodes_per_level), ("pairs.pairs_per_member", cfg.pairs.pairs_per_member),
+                ("pairs.snippet_len", cfg.pairs.snippet_len), ("reward.ensemble", cfg.reward.ensemble),
+                ("reward.batch_size", cfg.reward.batch_size), ("ppo.n_envs", cfg.ppo.n_envs)]
+    for name, value in positive:
+        if value < 1:
+            raise LerpError(f"{name} must be at least 1, got {value}")
+
+
+def to_dict(obj: Any) -> Any:
+    """A JSON-ready view of a config (tuples become lists)."""
+    return dataclasses.asdict(obj)

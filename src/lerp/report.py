@@ -1,0 +1,165 @@
+"""``report.json`` (a stable contract), ``report.md`` and PNG plots of one run.
+
+report.json keys: ``task``, ``objective``, ``seed``, ``preset``, ``demos`` {returns, mean, best, ...},
+``bc`` {mean, std, ...}, ``random`` {mean, std, ...}, ``noise_curve`` [{eta, mean_return, mean_length}],
+``reward`` {pref_acc_entire, pref_acc_similar, corr_synthetic, corr_initial, ...},
+``rl`` {mean, std, mean_length, mean_progress, episodes, timesteps}, ``curve`` [{timesteps, mean_return}],
+``timing`` {stage: seconds}, ``notes`` [str]. A section whose stage has not run is ``null``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from lerp import trajectories as tj  # noqa: E402
+from lerp.config import Config  # noqa: E402
+from lerp.runs import RunFolder, read_json, write_json  # noqa: E402
+
+SCHEMA_VERSION = 1
+
+
+def _maybe(path: Path) -> Any:
+    return read_json(path) if path.exists() else None
+
+
+def build_report(run: RunFolder, cfg: Config) -> dict[str, Any]:
+    root = run.root
+    demos = None
+    if run.is_done("demos"):
+        s = tj.summary(tj.load(root / "demos" / "demos.npz"))
+        demos = {k: s[k] for k in ("returns", "mean", "std", "best", "mean_length", "mean_progress")}
+    ev = _maybe(root / "eval" / "eval.json") if run.is_done("eval") else None
+    metrics = _maybe(root / "reward" / "metrics.json") if run.is_done("reward") else None
+    reward = None
+    if metrics:
+        reward = {k: v for k, v in metrics.items() if not k.startswith("points_")}
+    rl = None
+    if ev is not None:
+        pol = _maybe(root / "rl" / "policy.json") or {}
+        rl = {k: ev["rl"][k] for k in ("mean", "std", "mean_length", "mean_progress", "episodes")}
+        rl.update(timesteps=pol.get("timesteps"), policy_mode=ev["policy_mode"])
+    notes = []
+    if demos and rl:
+        if rl["mean"] <= demos["mean"]:
+            notes.append(f"The learned policy ({rl['mean']:.1f}) does not beat the demonstrations' mean "
+                         f"({demos['mean']:.1f}).")
+        elif (rl["mean_progress"] or 0.0) < max(1.0, 0.5 * (demos["mean_progress"] or 0.0)):
+            notes.append(f"The learned policy beats the demonstrations' mean but moves only "
+                         f"{rl['mean_progress']:.1f} m (demonstrations: {demos['mean_progress']:.1f} m): "
+                         "it mostly survives rather than runs.")
+    if cfg.task in ("Ant-v5", "Humanoid-v5"):
+        notes.append("MuJoCo v5 observations differ from the paper's v2/v3 for this task; returns are not "
+                     "directly comparable with the paper's.")
+    timing = {s: run.seconds(s) for s in ("demonstrator", "demos", "bc", "rollouts", "pairs", "reward", "rl",
+                                           "eval") if run.seconds(s) is not None}
+    return {
+        "schema_version": SCHEMA_VERSION, "task": cfg.task, "objective": cfg.reward.objective,
+        "seed": cfg.seed, "preset": cfg.preset, "demos": demos,
+        "bc": ev["bc"] if ev else None, "random": ev["random"] if ev else None,
+        "noise_curve": _maybe(root / "rollouts" / "noise_curve.json") if run.is_done("rollouts") else None,
+        "reward": reward, "rl": rl,
+        "curve": _maybe(root / "rl" / "curve.json") if run.is_done("rl") else None,
+        "timing": timing, "notes": notes,
+    }
+
+
+def _fmt(x: Any, digits: int = 1) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "n/a"
+    return f"{x:.{digits}f}"
+
+
+def write_markdown(report: dict[str, Any], path: Path) -> None:
+    r = report
+    lines = [f"# lerp run: {r['task']}, objective {r['objective']}, seed {r['seed']}, preset {r['preset']}", ""]
+    lines += ["| policy | return (mean +- std) | episode length | forward progress (m) |",
+              "|---|---|---|---|"]
+    rows = [("demonstrations", r["demos"]), ("BC", r["bc"]), ("random", r["random"]),
+            (f"PPO on learned reward ({r['objective']})", r["rl"])]
+    for name, s in rows:
+        if s:
+            lines.append(f"| {name} | {_fmt(s['mean'])} +- {_fmt(s.get('std'))} | {_fmt(s.get('mean_length'), 0)}"
+                         f" | {_fmt(s.get('mean_progress'))} |")
+    if r["demos"]:
+        lines += ["", f"Best demonstration: {_fmt(r['demos']['best'])}."]
+    if r["rl"]:
+        lines += [f"Learned policy evaluated over {r['rl']['episodes']} episodes, {r['rl']['policy_mode']} "
+                  f"actions, after {r['rl']['timesteps']} PPO steps."]
+    if r["reward"]:
+        rw = r["reward"]
+        lines += ["", "## Reward inference", "",
+                  "| preference accuracy (entire) | (similar) | corr. synthetic | corr. initial |",
+                  "|---|---|---|---|",
+                  f"| {_fmt(rw.get('pref_acc_entire'), 3)} | {_fmt(rw.get('pref_acc_similar'), 3)} | "
+                  f"{_fmt(rw.get('corr_synthetic'), 3)} | {_fmt(rw.get('corr_initial'), 3)} |"]
+    if r["noise_curve"]:
+        lines += ["", "## Return by noise level", "", "| eta | mean return | mean length |", "|---|---|---|"]
+        lines += [f"| {c['eta']:.2f} | {c['mean_return']:.1f} | {c['mean_length']:.0f} |" for c in r["noise_curve"]]
+    if r["notes"]:
+        lines += ["", "## Notes", ""] + [f"- {n}" for n in r["notes"]]
+    lines += ["", "## Time per stage (s)", "", "| stage | seconds |", "|---|---|"]
+    lines += [f"| {k} | {v:.0f} |" for k, v in r["timing"].items()]
+    lines += ["", "Plots: `learning_curve.png`, `noise_curve.png`, `reward_scatter.png`."]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def write_plots(report: dict[str, Any], root: Path) -> None:
+    r = report
+    if r["curve"]:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        xs = [c["timesteps"] for c in r["curve"]]
+        ys = [c["mean_return"] for c in r["curve"]]
+        ax.plot(xs, ys, marker="o", label=f"PPO on learned reward ({r['objective']})")
+        if r["demos"]:
+            ax.axhline(r["demos"]["mean"], color="k", ls="--", label="demonstrations (mean)")
+            ax.axhline(r["demos"]["best"], color="gray", ls=":", label="demonstrations (best)")
+        ax.set_xlabel("PPO steps")
+        ax.set_ylabel("ground-truth return")
+        ax.set_title(f"{r['task']}: learning curve")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(root / "learning_curve.png", dpi=100)
+        plt.close(fig)
+    if r["noise_curve"]:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.errorbar([c["eta"] for c in r["noise_curve"]], [c["mean_return"] for c in r["noise_curve"]],
+                    yerr=[c.get("std_return", 0) for c in r["noise_curve"]], marker="o", capsize=2)
+        ax.set_xlabel("noise level eta")
+        ax.set_ylabel("ground-truth return of pi_eta")
+        ax.set_title(f"{r['task']}: return vs noise (BC + eq. 10)")
+        fig.tight_layout()
+        fig.savefig(root / "noise_curve.png", dpi=100)
+        plt.close(fig)
+    metrics_path = root / "reward" / "metrics.json"
+    if metrics_path.exists():
+        metrics = json.loads(metrics_path.read_text())
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for name, marker in (("synthetic", "o"), ("initial", "s"), ("unseen", "^")):
+            pts = metrics.get(f"points_{name}")
+            if pts and pts["true"]:
+                ax.scatter(pts["true"], pts["predicted"], marker=marker, s=16,
+                           label=f"{name} (r = {_fmt(metrics.get(f'corr_{name}'), 2)})")
+        ax.set_xlabel("true return")
+        ax.set_ylabel("predicted return")
+        ax.set_title(f"{r['task']}: learned reward ({r['objective']})")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(root / "reward_scatter.png", dpi=100)
+        plt.close(fig)
+
+
+def write_report(run: RunFolder, cfg: Config) -> dict[str, Any]:
+    """Write report.json, report.md and the plots into the run folder; return the report."""
+    report = build_report(run, cfg)
+    write_json(run.root / "report.json", report)
+    write_markdown(report, run.root / "report.md")
+    write_plots(report, run.root)
+    return report

@@ -1,0 +1,217 @@
+"""The learned reward: an ensemble of MLPs trained on ranked snippet pairs.
+
+The reward of a transition (s_t, a_t, s_{t+1}) is r_theta(s_{t+1}) (or r_theta(s_{t+1}, a_t) with
+``use_actions``), the state the action led to, as in D-REX. Inputs are standardised with the mean and
+std of the training rollouts (stored with the model). Each member trains on its own pairs in
+minibatches, with early stopping on the preference accuracy of validation pairs. The ensemble's
+prediction is the mean of all members (the D-REX code, by a known bug, used only the last one).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from lerp.config import RewardConfig
+from lerp.errors import LerpError
+from lerp.nets import load_module, mlp, save_module
+from lerp.preferences import PairSet, preference_loss
+from lerp.trajectories import Trajectory
+
+
+def reward_inputs(traj: Trajectory, use_actions: bool) -> np.ndarray:
+    """Per-transition inputs of the reward net: s_{t+1} (and a_t), shape [T, D(+A)]."""
+    x = traj.obs[1:]
+    return np.concatenate([x, traj.acts], axis=1) if use_actions else x
+
+
+class RewardModel(nn.Module):
+    """An ensemble of reward MLPs with input standardisation.
+
+    ``predict(obs, acts)`` returns the ensemble-mean per-step reward, shape [T], for ``obs`` of shape
+    [T, obs_dim] (the states reached, s_{t+1}); it is the raw output, before any RL-time normalisation.
+    """
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int] = (256, 256), ensemble: int = 3,
+                 use_actions: bool = False, in_mean: np.ndarray | None = None,
+                 in_std: np.ndarray | None = None) -> None:
+        super().__init__()
+        self.obs_dim, self.act_dim, self.hidden = obs_dim, act_dim, tuple(hidden)
+        self.use_actions = use_actions
+        n_in = obs_dim + (act_dim if use_actions else 0)
+        self.members = nn.ModuleList([mlp(n_in, hidden, 1) for _ in range(ensemble)])
+        self.register_buffer("in_mean", torch.as_tensor(in_mean if in_mean is not None else np.zeros(n_in),
+                                                        dtype=torch.float32))
+        self.register_buffer("in_std", torch.as_tensor(in_std if in_std is not None else np.ones(n_in),
+                                                       dtype=torch.float32))
+        # Mean/std of each member's output on the training states ("fixed" normalisation in RL).
+        self.register_buffer("out_mean", torch.zeros(ensemble))
+        self.register_buffer("out_std", torch.ones(ensemble))
+        self.meta: dict[str, Any] = {}
+
+    @property
+    def ensemble(self) -> int:
+        return len(self.members)
+
+    def member_forward(self, x: torch.Tensor, m: int) -> torch.Tensor:
+        """Raw output of member ``m`` on (unstandardised) inputs [..., n_in] -> [...]."""
+        member: nn.Module = self.members[m]
+        return member((x - self.in_mean) / self.in_std).squeeze(-1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """All members on inputs [N, n_in] -> [M, N]."""
+        return torch.stack([self.member_forward(x, m) for m in range(self.ensemble)])
+
+    def _inputs(self, obs: np.ndarray, acts: np.ndarray | None) -> torch.Tensor:
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
+            raise LerpError(f"obs must have shape [T, {self.obs_dim}], got {list(obs.shape)}")
+        if self.use_actions:
+            if acts is None:
+                raise LerpError("this reward model reads (state, action): pass acts")
+            acts = np.asarray(acts, dtype=np.float32)
+            if acts.shape != (len(obs), self.act_dim):
+                raise LerpError(f"acts must have shape [{len(obs)}, {self.act_dim}], got {list(acts.shape)}")
+            obs = np.concatenate([obs, acts], axis=1)
+        return torch.as_tensor(obs)
+
+    def predict_members(self, obs: np.ndarray, acts: np.ndarray | None = None) -> np.ndarray:
+        """Per-member rewards, shape [M, T]."""
+        with torch.no_grad():
+            return self(self._inputs(obs, acts)).numpy()
+
+    def predict(self, obs: np.ndarray, acts: np.ndarray | None = None) -> np.ndarray:
+        """Ensemble-mean reward per step, shape [T]."""
+        return self.predict_members(obs, acts).mean(0)
+
+    def predict_return(self, traj: Trajectory) -> float:
+        """Predicted return of a trajectory: sum over t of r(s_{t+1}, a_t)."""
+        return float(self.predict(traj.obs[1:], traj.acts if self.use_actions else None).sum())
+
+    def save(self, folder: Path) -> None:
+        meta = {"kind": "reward", "obs_dim": self.obs_dim, "act_dim": self.act_dim, "hidden": list(self.hidden),
+                "ensemble": self.ensemble, "use_actions": self.use_actions, **self.meta}
+        save_module(Path(folder), "model", self.state_dict(), meta)
+
+    @classmethod
+    def load(cls, path: str | Path) -> RewardModel:
+        """Load a model saved by :meth:`save` (a folder, or the path of its ``model.json``)."""
+        folder = Path(path)
+        if folder.is_file() or folder.suffix in (".json", ".safetensors"):
+            folder = folder.parent
+        state, meta = load_module(folder, "model", "reward")
+        model = cls(meta["obs_dim"], meta["act_dim"], meta["hidden"], meta["ensemble"], meta["use_actions"])
+        model.load_state_dict(state)
+        model.meta = {k: v for k, v in meta.items()
+                      if k not in ("kind", "obs_dim", "act_dim", "hidden", "ensemble", "use_actions")}
+        return model.eval()
+
+
+class SnippetIndex:
+    """All rollouts' reward inputs in one flat tensor, and index arithmetic to gather pair snippets."""
+
+    def __init__(self, trajs: Sequence[Trajectory], use_actions: bool) -> None:
+        xs = [reward_inputs(t, use_actions) for t in trajs]
+        self.x = torch.as_tensor(np.concatenate(xs), dtype=torch.float32)
+        self.offsets = np.concatenate([[0], np.cumsum([len(x) for x in xs])[:-1]]).astype(np.int64)
+
+    def gather(self, pairs: PairSet, rows: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+        """Inputs [B, 2, L, n_in] and mask [B, 2, L] of the better (0) and worse (1) snippets."""
+        lengths = pairs.length[rows]
+        steps = np.arange(lengths.max())
+        mask = steps[None, :] < lengths[:, None]
+        idx = np.stack([self.offsets[pairs.better[rows]] + pairs.start_better[rows],
+                        self.offsets[pairs.worse[rows]] + pairs.start_worse[rows]], axis=1)
+        idx = idx[:, :, None] + np.where(mask, steps[None, :], 0)[:, None, :]
+        return self.x[torch.as_tensor(idx)], torch.as_tensor(np.repeat(mask[:, None, :], 2, axis=1))
+
+
+def snippet_returns(model: RewardModel, m: int, index: SnippetIndex, pairs: PairSet,
+                    rows: np.ndarray) -> torch.Tensor:
+    """Predicted returns [B, 2] of member ``m`` on the snippets of pairs ``rows``."""
+    x, mask = index.gather(pairs, rows)
+    r = model.member_forward(x, m)
+    return (r * mask).sum(-1)
+
+
+def pair_accuracy(model: RewardModel, index: SnippetIndex, pairs: PairSet, member: int | None = None,
+                  batch: int = 512) -> np.ndarray:
+    """Per pair, whether the model (one member, or the ensemble mean) ranks the better snippet higher."""
+    members = range(model.ensemble) if member is None else [member]
+    out = []
+    with torch.no_grad():
+        for i in range(0, len(pairs), batch):
+            rows = np.arange(i, min(i + batch, len(pairs)))
+            ret = torch.stack([snippet_returns(model, m, index, pairs, rows) for m in members]).mean(0)
+            out.append((ret[:, 0] > ret[:, 1]).numpy())
+    return np.concatenate(out) if out else np.zeros(0, dtype=bool)
+
+
+def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg: RewardConfig,
+                 obs_dim: int, act_dim: int, seed: int, show_progress: bool = True
+                 ) -> tuple[RewardModel, dict[str, Any]]:
+    """Train each ensemble member on its pairs (``train.member == m``) with ``cfg.objective``."""
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    index = SnippetIndex(trajs, cfg.use_actions)
+    if cfg.standardize_obs:
+        in_mean, in_std = index.x.mean(0).numpy(), index.x.std(0).numpy() + 1e-6
+    else:
+        in_mean, in_std = None, None
+    model = RewardModel(obs_dim, act_dim, cfg.hidden, cfg.ensemble, cfg.use_actions, in_mean, in_std)
+    history: list[dict[str, Any]] = []
+    summary: list[dict[str, Any]] = []
+    total = cfg.ensemble * cfg.max_updates
+    bar = tqdm(total=total, desc="reward", unit="upd", mininterval=2.0, disable=not show_progress, leave=False)
+    for m in range(cfg.ensemble):
+        rows_m = np.flatnonzero(train.member == m)
+        if len(rows_m) == 0:
+            raise LerpError(f"no training pairs for ensemble member {m}")
+        params = list(model.members[m].parameters())
+        opt = torch.optim.Adam(params, lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
+        best_key: tuple[float, float] = (-1.0, 0.0)
+        best_state = {k: v.clone() for k, v in model.members[m].state_dict().items()}
+        bad, best_update = 0, 0
+        for update in range(1, cfg.max_updates + 1):
+            rows = rows_m[rng.integers(len(rows_m), size=min(cfg.batch_size, len(rows_m)))]
+            ret = snippet_returns(model, m, index, train, rows)
+            loss = preference_loss(ret[:, 0], ret[:, 1], torch.as_tensor(train.eta_better[rows]).float(),
+                                   torch.as_tensor(train.eta_worse[rows]).float(), cfg.objective,
+                                   cfg.eta_floor).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            bar.update(1)
+            if update % cfg.eval_every == 0 or update == cfg.max_updates:
+                with torch.no_grad():
+                    vrows = np.arange(len(val))
+                    vret = snippet_returns(model, m, index, val, vrows)
+                    acc = float((vret[:, 0] > vret[:, 1]).float().mean())
+                    vloss = float(torch.nn.functional.softplus(-(vret[:, 0] - vret[:, 1])).mean())
+                history.append({"member": m, "update": update, "train_loss": float(loss), "val_acc": acc,
+                                "val_loss": vloss})
+                bar.set_postfix(member=m, loss=f"{float(loss):.3f}", val_acc=f"{acc:.3f}")
+                if (acc, -vloss) > best_key:
+                    best_key, bad, best_update = (acc, -vloss), 0, update
+                    best_state = {k: v.clone() for k, v in model.members[m].state_dict().items()}
+                else:
+                    bad += 1
+                    if bad >= cfg.patience:
+                        bar.update(cfg.max_updates - update)
+                        break
+        model.members[m].load_state_dict(best_state)
+        summary.append({"member": m, "best_val_acc": best_key[0], "best_update": best_update,
+                        "updates": update, "pairs": int(len(rows_m))})
+    bar.close()
+    with torch.no_grad():
+        outs = model(index.x)
+        model.out_mean.copy_(outs.mean(1))
+        model.out_std.copy_(outs.std(1) + 1e-8)
+    model.meta = {"objective": cfg.objective, "eta_floor": cfg.eta_floor}
+    return model.eval(), {"members": summary, "history": history}

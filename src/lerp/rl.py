@@ -1,0 +1,214 @@
+"""PPO on the ground truth (the demonstrator) and on a learned reward (the learner).
+
+:class:`RewardVecEnv` sits between the task environments and VecNormalize. With a reward model it
+replaces the environment's reward by the learned one, so PPO never sees the ground truth; the true
+reward, episode length and forward progress are recorded in ``info`` beside the learned return for
+monitoring only. Each member's output is normalised on its own (``running``: running mean/std and
+clip to +-100 as in D-REX; ``fixed``: the training data's mean/std; ``sigmoid``; ``none``), the members
+are averaged, and a control penalty ``c * sum(a^2)`` is subtracted.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.running_mean_std import RunningMeanStd
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecNormalize
+from tqdm import tqdm
+
+from lerp.config import PPOConfig
+from lerp.policies import PPOPolicy
+from lerp.reward import RewardModel
+from lerp.rollouts import collect
+from lerp.runs import write_json
+from lerp.tasks import make_env
+
+
+class RewardVecEnv(VecEnvWrapper):
+    """Swap the true reward for a learned one (or keep it, with ``model=None``) and log both."""
+
+    def __init__(self, venv: VecEnv, model: RewardModel | None = None, reward_norm: str = "running",
+                 ctrl_cost: float = 0.0, clip: float = 100.0) -> None:
+        super().__init__(venv)
+        self.model, self.reward_norm, self.ctrl_cost, self.clip = model, reward_norm, ctrl_cost, clip
+        n = venv.num_envs
+        self._true = np.zeros(n)
+        self._learned = np.zeros(n)
+        self._len = np.zeros(n, dtype=np.int64)
+        self._actions = np.zeros((n,) + venv.action_space.shape, dtype=np.float32)  # type: ignore[operator]
+        self.rms = [RunningMeanStd(shape=()) for _ in range(model.ensemble)] if model is not None else []
+
+    def reset(self) -> Any:
+        self._true[:] = 0
+        self._learned[:] = 0
+        self._len[:] = 0
+        return self.venv.reset()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions, dtype=np.float32)
+        self.venv.step_async(actions)
+
+    def learned_reward(self, next_obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        assert self.model is not None
+        members = self.model.predict_members(next_obs, actions if self.model.use_actions else None)
+        if self.reward_norm == "running":
+            for m, rms in enumerate(self.rms):
+                rms.update(members[m])
+                members[m] = np.clip((members[m] - rms.mean) / np.sqrt(rms.var + 1e-8), -self.clip, self.clip)
+        elif self.reward_norm == "fixed":
+            mean, std = self.model.out_mean.numpy(), self.model.out_std.numpy()
+            members = np.clip((members - mean[:, None]) / std[:, None], -self.clip, self.clip)
+        elif self.reward_norm == "sigmoid":
+            members = 1.0 / (1.0 + np.exp(-members))
+        return members.mean(0) - self.ctrl_cost * np.sum(np.square(actions), axis=1)
+
+    def step_wait(self) -> Any:
+        obs, true_rews, dones, infos = self.venv.step_wait()
+        if self.model is None:
+            rews = true_rews
+        else:
+            next_obs = np.stack([info["terminal_observation"] if done else o
+                                 for o, done, info in zip(obs, dones, infos, strict=True)])
+            rews = self.learned_reward(next_obs.astype(np.float32), self._actions).astype(np.float32)
+        self._true += true_rews
+        self._learned += rews
+        self._len += 1
+        for i, done in enumerate(dones):
+            infos[i]["true_reward"] = float(true_rews[i])
+            if done:
+                infos[i]["episode"] = {"r": float(self._learned[i]), "l": int(self._len[i]),
+                                       "true_r": float(self._true[i]),
+                                       "x_progress": float(infos[i].get("x_progress", np.nan)),
+                                       "t": time.time()}
+                self._true[i] = self._learned[i] = self._len[i] = 0
+        return obs, rews, dones, infos
+
+
+def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = None,
+              reward_norm: str = "running", ctrl_cost: float = 0.0) -> VecNormalize:
+    """Task envs -> :class:`RewardVecEnv` -> VecNormalize."""
+    venv = DummyVecEnv([lambda: make_env(task) for _ in range(cfg.n_envs)])
+    venv.seed(seed)
+    wrapped = RewardVecEnv(venv, model, reward_norm, ctrl_cost)
+    return VecNormalize(wrapped, norm_obs=cfg.norm_obs, norm_reward=cfg.norm_reward, gamma=cfg.gamma)
+
+
+def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None) -> PPO:
+    lr = cfg.learning_rate
+    arch = list(cfg.net_arch)
+    return PPO("MlpPolicy", venv, learning_rate=lambda progress: lr * progress, n_steps=cfg.n_steps,
+               batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda,
+               clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, seed=seed, device="cpu", verbose=0,
+               policy_kwargs={"net_arch": {"pi": arch, "vf": arch}},
+               tensorboard_log=str(tensorboard) if tensorboard else None)
+
+
+def current_policy(model: PPO, venv: VecNormalize, deterministic: bool) -> PPOPolicy:
+    obs_mean = venv.obs_rms.mean.copy() if venv.norm_obs else None
+    obs_var = venv.obs_rms.var.copy() if venv.norm_obs else None
+    return PPOPolicy(model.policy, obs_mean, obs_var, venv.clip_obs, venv.epsilon,
+                     tuple(model.policy.net_arch["pi"]) if isinstance(model.policy.net_arch, dict)
+                     else tuple(model.policy.net_arch), deterministic)
+
+
+class Progress(BaseCallback):
+    """Progress bar (steps/s, true and learned return of recent training episodes), ground-truth
+    evaluations for the learning curve, and checkpoints at given step counts."""
+
+    def __init__(self, total: int, task: str, desc: str, seed: int, eval_every: int = 0,
+                 eval_episodes: int = 3, curve_path: Path | None = None,
+                 checkpoints: list[int] | None = None, checkpoint_dir: Path | None = None,
+                 net_arch: tuple[int, ...] = (64, 64), deterministic_eval: bool = True) -> None:
+        super().__init__()
+        self.total, self.task, self.desc, self.seed = total, task, desc, seed
+        self.eval_every, self.eval_episodes, self.curve_path = eval_every, eval_episodes, curve_path
+        self.pending = sorted(checkpoints or [])
+        self.checkpoint_dir, self.net_arch = checkpoint_dir, net_arch
+        self.deterministic_eval = deterministic_eval
+        self.true_returns: deque[float] = deque(maxlen=20)
+        self.learned_returns: deque[float] = deque(maxlen=20)
+        self.progress: deque[float] = deque(maxlen=20)
+        self.curve: list[dict[str, float]] = []
+        self.saved: list[int] = []
+        self._next_eval = eval_every
+
+    def _on_training_start(self) -> None:
+        self.bar = tqdm(total=self.total, desc=self.desc, unit="step", mininterval=2.0, leave=False)
+        self._last = 0
+        if self.eval_every:
+            self.evaluate()
+
+    def evaluate(self) -> None:
+        venv = self.model.get_env()
+        assert isinstance(venv, VecNormalize)
+        policy = current_policy(self.model, venv, self.deterministic_eval)
+        trajs = collect(self.task, policy, self.eval_episodes, seed=self.seed + 999_000 + len(self.curve))
+        rets = [t.ret for t in trajs]
+        self.curve.append({"timesteps": int(self.num_timesteps), "mean_return": float(np.mean(rets)),
+                           "std_return": float(np.std(rets)),
+                           "mean_length": float(np.mean([len(t) for t in trajs])),
+                           "mean_progress": float(np.mean([t.x_progress for t in trajs])),
+                           "train_true_return": float(np.mean(self.true_returns)) if self.true_returns
+                           else float("nan")})
+        self.logger.record("eval/true_return", float(np.mean(rets)))
+        if self.curve_path is not None:
+            write_json(self.curve_path, self.curve)
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", []):
+            ep = info.get("episode")
+            if ep is not None:
+                self.true_returns.append(ep.get("true_r", ep["r"]))
+                self.learned_returns.append(ep["r"])
+                self.progress.append(ep.get("x_progress", np.nan))
+        if self.true_returns:
+            self.logger.record("rollout/true_return", float(np.mean(self.true_returns)))
+        self.bar.update(self.num_timesteps - self._last)
+        self._last = self.num_timesteps
+        if self.pending and self.num_timesteps >= self.pending[0]:
+            self.pending.pop(0)
+            self.save_checkpoint()
+        if self.eval_every and self.num_timesteps >= self._next_eval:
+            self._next_eval += self.eval_every
+            self.evaluate()
+        if self.true_returns:
+            post = {"true_ret": f"{np.mean(self.true_returns):.0f}", "x": f"{np.nanmean(self.progress):.1f}"}
+            if self.learned_returns and self.learned_returns[-1] != self.true_returns[-1]:
+                post["learned_ret"] = f"{np.mean(self.learned_returns):.1f}"
+            if self.curve:
+                post["eval"] = f"{self.curve[-1]['mean_return']:.0f}"
+            self.bar.set_postfix(post, refresh=False)
+        return True
+
+    def save_checkpoint(self) -> None:
+        assert self.checkpoint_dir is not None
+        venv = self.model.get_env()
+        folder = self.checkpoint_dir / f"step_{self.num_timesteps:09d}"
+        PPOPolicy.save_from(folder, self.model, venv, self.net_arch, {"timesteps": int(self.num_timesteps)})
+        self.saved.append(int(self.num_timesteps))
+
+    def _on_training_end(self) -> None:
+        if self.eval_every and (not self.curve or self.curve[-1]["timesteps"] < self.num_timesteps):
+            self.evaluate()
+        self.bar.close()
+
+
+def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threads: int = 1,
+              model: RewardModel | None = None, reward_norm: str = "running", ctrl_cost: float = 0.0,
+              eval_every: int = 0, eval_episodes: int = 3, checkpoints: list[int] | None = None,
+              desc: str = "ppo", deterministic_eval: bool = True) -> tuple[PPO, VecNormalize, Progress]:
+    """Train PPO for ``steps`` steps on the true reward (``model=None``) or on ``model``'s reward."""
+    torch.set_num_threads(threads)
+    venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost)
+    ppo = make_ppo(cfg, venv, seed, out / "tensorboard")
+    cb = Progress(steps, task, desc, seed, eval_every, eval_episodes, out / "curve.json" if eval_every else None,
+                  checkpoints, out / "checkpoints", tuple(cfg.net_arch), deterministic_eval)
+    ppo.learn(steps, callback=cb, tb_log_name="ppo")
+    return ppo, venv, cb
