@@ -104,8 +104,15 @@ def _add_common(p: argparse.ArgumentParser, stage: str | None) -> None:
         default = getattr(getattr(shown, section), name)
         extra = f" (choices: {', '.join(OBJECTIVES)})" if name == "objective" else ""
         groups[section].add_argument(opt, dest=f"{section}.{name}", default=None, metavar=_metavar(typ),
-                                     type=lambda t, typ=typ: _parse_value(t, typ),
+                                     type=_parser_for(typ),
                                      help=f"{meta.get('help', '')}{extra} (default: {_show(default)})")
+
+
+def _parser_for(typ: Any) -> Any:
+    def parse(text: str) -> Any:
+        return _parse_value(text, typ)
+
+    return parse
 
 
 def _metavar(typ: Any) -> str:
@@ -179,8 +186,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _dispatch(args: argparse.Namespace) -> int:
     from lerp import pipeline
-    from lerp.report import write_report
     from lerp.config import to_dict
+    from lerp.report import write_report
     from lerp.runs import RunFolder, write_json
 
     if args.command == "report":

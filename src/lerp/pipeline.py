@@ -22,13 +22,12 @@ from lerp import trajectories as tj
 from lerp.analysis import reward_metrics
 from lerp.bc import train_bc
 from lerp.config import Config, to_dict
-from lerp.errors import LerpError
 from lerp.policies import BCPolicy, PPOPolicy, RandomPolicy
 from lerp.preferences import PairSet, make_pairs
 from lerp.reward import RewardModel, train_reward
 from lerp.rl import train_ppo
 from lerp.rollouts import collect, noise_curve, noise_rollouts
-from lerp.runs import RunFolder, copy_finished_stage, read_json, write_json
+from lerp.runs import RunFolder, copy_finished_stage, read_json, save_npz, write_json
 from lerp.tasks import action_bounds, get_task
 
 STAGES = ("demonstrator", "demos", "bc", "rollouts", "pairs", "reward", "rl", "eval")
@@ -169,13 +168,12 @@ def run_pairs(run: RunFolder, cfg: Config, overwrite: bool = False) -> Path:
             kw = {"snippet_len": p.snippet_len, "min_eta_gap": p.min_eta_gap, "progress_prior": p.progress_prior}
             members = [make_pairs(train_trajs, p.pairs_per_member, rng=rng, member=m, **kw)  # type: ignore[arg-type]
                        for m in range(cfg.reward.ensemble)]
-            train = PairSet(**{k: np.concatenate([getattr(s, k) for s in members])
-                               for k in PairSet.__dataclass_fields__})
+            train = PairSet.concat(members)
             val = make_pairs(train_trajs, p.val_pairs, rng=rng, **kw)  # type: ignore[arg-type]
             arrays = {**train.arrays("train_"), **val.arrays("val_")}
             if held and p.test_pairs > 0:
                 arrays.update(make_pairs(held, p.test_pairs, rng=rng, **kw).arrays("test_"))  # type: ignore[arg-type]
-            np.savez_compressed(out / "pairs.npz", **arrays)
+            save_npz(out / "pairs.npz", arrays)
             write_json(out / "pairs.json", {"train": len(train), "val": len(val),
                                             "test": int(len(arrays.get("test_better", []))),
                                             "train_refers_to": "rollouts/rollouts.npz",

@@ -136,6 +136,8 @@ class PPOPolicy:
         policy = ActorCriticPolicy(obs_space, act_space, lambda _: 0.0,
                                    net_arch={"pi": arch, "vf": arch})
         policy.load_state_dict(state)
-        as_array = (lambda v: None if v is None else np.array(v, dtype=np.float64))
+        def as_array(v: Any) -> np.ndarray | None:
+            return None if v is None else np.array(v, dtype=np.float64)
+
         return cls(policy, as_array(meta["obs_mean"]), as_array(meta["obs_var"]), meta["clip_obs"],
                    meta["epsilon"], tuple(arch), deterministic)

@@ -105,6 +105,10 @@ class PairSet:
     def __len__(self) -> int:
         return len(self.better)
 
+    @classmethod
+    def concat(cls, parts: Sequence[PairSet]) -> PairSet:
+        return cls(**{k: np.concatenate([getattr(p, k) for p in parts]) for k in cls.__dataclass_fields__})
+
     def select(self, mask: np.ndarray) -> PairSet:
         return PairSet(**{k: getattr(self, k)[mask] for k in self.__dataclass_fields__})
 

@@ -16,12 +16,12 @@ from typing import Any
 import numpy as np
 import torch
 from torch import nn
-from tqdm import tqdm
 
 from lerp.config import RewardConfig
 from lerp.errors import LerpError
 from lerp.nets import load_module, mlp, save_module
 from lerp.preferences import PairSet, preference_loss
+from lerp.progress import progress
 from lerp.trajectories import Trajectory
 
 
@@ -37,6 +37,11 @@ class RewardModel(nn.Module):
     ``predict(obs, acts)`` returns the ensemble-mean per-step reward, shape [T], for ``obs`` of shape
     [T, obs_dim] (the states reached, s_{t+1}); it is the raw output, before any RL-time normalisation.
     """
+
+    in_mean: torch.Tensor
+    in_std: torch.Tensor
+    out_mean: torch.Tensor
+    out_std: torch.Tensor
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int] = (256, 256), ensemble: int = 3,
                  use_actions: bool = False, in_mean: np.ndarray | None = None,
@@ -168,7 +173,7 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
     history: list[dict[str, Any]] = []
     summary: list[dict[str, Any]] = []
     total = cfg.ensemble * cfg.max_updates
-    bar = tqdm(total=total, desc="reward", unit="upd", mininterval=2.0, disable=not show_progress, leave=False)
+    bar = progress(total, "reward", "update", disable=not show_progress)
     for m in range(cfg.ensemble):
         rows_m = np.flatnonzero(train.member == m)
         if len(rows_m) == 0:
@@ -194,9 +199,9 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
                     vret = snippet_returns(model, m, index, val, vrows)
                     acc = float((vret[:, 0] > vret[:, 1]).float().mean())
                     vloss = float(torch.nn.functional.softplus(-(vret[:, 0] - vret[:, 1])).mean())
-                history.append({"member": m, "update": update, "train_loss": float(loss), "val_acc": acc,
+                history.append({"member": m, "update": update, "train_loss": float(loss.detach()), "val_acc": acc,
                                 "val_loss": vloss})
-                bar.set_postfix(member=m, loss=f"{float(loss):.3f}", val_acc=f"{acc:.3f}")
+                bar.set_postfix(member=m, loss=f"{float(loss.detach()):.3f}", val_acc=f"{acc:.3f}")
                 if (acc, -vloss) > best_key:
                     best_key, bad, best_update = (acc, -vloss), 0, update
                     best_state = {k: v.clone() for k, v in model.members[m].state_dict().items()}

@@ -21,10 +21,10 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecNormalize
-from tqdm import tqdm
 
 from lerp.config import PPOConfig
 from lerp.policies import PPOPolicy
+from lerp.progress import progress
 from lerp.reward import RewardModel
 from lerp.rollouts import collect
 from lerp.runs import write_json
@@ -103,16 +103,17 @@ def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = 
 def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None) -> PPO:
     lr = cfg.learning_rate
     arch = list(cfg.net_arch)
-    return PPO("MlpPolicy", venv, learning_rate=lambda progress: lr * progress, n_steps=cfg.n_steps,
+    return PPO("MlpPolicy", venv, learning_rate=lambda remaining: lr * remaining, n_steps=cfg.n_steps,
                batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda,
                clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, seed=seed, device="cpu", verbose=0,
                policy_kwargs={"net_arch": {"pi": arch, "vf": arch}},
                tensorboard_log=str(tensorboard) if tensorboard else None)
 
 
-def current_policy(model: PPO, venv: VecNormalize, deterministic: bool) -> PPOPolicy:
-    obs_mean = venv.obs_rms.mean.copy() if venv.norm_obs else None
-    obs_var = venv.obs_rms.var.copy() if venv.norm_obs else None
+def current_policy(model: Any, venv: VecNormalize, deterministic: bool) -> PPOPolicy:
+    rms: Any = venv.obs_rms
+    obs_mean = rms.mean.copy() if venv.norm_obs else None
+    obs_var = rms.var.copy() if venv.norm_obs else None
     return PPOPolicy(model.policy, obs_mean, obs_var, venv.clip_obs, venv.epsilon,
                      tuple(model.policy.net_arch["pi"]) if isinstance(model.policy.net_arch, dict)
                      else tuple(model.policy.net_arch), deterministic)
@@ -134,13 +135,13 @@ class Progress(BaseCallback):
         self.deterministic_eval = deterministic_eval
         self.true_returns: deque[float] = deque(maxlen=20)
         self.learned_returns: deque[float] = deque(maxlen=20)
-        self.progress: deque[float] = deque(maxlen=20)
+        self.x_progress: deque[float] = deque(maxlen=20)
         self.curve: list[dict[str, float]] = []
         self.saved: list[int] = []
         self._next_eval = eval_every
 
     def _on_training_start(self) -> None:
-        self.bar = tqdm(total=self.total, desc=self.desc, unit="step", mininterval=2.0, leave=False)
+        self.bar = progress(self.total, self.desc)
         self._last = 0
         if self.eval_every:
             self.evaluate()
@@ -167,7 +168,7 @@ class Progress(BaseCallback):
             if ep is not None:
                 self.true_returns.append(ep.get("true_r", ep["r"]))
                 self.learned_returns.append(ep["r"])
-                self.progress.append(ep.get("x_progress", np.nan))
+                self.x_progress.append(ep.get("x_progress", np.nan))
         if self.true_returns:
             self.logger.record("rollout/true_return", float(np.mean(self.true_returns)))
         self.bar.update(self.num_timesteps - self._last)
@@ -179,7 +180,7 @@ class Progress(BaseCallback):
             self._next_eval += self.eval_every
             self.evaluate()
         if self.true_returns:
-            post = {"true_ret": f"{np.mean(self.true_returns):.0f}", "x": f"{np.nanmean(self.progress):.1f}"}
+            post = {"true_ret": f"{np.mean(self.true_returns):.0f}", "x": f"{np.nanmean(self.x_progress):.1f}"}
             if self.learned_returns and self.learned_returns[-1] != self.true_returns[-1]:
                 post["learned_ret"] = f"{np.mean(self.learned_returns):.1f}"
             if self.curve:

@@ -3,17 +3,18 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from lerp.policies import NoisyPolicy, Policy
+from lerp.progress import progress
 from lerp.tasks import action_bounds, make_env
 from lerp.trajectories import Trajectory
 
 
 def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int = 1000,
-            eta: float = float("nan"), batch: int = 16, progress: tqdm | None = None) -> list[Trajectory]:
+            eta: float = float("nan"), batch: int = 16, bar: Any | None = None) -> list[Trajectory]:
     """Run ``episodes`` episodes, ``batch`` environments at a time, the policy acting on all at once.
 
     Episode ``i`` resets its environment with seed ``seed + i`` and the policy draws from
@@ -44,8 +45,8 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
                     terminated[k] = True
                 if not (term or trunc or len(acts[k]) >= max_steps):
                     still.append(k)
-            if progress is not None:
-                progress.update(len(live))
+            if bar is not None:
+                bar.update(len(live))
             live = still
         for k in range(n):
             out.append(Trajectory(obs=np.asarray(obs[k], np.float32), acts=np.asarray(acts[k], np.float32),
@@ -62,11 +63,11 @@ def noise_rollouts(task: str, base: Policy, noise_levels: Sequence[float], episo
     low, high = action_bounds(task)
     out: list[Trajectory] = []
     total = len(noise_levels) * episodes_per_level * max_steps
-    with tqdm(total=total, desc=desc, unit="step", mininterval=2.0, leave=False) as bar:
+    with progress(total, desc) as bar:
         for i, eta in enumerate(noise_levels):
             policy = NoisyPolicy(base, float(eta), low, high)
             trajs = collect(task, policy, episodes_per_level, seed=seed + 10_000 * i, max_steps=max_steps,
-                            eta=float(eta), progress=bar)
+                            eta=float(eta), bar=bar)
             bar.set_postfix(eta=f"{eta:.2f}", ret=f"{np.mean([t.ret for t in trajs]):.0f}")
             out += trajs
     return out

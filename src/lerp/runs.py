@@ -38,6 +38,15 @@ def write_json(path: Path, obj: Any) -> None:
     os.replace(tmp, path)
 
 
+def save_npz(path: Path, arrays: dict[str, Any]) -> None:
+    """Write a compressed ``.npz`` atomically (temp file + rename); never pickles."""
+    import numpy as np
+
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez_compressed(tmp, allow_pickle=False, **arrays)  # type: ignore[arg-type]
+    os.replace(tmp, path)
+
+
 def _finite(obj: Any) -> Any:
     import numpy as np
 
@@ -96,9 +105,9 @@ class RunFolder:
                 raise LerpError(f"run folder {self.root} was made for seed {info['seed']}, not {seed}; "
                                 "use another --out")
         else:
-            if self.root.exists() and any(p for p in self.root.iterdir() if not p.name.startswith(".")):
-                if not any((self.root / s / MARKER).exists() for s in _known_stage_dirs(self.root)):
-                    raise LerpError(f"{self.root} exists and is not a lerp run folder; use another --out")
+            foreign = self.root.exists() and any(not p.name.startswith(".") for p in self.root.iterdir())
+            if foreign and not any((self.root / s / MARKER).exists() for s in _known_stage_dirs(self.root)):
+                raise LerpError(f"{self.root} exists and is not a lerp run folder; use another --out")
             self.root.mkdir(parents=True, exist_ok=True)
             write_json(meta, {"task": task, "seed": seed, "created": time.strftime("%Y-%m-%dT%H:%M:%S")})
 

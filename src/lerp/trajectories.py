@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from lerp.errors import LerpError
-from lerp.runs import write_json
+from lerp.runs import save_npz, write_json
 
 FORMAT = "lerp.trajectories"
 VERSION = 1
@@ -80,9 +80,7 @@ def save(path: str | Path, trajs: Sequence[Trajectory], meta: dict[str, Any]) ->
         "x_progress": np.array([t.x_progress for t in trajs], dtype=np.float64),
         "meta": np.array(json.dumps(meta)),
     }
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez_compressed(tmp, **arrays)
-    tmp.replace(path)
+    save_npz(path, arrays)
     summary = {**meta, "episodes": len(trajs),
                "returns": [t.ret for t in trajs], "lengths": [len(t) for t in trajs],
                "eta": [t.eta for t in trajs], "x_progress": [t.x_progress for t in trajs]}

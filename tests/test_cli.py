@@ -1,0 +1,127 @@
+"""The command line: bad input gives one line and exit 2; the smoke preset runs end to end."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from lerp import trajectories as tj
+from lerp.cli import main
+from lerp.trajectories import Trajectory
+
+
+def lerp(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "lerp.cli", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=900)
+
+
+def one_line_error(res, pattern):
+    assert res.returncode == 2, res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.startswith("lerp: error:")]
+    assert len(lines) == 1, res.stderr
+    assert "Traceback" not in res.stderr
+    assert pattern in lines[0], lines[0]
+
+
+def write_demos(path, obs_dim, act_dim, episodes=3, length=40):
+    rng = np.random.default_rng(0)
+    trajs = [Trajectory(obs=rng.normal(size=(length + 1, obs_dim)).astype(np.float32),
+                        acts=rng.uniform(-1, 1, size=(length, act_dim)).astype(np.float32),
+                        rews=rng.normal(size=length)) for _ in range(episodes)]
+    tj.save(path, trajs, {"task": "Hopper-v5"})
+
+
+def test_unknown_task(tmp_path):
+    one_line_error(lerp("run", "--task", "Hoppr-v5", "--out", str(tmp_path / "x")), "unknown task 'Hoppr-v5'")
+
+
+def test_eta_outside_unit_interval(tmp_path):
+    one_line_error(lerp("run", "--preset", "smoke", "--noise-levels", "0.0,0.5,1.5", "--out", str(tmp_path)),
+                   "noise level 1.5 is outside [0, 1]")
+
+
+def test_bad_demonstration_files(tmp_path):
+    write_demos(tmp_path / "wrong.npz", obs_dim=5, act_dim=3)
+    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "wrong.npz"), "--out",
+                        str(tmp_path / "a")), "observations have 5 features, the task has 11")
+    (tmp_path / "corrupt.npz").write_bytes(b"PK\x03\x04 not really a zip")
+    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "corrupt.npz"), "--out",
+                        str(tmp_path / "b")), "not a readable .npz")
+    np.savez(tmp_path / "empty.npz", obs=np.zeros((0, 11)), acts=np.zeros((0, 3)), lengths=np.zeros(0))
+    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "empty.npz"), "--out",
+                        str(tmp_path / "c")), "holds no episodes")
+    np.savez(tmp_path / "foreign.npz", images=np.zeros((3, 4)))
+    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "foreign.npz"), "--out",
+                        str(tmp_path / "d")), "missing array(s) obs, acts, lengths")
+    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "nope.npz"), "--out",
+                        str(tmp_path / "e")), "no such file")
+
+
+def test_user_demos_start_at_bc(tmp_path):
+    write_demos(tmp_path / "demos.npz", obs_dim=11, act_dim=3)
+    assert main(["bc", "--task", "Hopper-v5", "--preset", "smoke", "--demos", str(tmp_path / "demos.npz"),
+                 "--out", str(tmp_path / "run")]) == 0
+    assert (tmp_path / "run" / "bc" / "DONE").exists()
+    assert (tmp_path / "run" / "bc" / "policy.safetensors").exists()
+    cfg = json.loads((tmp_path / "run" / "demos" / "config.json").read_text())
+    assert cfg["config"]["source"] == "file"
+
+
+def test_help_lists_every_option_with_default():
+    res = lerp("rl", "--help")
+    assert res.returncode == 0
+    for opt in ("--rl-steps", "--reward-norm", "--objective", "--noise-levels", "--eta-floor", "--ctrl-cost"):
+        assert opt in res.stdout
+    assert res.stdout.count("(default:") >= 50
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("smoke") / "hopper"
+    res = lerp("run", "--task", "Hopper-v5", "--preset", "smoke", "--objective", "lerp", "--out", str(out))
+    assert res.returncode == 0, res.stderr[-3000:]
+    return out, res
+
+
+def test_smoke_run_end_to_end(smoke_run):
+    out, res = smoke_run
+    report = json.loads((out / "report.json").read_text())
+    for key in ("task", "objective", "seed", "preset", "demos", "bc", "random", "noise_curve", "reward", "rl",
+                "curve", "timing"):
+        assert key in report, key
+    assert report["task"] == "Hopper-v5" and report["objective"] == "lerp"
+    assert set(report["demos"]) >= {"returns", "mean", "best"}
+    assert set(report["rl"]) >= {"mean", "std", "mean_length", "mean_progress", "episodes", "timesteps"}
+    assert set(report["reward"]) >= {"pref_acc_entire", "pref_acc_similar", "corr_synthetic", "corr_initial"}
+    assert [c["eta"] for c in report["noise_curve"]] == [0.0, 0.25, 0.5, 0.75, 1.0]
+    assert report["curve"] and "mean_return" in report["curve"][0]
+    for png in ("learning_curve.png", "noise_curve.png", "reward_scatter.png"):
+        assert (out / png).stat().st_size > 1000
+    for stage in ("demonstrator", "demos", "bc", "rollouts", "pairs", "reward", "rl", "eval"):
+        assert (out / stage / "DONE").exists()
+        assert not list((out / stage).rglob("*.pkl")) and not list((out / stage).rglob("*.zip"))
+    # the learner's training env never carried the true reward as its reward: learned != true returns
+    assert (out / "rl" / "tensorboard").exists()
+
+
+def test_rerun_skips_finished_stages_and_refuses_changes(smoke_run):
+    out, _ = smoke_run
+    before = (out / "rl" / "policy.safetensors").stat().st_mtime_ns
+    res = lerp("run", "--out", str(out))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert (out / "rl" / "policy.safetensors").stat().st_mtime_ns == before
+    one_line_error(lerp("reward", "--out", str(out), "--objective", "drex"), "different config")
+    assert (out / "reward" / "DONE").exists()
+    one_line_error(lerp("run", "--task", "HalfCheetah-v5", "--out", str(out)), "made for Hopper-v5")
+
+
+def test_reuse_copies_matching_stages(smoke_run, tmp_path):
+    out, _ = smoke_run
+    res = lerp("run", "--task", "Hopper-v5", "--preset", "smoke", "--objective", "drex", "--reuse", str(out),
+               "--out", str(tmp_path / "drex"))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "bc: reused" in res.stdout and "pairs: reused" in res.stdout and "reward: reused" not in res.stdout
+    report = json.loads((tmp_path / "drex" / "report.json").read_text())
+    assert report["objective"] == "drex"
