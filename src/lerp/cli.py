@@ -49,6 +49,12 @@ def _fields() -> list[tuple[str, str, Any, str]]:
 
 def _parse_value(text: str, typ: Any) -> Any:
     origin = typing.get_origin(typ)
+    args = typing.get_args(typ)
+    if type(None) in args:  # an optional value: "none" clears it
+        if text.lower() in ("none", "null", ""):
+            return None
+        typ = next(a for a in args if a is not type(None))
+        origin = typing.get_origin(typ)
     try:
         if typ is bool:
             low = text.lower()
@@ -116,6 +122,8 @@ def _parser_for(typ: Any) -> Any:
 
 
 def _metavar(typ: Any) -> str:
+    if type(None) in typing.get_args(typ):
+        return "X|none"
     if typing.get_origin(typ) is tuple:
         return "A,B,..."
     return {bool: "BOOL", int: "N", float: "X"}.get(typ, "STR")

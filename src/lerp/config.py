@@ -41,9 +41,11 @@ class PPOConfig:
 class DemonstratorConfig:
     """Stage 1: a partially trained PPO agent on the ground-truth reward."""
 
-    steps: int = _f(60_000, "PPO steps at which the demonstrator is frozen (task preset)")
+    steps: int = _f(300_000, "most PPO steps before the demonstrator is frozen")
+    target_return: float | None = _f(None, "freeze at the first checkpoint whose ground-truth return reaches this "
+                                     "(task preset; none: freeze at `steps`)")
     unseen_steps: int = _f(0, "further PPO steps after the demonstrator, checkpointed as better 'unseen' agents")
-    checkpoint_every: int = _f(20_480, "save a checkpoint every this many steps")
+    checkpoint_every: int = _f(10_240, "save and evaluate a checkpoint every this many steps")
 
 
 @dataclass(frozen=True)
@@ -156,12 +158,12 @@ PRESETS = ("smoke", "quick", "paper")
 def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
     spec = get_task(task)
     over: dict[str, dict[str, Any]] = {
-        "demonstrator": {"steps": spec.demonstrator_steps[preset]},
+        "demonstrator": {"steps": spec.demonstrator_steps[preset], "target_return": spec.demonstrator_target},
         "rl": {"steps": spec.rl_steps[preset], "ctrl_cost": spec.ctrl_cost},
     }
     if preset == "smoke":
         over["ppo"] = {"n_envs": 2, "n_steps": 256, "batch_size": 128, "n_epochs": 2}
-        over["demonstrator"].update(unseen_steps=512, checkpoint_every=1024)
+        over["demonstrator"].update(unseen_steps=512, checkpoint_every=1024, target_return=None)
         over["demos"] = {"episodes": 2, "max_steps": 100}
         over["bc"] = {"hidden": (32, 32), "max_epochs": 5, "patience": 2}
         over["rollouts"] = {"noise_levels": (0.0, 0.25, 0.5, 0.75, 1.0), "episodes_per_level": 2,

@@ -25,7 +25,7 @@ from lerp.config import Config, to_dict
 from lerp.policies import BCPolicy, PPOPolicy, RandomPolicy
 from lerp.preferences import PairSet, make_pairs
 from lerp.reward import RewardModel, train_reward
-from lerp.rl import train_ppo
+from lerp.rl import Checkpoints, train_ppo
 from lerp.rollouts import collect, noise_curve, noise_rollouts
 from lerp.runs import RunFolder, copy_finished_stage, read_json, save_npz, write_json
 from lerp.tasks import action_bounds, get_task
@@ -67,22 +67,29 @@ def ctrl_cost(cfg: Config) -> float:
 
 
 def run_demonstrator(run: RunFolder, cfg: Config, overwrite: bool = False) -> Path:
-    """Stage 1: PPO on the true reward, frozen at ``demonstrator.steps``; later checkpoints kept."""
+    """Stage 1: PPO on the true reward, frozen at the first checkpoint whose ground-truth return reaches
+    ``demonstrator.target_return`` (or at ``demonstrator.steps``); later checkpoints are kept as the
+    better 'unseen' agents."""
     conf, inputs = stage_configs(cfg)["demonstrator"]
     with run.stage("demonstrator", conf, inputs, overwrite) as out:
         if out is not None:
             d = cfg.demonstrator
-            total = d.steps + d.unseen_steps
-            marks = sorted({*range(d.checkpoint_every, total + 1, d.checkpoint_every), d.steps, total})
-            _log(f"demonstrator: PPO on the true reward of {cfg.task} for {total} steps "
-                 f"(demonstrator frozen at {d.steps})")
-            _, _, cb = train_ppo(cfg.task, cfg.ppo, total, stage_seed(cfg.seed, "demonstrator"), out,
-                                 cfg.threads, checkpoints=marks, desc="demonstrator")
-            demo_step = min(s for s in cb.saved if s >= d.steps)
+            target = d.target_return
+            _log(f"demonstrator: PPO on the true reward of {cfg.task}, frozen when a checkpoint reaches "
+                 f"{target} or at {d.steps} steps, then {d.unseen_steps} more steps")
+            seed = stage_seed(cfg.seed, "demonstrator")
+            ckpt = Checkpoints(out / "checkpoints", cfg.task, seed, d.checkpoint_every, d.steps, d.unseen_steps,
+                               target, cfg.demos.deterministic, tuple(cfg.ppo.net_arch))
+            train_ppo(cfg.task, cfg.ppo, d.steps + d.unseen_steps, seed, out, cfg.threads, desc="demonstrator",
+                      extra_callbacks=[ckpt])
+            frozen = next(c for c in ckpt.saved if c["timesteps"] == ckpt.frozen_at)
             write_json(out / "demonstrator.json", {
-                "demonstrator": f"checkpoints/step_{demo_step:09d}", "timesteps": demo_step,
-                "checkpoints": [f"checkpoints/step_{s:09d}" for s in cb.saved],
-                "unseen": [f"checkpoints/step_{s:09d}" for s in cb.saved if s > demo_step]})
+                "demonstrator": frozen["checkpoint"], "timesteps": frozen["timesteps"],
+                "eval_return": frozen["eval_return"], "target_return": target,
+                "reached_target": target is not None and frozen["eval_return"] >= target,
+                "checkpoints": ckpt.saved,
+                "unseen": [c["checkpoint"] for c in ckpt.saved if c["timesteps"] > frozen["timesteps"]]})
+            _log(f"demonstrator: frozen at {frozen['timesteps']} steps, evaluation return {frozen['eval_return']:.1f}")
     return run.stage_dir("demonstrator")
 
 

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecNormalize
 
@@ -120,24 +120,19 @@ def current_policy(model: Any, venv: VecNormalize, deterministic: bool) -> PPOPo
 
 
 class Progress(BaseCallback):
-    """Progress bar (steps/s, true and learned return of recent training episodes), ground-truth
-    evaluations for the learning curve, and checkpoints at given step counts."""
+    """Progress bar (steps/s, true and learned return of recent training episodes) and ground-truth
+    evaluations for the learning curve."""
 
     def __init__(self, total: int, task: str, desc: str, seed: int, eval_every: int = 0,
-                 eval_episodes: int = 3, curve_path: Path | None = None,
-                 checkpoints: list[int] | None = None, checkpoint_dir: Path | None = None,
-                 net_arch: tuple[int, ...] = (64, 64), deterministic_eval: bool = True) -> None:
+                 eval_episodes: int = 3, curve_path: Path | None = None, deterministic_eval: bool = True) -> None:
         super().__init__()
         self.total, self.task, self.desc, self.seed = total, task, desc, seed
         self.eval_every, self.eval_episodes, self.curve_path = eval_every, eval_episodes, curve_path
-        self.pending = sorted(checkpoints or [])
-        self.checkpoint_dir, self.net_arch = checkpoint_dir, net_arch
         self.deterministic_eval = deterministic_eval
         self.true_returns: deque[float] = deque(maxlen=20)
         self.learned_returns: deque[float] = deque(maxlen=20)
         self.x_progress: deque[float] = deque(maxlen=20)
         self.curve: list[dict[str, float]] = []
-        self.saved: list[int] = []
         self._next_eval = eval_every
 
     def _on_training_start(self) -> None:
@@ -173,9 +168,6 @@ class Progress(BaseCallback):
             self.logger.record("rollout/true_return", float(np.mean(self.true_returns)))
         self.bar.update(self.num_timesteps - self._last)
         self._last = self.num_timesteps
-        if self.pending and self.num_timesteps >= self.pending[0]:
-            self.pending.pop(0)
-            self.save_checkpoint()
         if self.eval_every and self.num_timesteps >= self._next_eval:
             self._next_eval += self.eval_every
             self.evaluate()
@@ -188,28 +180,62 @@ class Progress(BaseCallback):
             self.bar.set_postfix(post, refresh=False)
         return True
 
-    def save_checkpoint(self) -> None:
-        assert self.checkpoint_dir is not None
-        venv = self.model.get_env()
-        folder = self.checkpoint_dir / f"step_{self.num_timesteps:09d}"
-        PPOPolicy.save_from(folder, self.model, venv, self.net_arch, {"timesteps": int(self.num_timesteps)})
-        self.saved.append(int(self.num_timesteps))
-
     def _on_training_end(self) -> None:
         if self.eval_every and (not self.curve or self.curve[-1]["timesteps"] < self.num_timesteps):
             self.evaluate()
         self.bar.close()
 
 
+class Checkpoints(BaseCallback):
+    """The demonstrator's checkpoints: every ``every`` steps the policy is saved and evaluated on the
+    ground truth. The demonstrator is frozen at the first checkpoint whose return reaches ``target``
+    (or at ``max_steps``); training then goes on for ``unseen_steps`` to make the better 'unseen' agents."""
+
+    def __init__(self, folder: Path, task: str, seed: int, every: int, max_steps: int, unseen_steps: int,
+                 target: float | None, deterministic: bool, net_arch: tuple[int, ...], episodes: int = 3) -> None:
+        super().__init__()
+        self.folder, self.task, self.seed, self.every = folder, task, seed, every
+        self.max_steps, self.unseen_steps, self.target = max_steps, unseen_steps, target
+        self.deterministic, self.net_arch, self.episodes = deterministic, net_arch, episodes
+        self.saved: list[dict[str, Any]] = []
+        self.frozen_at: int | None = None
+        self._next = every
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps < self._next and not (self.frozen_at is None and self.num_timesteps >= self.max_steps):
+            return True
+        self._next += self.every
+        return self._save()
+
+    def _on_training_end(self) -> None:
+        if not self.saved or self.saved[-1]["timesteps"] < self.num_timesteps:
+            self._save()
+
+    def _save(self) -> bool:
+        venv = self.model.get_env()
+        assert isinstance(venv, VecNormalize)
+        step = int(self.num_timesteps)
+        name = f"step_{step:09d}"
+        PPOPolicy.save_from(self.folder / name, self.model, venv, self.net_arch, {"timesteps": step})
+        trajs = collect(self.task, current_policy(self.model, venv, self.deterministic), self.episodes,
+                        seed=self.seed + 555_000)
+        ret = float(np.mean([t.ret for t in trajs]))
+        self.saved.append({"checkpoint": f"checkpoints/{name}", "timesteps": step, "eval_return": ret,
+                           "eval_progress": float(np.mean([t.x_progress for t in trajs]))})
+        if self.frozen_at is None and ((self.target is not None and ret >= self.target) or step >= self.max_steps):
+            self.frozen_at = step
+        return not (self.frozen_at is not None and step >= self.frozen_at + self.unseen_steps)
+
+
 def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threads: int = 1,
               model: RewardModel | None = None, reward_norm: str = "running", ctrl_cost: float = 0.0,
-              eval_every: int = 0, eval_episodes: int = 3, checkpoints: list[int] | None = None,
-              desc: str = "ppo", deterministic_eval: bool = True) -> tuple[PPO, VecNormalize, Progress]:
+              eval_every: int = 0, eval_episodes: int = 3, desc: str = "ppo", deterministic_eval: bool = True,
+              extra_callbacks: list[BaseCallback] | None = None) -> tuple[PPO, VecNormalize, Progress]:
     """Train PPO for ``steps`` steps on the true reward (``model=None``) or on ``model``'s reward."""
     torch.set_num_threads(threads)
     venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost)
     ppo = make_ppo(cfg, venv, seed, out / "tensorboard")
     cb = Progress(steps, task, desc, seed, eval_every, eval_episodes, out / "curve.json" if eval_every else None,
-                  checkpoints, out / "checkpoints", tuple(cfg.net_arch), deterministic_eval)
-    ppo.learn(steps, callback=cb, tb_log_name="ppo")
+                  deterministic_eval)
+    ppo.learn(steps, callback=CallbackList([cb, *(extra_callbacks or [])]), tb_log_name="ppo")
     return ppo, venv, cb

@@ -26,8 +26,10 @@ class TaskSpec:
     act_dim: int
     ctrl_cost: float
     """Control penalty c in ``r_learned - c * sum(a^2)`` during RL (D-REX: 0.1 HalfCheetah, 0.001 others)."""
+    demonstrator_target: float
+    """Ground-truth return at which the demonstrator is frozen (a clearly suboptimal level)."""
     demonstrator_steps: dict[str, int]
-    """PPO steps on the true reward at which the demonstrator is frozen, per preset."""
+    """Most PPO steps on the true reward before the demonstrator is frozen, per preset."""
     rl_steps: dict[str, int]
     """PPO steps on the learned reward, per preset."""
 
@@ -35,15 +37,15 @@ class TaskSpec:
 MUJOCO_TASKS: dict[str, TaskSpec] = {
     t.name: t
     for t in [
-        TaskSpec("HalfCheetah-v5", 17, 6, 0.1, {"smoke": 2048, "quick": 60_000, "paper": 60_000},
+        TaskSpec("HalfCheetah-v5", 17, 6, 0.1, 500, {"smoke": 2048, "quick": 400_000, "paper": 400_000},
                  {"smoke": 2048, "quick": 600_000, "paper": 10_000_000}),
-        TaskSpec("Hopper-v5", 11, 3, 0.001, {"smoke": 2048, "quick": 60_000, "paper": 60_000},
+        TaskSpec("Hopper-v5", 11, 3, 0.001, 700, {"smoke": 2048, "quick": 400_000, "paper": 400_000},
                  {"smoke": 2048, "quick": 600_000, "paper": 10_000_000}),
-        TaskSpec("Walker2d-v5", 17, 6, 0.001, {"smoke": 2048, "quick": 80_000, "paper": 80_000},
+        TaskSpec("Walker2d-v5", 17, 6, 0.001, 600, {"smoke": 2048, "quick": 500_000, "paper": 500_000},
                  {"smoke": 2048, "quick": 600_000, "paper": 10_000_000}),
-        TaskSpec("Ant-v5", 105, 8, 0.001, {"smoke": 2048, "quick": 150_000, "paper": 150_000},
+        TaskSpec("Ant-v5", 105, 8, 0.001, 600, {"smoke": 2048, "quick": 1_000_000, "paper": 1_000_000},
                  {"smoke": 2048, "quick": 600_000, "paper": 10_000_000}),
-        TaskSpec("Humanoid-v5", 348, 17, 0.001, {"smoke": 2048, "quick": 150_000, "paper": 150_000},
+        TaskSpec("Humanoid-v5", 348, 17, 0.001, 400, {"smoke": 2048, "quick": 1_000_000, "paper": 1_000_000},
                  {"smoke": 2048, "quick": 600_000, "paper": 10_000_000}),
     ]
 }
