@@ -103,6 +103,7 @@ class RewardConfig:
     hidden: tuple[int, ...] = _f((256, 256), "hidden sizes")
     use_actions: bool = _f(False, "reward on (state, action) instead of state")
     standardize_obs: bool = _f(True, "standardise inputs with the rollouts' mean/std")
+    clip_inputs: bool = _f(False, "clamp inputs to the range seen in training (no reward for extrapolation)")
     learning_rate: float = _f(1e-4, "Adam learning rate (reference: 1e-4)")
     weight_decay: float = _f(1e-2, "L2 penalty (reference: 1e-2)")
     batch_size: int = _f(64, "pairs per optimiser step (reference: 64)")
@@ -117,7 +118,8 @@ class RLConfig:
 
     steps: int = _f(600_000, "PPO steps (task preset; the paper: about 10M)")
     reward_norm: str = _f("running", "learned reward per member: running (mean/std, clip 100), fixed "
-                          "(training-data mean/std), sigmoid, or none")
+                          "(training-data mean/std), scale (training-data std only), sigmoid, or none")
+    ensemble_penalty: float = _f(0.0, "subtract this times the members' std (pessimism where they disagree)")
     ctrl_cost: float = _f(-1.0, "control penalty c * sum(a^2); negative = the task's preset value")
     curve_every: int = _f(50_000, "steps between ground-truth evaluations (learning curve)")
     curve_episodes: int = _f(3, "episodes per learning-curve point")
@@ -153,6 +155,7 @@ class Config:
 SECTIONS = ("ppo", "demonstrator", "demos", "bc", "rollouts", "pairs", "reward", "rl", "eval")
 OBJECTIVES = ("drex", "lerp", "lerp-l")
 PRESETS = ("smoke", "quick", "paper")
+REWARD_NORMS = ("running", "fixed", "scale", "sigmoid", "none")
 
 
 def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
@@ -219,8 +222,8 @@ def validate(cfg: Config) -> None:
             raise LerpError(f"noise level {eta} is outside [0, 1]")
     if len(set(cfg.rollouts.noise_levels)) < 2:
         raise LerpError("at least two distinct noise levels are needed to rank rollouts")
-    if cfg.rl.reward_norm not in ("running", "fixed", "sigmoid", "none"):
-        raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose running, fixed, sigmoid or none")
+    if cfg.rl.reward_norm not in REWARD_NORMS:
+        raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose one of {', '.join(REWARD_NORMS)}")
     if not 0.0 < cfg.reward.eta_floor < 1.0:
         raise LerpError(f"eta_floor must lie in (0, 1), got {cfg.reward.eta_floor}")
     positive = [("demos.episodes", cfg.demos.episodes), ("rollouts.episodes_per_level",

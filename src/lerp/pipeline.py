@@ -234,6 +234,7 @@ def run_rl(run: RunFolder, cfg: Config, overwrite: bool = False) -> Path:
                  f"control penalty {c})")
             ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, stage_seed(cfg.seed, "rl"), out,
                                       cfg.threads, model=model, reward_norm=cfg.rl.reward_norm, ctrl_cost=c,
+                                      ensemble_penalty=cfg.rl.ensemble_penalty,
                                       eval_every=cfg.rl.curve_every, eval_episodes=cfg.rl.curve_episodes,
                                       desc="rl", deterministic_eval=cfg.eval.deterministic)
             PPOPolicy.save_from(out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})

@@ -40,6 +40,8 @@ class RewardModel(nn.Module):
 
     in_mean: torch.Tensor
     in_std: torch.Tensor
+    in_lo: torch.Tensor
+    in_hi: torch.Tensor
     out_mean: torch.Tensor
     out_std: torch.Tensor
 
@@ -55,6 +57,10 @@ class RewardModel(nn.Module):
                                                         dtype=torch.float32))
         self.register_buffer("in_std", torch.as_tensor(in_std if in_std is not None else np.ones(n_in),
                                                        dtype=torch.float32))
+        # Range of the standardised training inputs; with clip_inputs, inputs are clamped to it so that
+        # states unlike any in the training data cannot earn rewards by extrapolation.
+        self.register_buffer("in_lo", torch.full((n_in,), -torch.inf))
+        self.register_buffer("in_hi", torch.full((n_in,), torch.inf))
         # Mean/std of each member's output on the training states ("fixed" normalisation in RL).
         self.register_buffer("out_mean", torch.zeros(ensemble))
         self.register_buffer("out_std", torch.ones(ensemble))
@@ -67,7 +73,8 @@ class RewardModel(nn.Module):
     def member_forward(self, x: torch.Tensor, m: int) -> torch.Tensor:
         """Raw output of member ``m`` on (unstandardised) inputs [..., n_in] -> [...]."""
         member: nn.Module = self.members[m]
-        return member((x - self.in_mean) / self.in_std).squeeze(-1)
+        z = (x - self.in_mean) / self.in_std
+        return member(torch.maximum(torch.minimum(z, self.in_hi), self.in_lo)).squeeze(-1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """All members on inputs [N, n_in] -> [M, N]."""
@@ -170,6 +177,10 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
     else:
         in_mean, in_std = None, None
     model = RewardModel(obs_dim, act_dim, cfg.hidden, cfg.ensemble, cfg.use_actions, in_mean, in_std)
+    if cfg.clip_inputs:
+        z = (index.x - model.in_mean) / model.in_std
+        model.in_lo.copy_(z.min(0).values)
+        model.in_hi.copy_(z.max(0).values)
     history: list[dict[str, Any]] = []
     summary: list[dict[str, Any]] = []
     total = cfg.ensemble * cfg.max_updates

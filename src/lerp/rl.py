@@ -35,9 +35,10 @@ class RewardVecEnv(VecEnvWrapper):
     """Swap the true reward for a learned one (or keep it, with ``model=None``) and log both."""
 
     def __init__(self, venv: VecEnv, model: RewardModel | None = None, reward_norm: str = "running",
-                 ctrl_cost: float = 0.0, clip: float = 100.0) -> None:
+                 ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0, clip: float = 100.0) -> None:
         super().__init__(venv)
         self.model, self.reward_norm, self.ctrl_cost, self.clip = model, reward_norm, ctrl_cost, clip
+        self.ensemble_penalty = ensemble_penalty
         n = venv.num_envs
         self._true = np.zeros(n)
         self._learned = np.zeros(n)
@@ -65,9 +66,14 @@ class RewardVecEnv(VecEnvWrapper):
         elif self.reward_norm == "fixed":
             mean, std = self.model.out_mean.numpy(), self.model.out_std.numpy()
             members = np.clip((members - mean[:, None]) / std[:, None], -self.clip, self.clip)
+        elif self.reward_norm == "scale":
+            members = np.clip(members / self.model.out_std.numpy()[:, None], -self.clip, self.clip)
         elif self.reward_norm == "sigmoid":
             members = 1.0 / (1.0 + np.exp(-members))
-        return members.mean(0) - self.ctrl_cost * np.sum(np.square(actions), axis=1)
+        reward = members.mean(0)
+        if self.ensemble_penalty and len(members) > 1:
+            reward = reward - self.ensemble_penalty * members.std(0)
+        return reward - self.ctrl_cost * np.sum(np.square(actions), axis=1)
 
     def step_wait(self) -> Any:
         obs, true_rews, dones, infos = self.venv.step_wait()
@@ -92,11 +98,11 @@ class RewardVecEnv(VecEnvWrapper):
 
 
 def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = None,
-              reward_norm: str = "running", ctrl_cost: float = 0.0) -> VecNormalize:
+              reward_norm: str = "running", ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0) -> VecNormalize:
     """Task envs -> :class:`RewardVecEnv` -> VecNormalize."""
     venv = DummyVecEnv([lambda: make_env(task) for _ in range(cfg.n_envs)])
     venv.seed(seed)
-    wrapped = RewardVecEnv(venv, model, reward_norm, ctrl_cost)
+    wrapped = RewardVecEnv(venv, model, reward_norm, ctrl_cost, ensemble_penalty)
     return VecNormalize(wrapped, norm_obs=cfg.norm_obs, norm_reward=cfg.norm_reward, gamma=cfg.gamma)
 
 
@@ -229,11 +235,12 @@ class Checkpoints(BaseCallback):
 
 def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threads: int = 1,
               model: RewardModel | None = None, reward_norm: str = "running", ctrl_cost: float = 0.0,
-              eval_every: int = 0, eval_episodes: int = 3, desc: str = "ppo", deterministic_eval: bool = True,
-              extra_callbacks: list[BaseCallback] | None = None) -> tuple[PPO, VecNormalize, Progress]:
+              ensemble_penalty: float = 0.0, eval_every: int = 0, eval_episodes: int = 3, desc: str = "ppo",
+              deterministic_eval: bool = True, extra_callbacks: list[BaseCallback] | None = None
+              ) -> tuple[PPO, VecNormalize, Progress]:
     """Train PPO for ``steps`` steps on the true reward (``model=None``) or on ``model``'s reward."""
     torch.set_num_threads(threads)
-    venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost)
+    venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost, ensemble_penalty)
     ppo = make_ppo(cfg, venv, seed, out / "tensorboard")
     cb = Progress(steps, task, desc, seed, eval_every, eval_episodes, out / "curve.json" if eval_every else None,
                   deterministic_eval)

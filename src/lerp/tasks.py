@@ -87,6 +87,23 @@ class ProgressInfo(gym.Wrapper):
         return obs, rew, term, trunc, info
 
 
+def _quiet_mujoco() -> None:
+    """Drop MuJoCo's deprecation notice about 'settotalmass' in the stock XML files (printed for every
+    environment made); other MuJoCo warnings still reach stderr."""
+    import sys
+
+    import mujoco
+
+    def warn(msg: str) -> None:
+        if "settotalmass" not in msg:
+            print(f"MuJoCo warning: {msg}", file=sys.stderr)
+
+    mujoco.set_mju_user_warning(warn)
+
+
+_quiet_mujoco()
+
+
 def make_env(name: str, seed: int | None = None) -> gym.Env:
     """Create a task environment (with :class:`ProgressInfo`); ``seed`` seeds its action space."""
     get_task(name)
