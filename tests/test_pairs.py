@@ -21,9 +21,10 @@ def test_pairs_prefer_the_less_noisy_snippet_and_stay_in_bounds():
     assert (etas[p.better] < etas[p.worse]).all()
     np.testing.assert_array_equal(p.eta_better, etas[p.better])
     np.testing.assert_array_equal(p.eta_worse, etas[p.worse])
-    assert (p.length == np.minimum(50, np.minimum(lens[p.better], lens[p.worse]))).all()
-    assert (p.start_better + p.length <= lens[p.better]).all()
-    assert (p.start_worse + p.length <= lens[p.worse]).all()
+    expected = np.minimum(50, np.minimum(lens[p.better], lens[p.worse]))
+    assert (p.length_better == expected).all() and (p.length_worse == expected).all()
+    assert (p.start_better + p.length_better <= lens[p.better]).all()
+    assert (p.start_worse + p.length_worse <= lens[p.worse]).all()
     assert (p.start_better >= 0).all() and (p.start_worse >= 0).all()
 
 
@@ -52,3 +53,18 @@ def test_similar_split_on_known_etas():
     np.testing.assert_array_equal(m, [False, False, False, False, True, False])
     m3 = similar_mask(eb, ew, fraction=0.5)
     np.testing.assert_array_equal(m3, [True, False, True, False, True, False])
+
+
+def test_absorbing_snippets_run_into_a_fall_only():
+    ts = trajs([30, 200, 40, 200], [0.9, 0.0, 0.5, 0.1])
+    ts = [Trajectory(t.obs, t.acts, t.rews, terminated=k in (0, 2), eta=t.eta) for k, t in enumerate(ts)]
+    p = make_pairs(ts, 600, snippet_len=50, rng=np.random.default_rng(3), absorbing=True)
+    lens = np.array([len(t) for t in ts])
+    assert (p.start_better + p.length_better <= lens[p.better]).all()
+    assert (p.start_worse + p.length_worse <= lens[p.worse]).all()
+    cut = p.length_worse < p.length_better
+    assert cut.any() and np.isin(p.worse[cut], [0, 2]).all()  # only terminated episodes are cut
+    full = np.isin(p.worse, [1, 3]) & np.isin(p.better, [1, 3])
+    assert (p.length_better[full] == 50).all() and (p.length_worse[full] == 50).all()
+    q = make_pairs(ts, 200, snippet_len=50, rng=np.random.default_rng(3), absorbing=False)
+    assert (q.length_better == q.length_worse).all()

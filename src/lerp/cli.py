@@ -142,6 +142,10 @@ def build_parser() -> argparse.ArgumentParser:
         _add_common(sub.add_parser(stage, help=text, description=text.capitalize() + "."), stage)
     p = sub.add_parser("report", help="(re)write report.json, report.md and plots of a run folder")
     p.add_argument("--out", required=True, help="run folder")
+    p = sub.add_parser("summarize", help="a returns table (mean +- std over seeds) of several run folders")
+    p.add_argument("runs", nargs="+", help="run folders")
+    p.add_argument("--out", required=True, help="markdown file to write (a .json beside it)")
+    p.add_argument("--title", default="Returns", help="heading of the file (default: Returns)")
     return parser
 
 
@@ -198,6 +202,11 @@ def _dispatch(args: argparse.Namespace) -> int:
     from lerp.report import write_report
     from lerp.runs import RunFolder, write_json
 
+    if args.command == "summarize":
+        from lerp.summary import write_summary
+
+        print(write_summary(args.runs, Path(args.out), args.title))
+        return 0
     if args.command == "report":
         out = Path(args.out)
         if not (out / "config.json").exists():

@@ -91,6 +91,7 @@ class PairsConfig:
     snippet_len: int = _f(50, "snippet length (shorter when an episode is shorter)")
     min_eta_gap: float = _f(0.05, "smallest |eta_i - eta_j| of a pair")
     progress_prior: bool = _f(True, "the better snippet starts no earlier than the worse one")
+    absorbing: bool = _f(False, "snippets may run into a fall (terminated episode), counted as reward 0 after it")
 
 
 @dataclass(frozen=True)

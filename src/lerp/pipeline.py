@@ -172,7 +172,8 @@ def run_pairs(run: RunFolder, cfg: Config, overwrite: bool = False) -> Path:
             p = cfg.pairs
             rng = np.random.default_rng(stage_seed(cfg.seed, "pairs"))
             train_trajs, held = load_rollouts(run), load_rollouts(run, "heldout")
-            kw = {"snippet_len": p.snippet_len, "min_eta_gap": p.min_eta_gap, "progress_prior": p.progress_prior}
+            kw = {"snippet_len": p.snippet_len, "min_eta_gap": p.min_eta_gap, "progress_prior": p.progress_prior,
+                  "absorbing": p.absorbing}
             members = [make_pairs(train_trajs, p.pairs_per_member, rng=rng, member=m, **kw)  # type: ignore[arg-type]
                        for m in range(cfg.reward.ensemble)]
             train = PairSet.concat(members)
@@ -220,7 +221,7 @@ def run_reward(run: RunFolder, cfg: Config, overwrite: bool = False) -> Path:
 
 def _empty_pairs() -> PairSet:
     z = np.zeros(0, np.int64)
-    return PairSet(z, z, z, z, z, z.astype(float), z.astype(float), z)
+    return PairSet(z, z, z, z, z, z, z.astype(float), z.astype(float), z)
 
 
 def run_rl(run: RunFolder, cfg: Config, overwrite: bool = False) -> Path:

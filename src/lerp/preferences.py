@@ -89,7 +89,8 @@ class PairSet:
     """Ranked snippet pairs over a list of trajectories, one row per pair.
 
     ``better``/``worse`` index the trajectories, ``start_*`` the first action of each snippet,
-    ``length`` the snippet length (the same for both sides), ``eta_*`` the noise labels and
+    ``length_*`` its length (equal on both sides, except where a snippet runs into the end of an
+    episode the task terminated, see ``absorbing`` in :func:`make_pairs`), ``eta_*`` the noise labels and
     ``member`` the ensemble member a training pair belongs to (-1 for validation/test pairs).
     """
 
@@ -97,7 +98,8 @@ class PairSet:
     worse: np.ndarray
     start_better: np.ndarray
     start_worse: np.ndarray
-    length: np.ndarray
+    length_better: np.ndarray
+    length_worse: np.ndarray
     eta_better: np.ndarray
     eta_worse: np.ndarray
     member: np.ndarray
@@ -121,16 +123,24 @@ class PairSet:
 
 
 def make_pairs(trajs: Sequence[Trajectory], n_pairs: int, snippet_len: int, rng: np.random.Generator,
-               min_eta_gap: float = 0.05, progress_prior: bool = True, member: int = -1) -> PairSet:
+               min_eta_gap: float = 0.05, progress_prior: bool = True, member: int = -1,
+               absorbing: bool = False) -> PairSet:
     """The fragmenter: ``n_pairs`` random pairs of snippets from trajectories of different noise levels.
 
     Each pair takes two trajectories whose noise levels differ by at least ``min_eta_gap``; the less
     noisy one is preferred. Snippets have the same length, ``min(snippet_len, T_better, T_worse)``.
     With ``progress_prior`` the better snippet starts no earlier than the worse one (where its
     episode is long enough), as in D-REX: later states of a better policy should be worth more.
+
+    With ``absorbing``, a snippet of an episode that the task *terminated* (a fall, not the time limit)
+    may run past its end: it is cut there, as if the agent then sat in an absorbing state of reward 0.
+    Equal-length snippets leave the reward's offset unidentified (adding a constant to r changes no
+    preference), and that offset decides whether staying alive is worth anything; snippets that run into
+    a fall pin it down.
     """
     etas = np.array([t.eta for t in trajs])
     lengths = np.array([len(t) for t in trajs])
+    term = np.array([t.terminated for t in trajs]) if absorbing else np.zeros(len(trajs), dtype=bool)
     if np.isnan(etas).any():
         raise LerpError("every rollout needs a noise label to build ranked pairs")
     levels = np.unique(etas)
@@ -147,15 +157,19 @@ def make_pairs(trajs: Sequence[Trajectory], n_pairs: int, snippet_len: int, rng:
         if abs(etas[i] - etas[j]) < min_eta_gap - 1e-9 or etas[i] == etas[j]:
             continue
         b, w = (i, j) if etas[i] < etas[j] else (j, i)
-        length = int(min(snippet_len, lengths[b], lengths[w]))
-        start_w = int(rng.integers(0, lengths[w] - length + 1))
-        lo = start_w if progress_prior and start_w <= lengths[b] - length else 0
-        start_b = int(rng.integers(lo, lengths[b] - length + 1))
+        # nominal snippet length: must fit in every episode that cannot be cut at a termination
+        length = int(min([snippet_len, *(lengths[k] for k in (b, w) if not term[k])]))
+        last_w = lengths[w] - 1 if term[w] else lengths[w] - length
+        start_w = int(rng.integers(0, last_w + 1))
+        last_b = lengths[b] - 1 if term[b] else lengths[b] - length
+        lo = start_w if progress_prior and start_w <= last_b else 0
+        start_b = int(rng.integers(lo, last_b + 1))
         for key, value in (("better", b), ("worse", w), ("start_better", start_b), ("start_worse", start_w),
-                           ("length", length), ("eta_better", etas[b]), ("eta_worse", etas[w]),
-                           ("member", member)):
+                           ("length_better", min(length, lengths[b] - start_b)),
+                           ("length_worse", min(length, lengths[w] - start_w)),
+                           ("eta_better", etas[b]), ("eta_worse", etas[w]), ("member", member)):
             cols[key].append(value)
-    ints = {"better", "worse", "start_better", "start_worse", "length", "member"}
+    ints = {"better", "worse", "start_better", "start_worse", "length_better", "length_worse", "member"}
     return PairSet(**{k: np.asarray(v, dtype=np.int64 if k in ints else np.float64) for k, v in cols.items()})
 
 

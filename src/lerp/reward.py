@@ -135,13 +135,13 @@ class SnippetIndex:
 
     def gather(self, pairs: PairSet, rows: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         """Inputs [B, 2, L, n_in] and mask [B, 2, L] of the better (0) and worse (1) snippets."""
-        lengths = pairs.length[rows]
+        lengths = np.stack([pairs.length_better[rows], pairs.length_worse[rows]], axis=1)  # [B, 2]
         steps = np.arange(lengths.max())
-        mask = steps[None, :] < lengths[:, None]
+        mask = steps[None, None, :] < lengths[:, :, None]  # [B, 2, L]
         idx = np.stack([self.offsets[pairs.better[rows]] + pairs.start_better[rows],
                         self.offsets[pairs.worse[rows]] + pairs.start_worse[rows]], axis=1)
-        idx = idx[:, :, None] + np.where(mask, steps[None, :], 0)[:, None, :]
-        return self.x[torch.as_tensor(idx)], torch.as_tensor(np.repeat(mask[:, None, :], 2, axis=1))
+        idx = idx[:, :, None] + np.where(mask, steps[None, None, :], 0)
+        return self.x[torch.as_tensor(idx)], torch.as_tensor(mask)
 
 
 def snippet_returns(model: RewardModel, m: int, index: SnippetIndex, pairs: PairSet,

@@ -1,0 +1,93 @@
+"""Tables over many runs: ``lerp summarize RUN... --out FILE.md`` (returns, as in Table 1)."""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lerp.errors import LerpError
+from lerp.runs import read_json
+
+
+def load_reports(paths: list[str | Path]) -> list[dict[str, Any]]:
+    reports = []
+    for p in paths:
+        f = Path(p) / "report.json"
+        if not f.exists():
+            raise LerpError(f"{p} has no report.json (run `lerp run` or `lerp report` on it first)")
+        r = read_json(f)
+        r["_path"] = str(p)
+        reports.append(r)
+    return reports
+
+
+def _ms(values: list[float], digits: int = 1) -> str:
+    v = np.array([x for x in values if x is not None], dtype=float)
+    if len(v) == 0:
+        return "n/a"
+    return f"{v.mean():.{digits}f} +- {v.std():.{digits}f}" if len(v) > 1 else f"{v[0]:.{digits}f}"
+
+
+def verdict(r: dict[str, Any]) -> str:
+    """One honest sentence on whether a run beat its demonstrator, and how."""
+    d, rl = r.get("demos"), r.get("rl")
+    if not d or not rl:
+        return "incomplete run"
+    if rl["mean"] <= d["mean"]:
+        return f"does not beat the demonstrations ({rl['mean']:.0f} vs {d['mean']:.0f})"
+    prog, dprog = rl.get("mean_progress") or 0.0, d.get("mean_progress") or 0.0
+    if prog < max(1.0, 0.5 * dprog):
+        return (f"beats the demonstrations' mean ({rl['mean']:.0f} vs {d['mean']:.0f}) only by surviving: "
+                f"{prog:.1f} m forward against the demonstrations' {dprog:.1f} m")
+    best = " and their best" if rl["mean"] > d["best"] else ""
+    return (f"beats the demonstrations' mean{best} ({rl['mean']:.0f} vs {d['mean']:.0f}), moving {prog:.1f} m "
+            f"(demonstrations {dprog:.1f} m)")
+
+
+def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
+    """Markdown and JSON: one row per (task, objective) with mean +- std over seeds, then one per run."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in reports:
+        groups[(r["task"], r["objective"])].append(r)
+    lines = ["| task | objective | seeds | demos mean | demos best | BC | random | learned policy | length | "
+             "progress (m) | demos progress (m) | beats demos | wall time (min) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    rows = []
+    for (task, obj), rs in sorted(groups.items()):
+        ok = [r for r in rs if r.get("rl") and r.get("demos")]
+        if not ok:
+            continue
+        wins = sum(1 for r in ok if r["rl"]["mean"] > r["demos"]["mean"])
+        wall = [sum(v for v in r["timing"].values() if v) / 60 for r in ok]
+        row: dict[str, Any] = {"task": task, "objective": obj, "seeds": [r["seed"] for r in ok],
+               "demos_mean": [r["demos"]["mean"] for r in ok], "demos_best": [r["demos"]["best"] for r in ok],
+               "bc": [r["bc"]["mean"] for r in ok], "random": [r["random"]["mean"] for r in ok],
+               "rl": [r["rl"]["mean"] for r in ok], "rl_length": [r["rl"]["mean_length"] for r in ok],
+               "rl_progress": [r["rl"]["mean_progress"] for r in ok],
+               "demos_progress": [r["demos"].get("mean_progress") for r in ok], "wins": wins, "wall_min": wall}
+        rows.append(row)
+        lines.append(f"| {task} | {obj} | {len(ok)} | {_ms(row['demos_mean'])} | {_ms(row['demos_best'])} | "
+                     f"{_ms(row['bc'])} | {_ms(row['random'])} | **{_ms(row['rl'])}** | {_ms(row['rl_length'], 0)} | "
+                     f"{_ms(row['rl_progress'])} | {_ms(row['demos_progress'])} | {wins}/{len(ok)} | "
+                     f"{_ms(wall)} |")
+    lines += ["", "Per run:", "",
+              "| run | task | objective | seed | demos mean | learned policy | length | progress (m) | verdict |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(reports, key=lambda r: (r["task"], r["objective"], r["seed"])):
+        if r.get("rl") and r.get("demos"):
+            lines.append(f"| {Path(r['_path']).name} | {r['task']} | {r['objective']} | {r['seed']} | "
+                         f"{r['demos']['mean']:.1f} | {r['rl']['mean']:.1f} +- {r['rl']['std']:.1f} | "
+                         f"{r['rl']['mean_length']:.0f} | {r['rl']['mean_progress']:.1f} | {verdict(r)} |")
+    return "\n".join(lines) + "\n", {"groups": rows}
+
+
+def write_summary(paths: list[str | Path], out: Path, title: str = "Returns") -> str:
+    md, data = summarize(load_reports(paths))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(f"# {title}\n\n{md}")
+    out.with_suffix(".json").write_text(json.dumps(data, indent=2) + "\n")
+    return md

@@ -1,0 +1,52 @@
+"""Correlation and preference-accuracy code against hand-computed values; the summary table."""
+
+import json
+
+import numpy as np
+import pytest
+
+from lerp.analysis import correlation, preference_accuracy
+from lerp.summary import summarize, verdict
+
+
+def test_correlation_hand_computed():
+    # x = 1..4, y = 2, 4, 5, 9: mean 2.5 / 5; cov = (-1.5*-3 + -.5*-1 + .5*0 + 1.5*4)/4 = 11/4
+    # var x = 5/4, var y = (9 + 1 + 0 + 16)/4 = 26/4 -> r = 11 / sqrt(5 * 26)
+    c = correlation([1, 2, 3, 4], [2, 4, 5, 9])
+    assert c["pearson"] == pytest.approx(11 / np.sqrt(130))
+    assert c["spearman"] == pytest.approx(1.0)
+    assert c["n"] == 4
+    assert np.isnan(correlation([1, 1, 1], [1, 2, 3])["pearson"])
+    assert np.isnan(correlation([1, 2], [1, 2])["pearson"])
+
+
+def test_preference_accuracy_entire_and_similar():
+    correct = np.array([True, False, True, True, False, True])
+    eb = np.array([0.1, 0.05, 0.2, 0.0, 0.5, 0.3])
+    ew = np.array([0.2, 0.5, 0.3, 0.95, 0.55, 0.9])
+    acc = preference_accuracy(correct, eb, ew, eta_floor=0.01)
+    assert acc["entire"] == pytest.approx(4 / 6)
+    assert acc["similar"] == 0.0  # the closest pair (0.5 vs 0.55) is the wrong one
+    assert acc["n_similar"] == 1
+
+
+def report(seed, demos_mean, rl_mean, progress, demos_progress=10.0):
+    return {"task": "Hopper-v5", "objective": "lerp", "seed": seed, "_path": f"r{seed}",
+            "demos": {"mean": demos_mean, "best": demos_mean + 10, "mean_progress": demos_progress},
+            "bc": {"mean": 1.0}, "random": {"mean": 0.0},
+            "rl": {"mean": rl_mean, "std": 1.0, "mean_length": 1000, "mean_progress": progress},
+            "timing": {"rl": 60.0}}
+
+
+def test_verdicts_name_standing_still():
+    assert verdict(report(0, 100, 90, 5)).startswith("does not beat")
+    assert "only by surviving" in verdict(report(0, 100, 150, 0.2))
+    assert "and their best" in verdict(report(0, 100, 150, 20))
+
+
+def test_summary_groups_seeds():
+    md, data = summarize([report(0, 100, 150, 20), report(1, 100, 50, 20)])
+    row = data["groups"][0]
+    assert row["wins"] == 1 and row["rl"] == [150, 50]
+    assert "100.0 +- 50.0" in md
+    json.dumps(data)
