@@ -142,6 +142,10 @@ def build_parser() -> argparse.ArgumentParser:
         _add_common(sub.add_parser(stage, help=text, description=text.capitalize() + "."), stage)
     p = sub.add_parser("report", help="(re)write report.json, report.md and plots of a run folder")
     p.add_argument("--out", required=True, help="run folder")
+    p = sub.add_parser("theory", help="check the paper's lemmas exactly on small tabular MDPs (about a minute)")
+    p.add_argument("--out", default="theory", help="output folder (default: theory)")
+    p.add_argument("--mdps", type=int, default=20, help="random MDPs for the whole-method experiment (default: 20)")
+    p.add_argument("--seed", type=int, default=0, help="seed (default: 0)")
     p = sub.add_parser("summarize", help="a returns table (mean +- std over seeds) of several run folders")
     p.add_argument("runs", nargs="+", help="run folders")
     p.add_argument("--out", required=True, help="markdown file to write (a .json beside it)")
@@ -202,6 +206,14 @@ def _dispatch(args: argparse.Namespace) -> int:
     from lerp.report import write_report
     from lerp.runs import RunFolder, write_json
 
+    if args.command == "theory":
+        from lerp.theory_report import run_theory
+
+        if args.mdps < 2:
+            raise LerpError(f"--mdps must be at least 2, got {args.mdps}")
+        run_theory(Path(args.out), seeds=args.mdps, seed=args.seed)
+        print((Path(args.out) / "report.md").read_text())
+        return 0
     if args.command == "summarize":
         from lerp.summary import write_summary
 

@@ -138,7 +138,7 @@ def lemma2_frequencies(mdp: MDP, beta: float, n_samples: int, rng: np.random.Gen
             counts[np.arange(S), a] += 1
     else:
         for _ in range(n_samples):
-            Qn, _ = value_iteration(mdp, mdp.R + beta * rng.gumbel(0.0, 1.0, size=(S, A)), tol=1e-8)
+            Qn, _ = value_iteration(mdp, mdp.R + beta * rng.gumbel(0.0, 1.0, size=(S, A)), tol=1e-7)
             counts[np.arange(S), Qn.argmax(1)] += 1
     return counts / n_samples
 
@@ -179,15 +179,21 @@ def lemma3(mdp: MDP, betas: np.ndarray, etas: np.ndarray) -> dict[str, Any]:
     gb = value_gaps(mdp, vb)
     d = np.array([g["i"] - g["j"] for g in gb])
     y = np.array([g["gap"] for g in gb])
-    beta_fits = {"sqrt": fit_proportional(np.sqrt(d), y), "linear": fit_proportional(d, y)}
+    small = np.array([g["i"] <= 0.2 for g in gb])
+    beta_fits = {"sqrt": fit_proportional(np.sqrt(d), y), "linear": fit_proportional(d, y),
+                 "sqrt_small": fit_proportional(np.sqrt(d[small]), y[small]),
+                 "linear_small": fit_proportional(d[small], y[small])}
     pi_star = greedy(Q)
     ve = {float(e): policy_value(mdp, eps_greedy(pi_star, float(e))) for e in etas}
     ge = value_gaps(mdp, ve)
     de = np.array([g["i"] - g["j"] for g in ge])
     dl = np.array([np.log(g["i"]) - np.log(g["j"]) for g in ge])
     ye = np.array([g["gap"] for g in ge])
+    small_e = np.array([g["i"] <= 0.3 for g in ge])
     eta_fits = {"sqrt_log": fit_proportional(np.sqrt(dl), ye), "linear": fit_proportional(de, ye),
-                "sqrt_linear": fit_proportional(np.sqrt(de), ye)}
+                "sqrt_linear": fit_proportional(np.sqrt(de), ye),
+                "sqrt_log_small": fit_proportional(np.sqrt(dl[small_e]), ye[small_e]),
+                "linear_small": fit_proportional(de[small_e], ye[small_e])}
     return {"beta_gaps": gb, "beta_fits": beta_fits, "eta_gaps": ge, "eta_fits": eta_fits}
 
 
@@ -242,10 +248,16 @@ def learn_reward(mdp: MDP, cfg: TabularConfig, objective: str, pairs: dict[str, 
     torch.manual_seed(seed)
     r = torch.zeros(mdp.n_states, dtype=torch.float64, requires_grad=True)
     opt = torch.optim.Adam([r], lr=cfg.lr)
-    sb, sw = torch.as_tensor(pairs["states_better"]), torch.as_tensor(pairs["states_worse"])
+    # a snippet's return is (visit counts) @ r: build the count matrices once
+    counts = []
+    for key in ("states_better", "states_worse"):
+        c = np.zeros((len(pairs[key]), mdp.n_states))
+        np.add.at(c, (np.repeat(np.arange(len(c)), pairs[key].shape[1]), pairs[key].ravel()), 1.0)
+        counts.append(torch.as_tensor(c))
+    cb, cw = counts
     eb, ew = torch.as_tensor(pairs["eta_better"]), torch.as_tensor(pairs["eta_worse"])
     for _ in range(cfg.updates):
-        loss = preference_loss(r[sb].sum(1), r[sw].sum(1), eb, ew, objective, cfg.eta_floor).mean()
+        loss = preference_loss(cb @ r, cw @ r, eb, ew, objective, cfg.eta_floor).mean()
         loss = loss + cfg.l2 * (r ** 2).sum()
         opt.zero_grad()
         loss.backward()

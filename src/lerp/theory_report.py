@@ -11,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import torch  # noqa: E402
 
 from lerp.preferences import OBJECTIVES  # noqa: E402
 from lerp.runs import write_json  # noqa: E402
@@ -27,9 +28,10 @@ from lerp.theory import (  # noqa: E402
 )
 
 
-def run_theory(out: Path, seeds: int = 30, seed: int = 0) -> dict[str, Any]:
+def run_theory(out: Path, seeds: int = 20, seed: int = 0, n_reward_samples: int = 300) -> dict[str, Any]:
     """All experiments; returns report.json's content."""
     start = time.time()
+    torch.set_num_threads(1)  # tiny tensors: threads only add overhead
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
     mdps = [random_mdp(10, 3, np.random.default_rng(seed + 1)), random_mdp(30, 4, np.random.default_rng(seed + 2)),
@@ -48,13 +50,14 @@ def run_theory(out: Path, seeds: int = 30, seed: int = 0) -> dict[str, Any]:
     for b in (0.01, 0.03, 0.1, 0.3, 1.0, 3.0):
         target_b = softmax_policy(Q, (1 - mdp.gamma) / b)
         fq = lemma2_frequencies(mdp, b, 4000, rng, mode="q")
-        fr = lemma2_frequencies(mdp, b, 1000, rng, mode="reward")
+        fr = lemma2_frequencies(mdp, b, n_reward_samples, rng, mode="reward")
         l2["by_beta"].append({"beta": b, "tv_q_noise": total_variation(fq, target_b),
                               "tv_reward_noise": total_variation(fr, target_b),
+                              "tv_reward_noise_lambda_1_over_beta": total_variation(fr, softmax_policy(Q, 1 / b)),
                               "tv_uniform": total_variation(np.full_like(target_b, 1 / mdp.n_actions), target_b)})
     fig_state = int(np.argmax(np.ptp(Q, 1)))
     freq = lemma2_frequencies(mdp, 0.1, 20000, rng, mode="q")
-    freq_r = lemma2_frequencies(mdp, 0.1, 2000, rng, mode="reward")
+    freq_r = lemma2_frequencies(mdp, 0.1, n_reward_samples, rng, mode="reward")
     sm = softmax_policy(Q, (1 - mdp.gamma) / 0.1)
     report["lemma2"] = l2
 
@@ -135,7 +138,8 @@ def _figures(out: Path, report: dict[str, Any], mdp: Any, s: int, freq: np.ndarr
             order = np.argsort(x1)
             ax.plot(x1[order], fits[first]["c"] * x1[order], "k-", lw=1)
             xl = np.array([xs_of["linear"](g) for g in gaps])
-            ax.scatter(x1, fits["linear"]["c"] * xl, s=6, marker="x", label=f"linear fit: R2 {fits['linear']['r2']:.3f}")
+            ax.scatter(x1, fits["linear"]["c"] * xl, s=6, marker="x",
+                       label=f"linear fit: R2 {fits['linear']['r2']:.3f}")
             ax.set_title(f"{m.name}: {'beta' if row == 0 else 'eta'}", fontsize=9)
             ax.set_xlabel("sqrt(beta_i - beta_j)" if row == 0 else "sqrt(log eta_i - log eta_j)")
             ax.set_ylabel("sup_s V_j - V_i")
@@ -167,27 +171,37 @@ def _markdown(r: dict[str, Any]) -> str:
     lines += [f"| {s['samples']} | {s['tv']:.4f} |" for s in l2["sampling"]]
     lines += ["", "The distance shrinks like 1/sqrt(samples): with noise on Q the lemma is exact (the Gumbel-max "
               "trick).", "", "Noise on the reward itself (the setting of Lemma 1: r~ = r + beta eps, the noisy MDP "
-              "solved exactly):", "", "| beta | TV (noise on Q) | TV (noise on reward) | TV of uniform |",
-              "|---|---|---|---|"]
-    lines += [f"| {b['beta']} | {b['tv_q_noise']:.3f} | {b['tv_reward_noise']:.3f} | {b['tv_uniform']:.3f} |"
-              for b in l2["by_beta"]]
+              "solved exactly), against the softmax of eq. (6) with lambda = (1 - gamma)/beta and, beside it, "
+              "with lambda = 1/beta (the immediate reward noise alone):", "",
+              "| beta | TV (noise on Q) | TV (noise on reward) | TV (noise on reward, lambda = 1/beta) | "
+              "TV of uniform |", "|---|---|---|---|---|"]
+    lines += [f"| {b['beta']} | {b['tv_q_noise']:.3f} | {b['tv_reward_noise']:.3f} | "
+              f"{b['tv_reward_noise_lambda_1_over_beta']:.3f} | {b['tv_uniform']:.3f} |" for b in l2["by_beta"]]
     worst = max(l2["by_beta"], key=lambda b: b["tv_reward_noise"] - b["tv_q_noise"])
     lines += ["", f"With the noise on the reward the softmax of eq. (6) is only an approximation: the gap to it "
               f"is largest at beta = {worst['beta']} (TV {worst['tv_reward_noise']:.3f} against "
               f"{worst['tv_q_noise']:.3f}). Lemma 1 replaces the discounted sum of future noise by one Gumbel "
               "term of scale beta/(1 - gamma); the sum of Gumbels is not Gumbel, and the noisy future values "
               "enter through a max, so the approximation fails once beta is comparable with the gaps in Q*. "
+              "Where the lambda = 1/beta column is smaller, the noisy-reward demonstrator is greedier than "
+              "Lemma 2 predicts: future noise is averaged by the transition expectation instead of adding up "
+              "to a Gumbel of scale beta/(1 - gamma). "
               "Note also that Gumbel(0, beta) has mean 0.577 beta, not 0 as the paper's zero-mean assumption "
               "says; a constant shift does not change the greedy action.", "",
               "## Lemma 3 and Corollary 1: value gap against noise difference", "",
               "Fits y = c x through the origin of the exact sup_s V^{pi_j}(s) - V^{pi_i}(s) over all pairs "
               "i > j (R^2; higher is better):", "",
-              "| MDP | beta: sqrt | beta: linear | eta: sqrt(log) | eta: linear | eta: sqrt(linear) |",
-              "|---|---|---|---|---|---|"]
+              "| MDP | beta: sqrt | beta: linear | beta <= 0.2: sqrt | beta <= 0.2: linear | eta: sqrt(log) | "
+              "eta: linear | eta: sqrt(linear) | eta <= 0.3: sqrt(log) | eta <= 0.3: linear |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for row in r["lemma3"]:
         bf, ef = row["beta_fits"], row["eta_fits"]
         lines.append(f"| {row['mdp']} | {bf['sqrt']['r2']:.3f} | {bf['linear']['r2']:.3f} | "
-                     f"{ef['sqrt_log']['r2']:.3f} | {ef['linear']['r2']:.3f} | {ef['sqrt_linear']['r2']:.3f} |")
+                     f"{bf['sqrt_small']['r2']:.3f} | {bf['linear_small']['r2']:.3f} | "
+                     f"{ef['sqrt_log']['r2']:.3f} | {ef['linear']['r2']:.3f} | {ef['sqrt_linear']['r2']:.3f} | "
+                     f"{ef['sqrt_log_small']['r2']:.3f} | {ef['linear_small']['r2']:.3f} |")
+    lines += ["", "An R^2 below 0 means the proportional fit is worse than a constant: over the wide beta grid the "
+              "gap saturates (both policies approach uniform), which no proportionality captures."]
     lines += ["", _lemma3_verdict(r["lemma3"]), "", "## The method on tabular MDPs", ""]
     m = r["method"]
     lines += [f"{m['mdps']} random MDPs ({m['mdp']}): a Lemma-2 demonstrator (beta = {m['config']['demo_beta']}) "
@@ -205,9 +219,10 @@ def _markdown(r: dict[str, Any]) -> str:
 
 
 def _lemma3_verdict(rows: list[dict[str, Any]]) -> str:
-    sqrt_wins = sum(1 for r in rows if r["beta_fits"]["sqrt"]["r2"] > r["beta_fits"]["linear"]["r2"])
+    sqrt_wins = sum(1 for r in rows if r["beta_fits"]["sqrt_small"]["r2"] > r["beta_fits"]["linear_small"]["r2"])
     log_wins = sum(1 for r in rows if r["eta_fits"]["sqrt_log"]["r2"] > r["eta_fits"]["linear"]["r2"])
-    return (f"sqrt(beta_i - beta_j) fits the gap better than the linear alternative on {sqrt_wins} of {len(rows)} "
+    return (f"For small noise (beta <= 0.2), sqrt(beta_i - beta_j) fits the gap better than the linear alternative "
+            f"on {sqrt_wins} of {len(rows)} "
             f"MDPs; sqrt(log eta_i - log eta_j) beats the linear |eta_i - eta_j| on {log_wins} of {len(rows)}. "
             "Lemma 3 and Corollary 1 state upper-bound proportionalities; where the fit is poor the bound is "
             "loose rather than wrong, but the weight LERP derives from it is then not the shape of the real gap.")

@@ -1,0 +1,83 @@
+"""The theory lab: exact solvers are exact, Lemma 2 holds with noise on Q, and the tabular pipeline
+(a fast test bed without RL noise) learns rewards that rank policies correctly."""
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from lerp.theory import (
+    TabularConfig,
+    eps_greedy,
+    greedy,
+    gridworld,
+    learn_reward,
+    lemma2_frequencies,
+    policy_value,
+    random_mdp,
+    sample_trajectories,
+    softmax_policy,
+    tabular_method,
+    tabular_pairs,
+    total_variation,
+    value_iteration,
+)
+
+
+def test_value_iteration_satisfies_bellman_and_policy_value_matches_monte_carlo():
+    mdp = random_mdp(8, 3, np.random.default_rng(0), gamma=0.8)
+    Q, V = value_iteration(mdp)
+    np.testing.assert_allclose(Q, mdp.R + mdp.gamma * mdp.P @ Q.max(1), atol=1e-8)
+    np.testing.assert_allclose(policy_value(mdp, greedy(Q)), V, atol=1e-7)
+    pi = softmax_policy(Q, 3.0)
+    v = policy_value(mdp, pi)
+    s, a = sample_trajectories(mdp, pi, 4000, 60, np.random.default_rng(1))
+    disc = mdp.gamma ** np.arange(60)
+    mc = (mdp.R[s[:, :-1], a] * disc).sum(1)
+    assert mc.mean() == pytest.approx(mdp.d0 @ v, abs=0.05)
+
+
+def test_lemma2_with_gumbel_noise_on_q_is_softmax():
+    mdp = gridworld(3)
+    Q, _ = value_iteration(mdp)
+    target = softmax_policy(Q, (1 - mdp.gamma) / 0.05)
+    rng = np.random.default_rng(0)
+    tv_small = total_variation(lemma2_frequencies(mdp, 0.05, 300, rng), target)
+    tv_large = total_variation(lemma2_frequencies(mdp, 0.05, 20000, rng), target)
+    assert tv_large < 0.02 and tv_large < tv_small
+
+
+def test_noise_lowers_the_exact_value():
+    mdp = random_mdp(10, 3, np.random.default_rng(2))
+    Q, _ = value_iteration(mdp)
+    values = [mdp.d0 @ policy_value(mdp, eps_greedy(greedy(Q), eta)) for eta in (0.0, 0.3, 0.6, 0.9)]
+    assert all(a > b for a, b in zip(values, values[1:], strict=False))
+
+
+@pytest.mark.parametrize("objective", ["drex", "lerp", "lerp-l"])
+def test_tabular_rewards_rank_noisy_policies_correctly(objective):
+    """The learned reward orders the eps-greedy policies of eq. (10) as the true reward does."""
+    mdp = random_mdp(15, 3, np.random.default_rng(4))
+    cfg = TabularConfig(n_pairs=1500, rollouts_per_level=8)
+    rng = np.random.default_rng(0)
+    Q, _ = value_iteration(mdp)
+    pi0 = softmax_policy(Q, (1 - mdp.gamma) / cfg.demo_beta)
+    states, etas = [], []
+    for eta in cfg.noise_levels:
+        s, _ = sample_trajectories(mdp, eps_greedy(pi0, eta), cfg.rollouts_per_level, cfg.horizon, rng)
+        states.append(s)
+        etas += [eta] * len(s)
+    pairs = tabular_pairs(np.concatenate(states), np.asarray(etas), cfg, rng)
+    r = learn_reward(mdp, cfg, objective, pairs, seed=0)
+    R = np.repeat(r[:, None], mdp.n_actions, 1)
+    levels = [0.0, 0.2, 0.4, 0.6, 0.8, 0.95]
+    true_v = [mdp.d0 @ policy_value(mdp, eps_greedy(pi0, e)) for e in levels]
+    learned_v = [mdp.d0 @ policy_value(mdp, eps_greedy(pi0, e), R) for e in levels]
+    assert stats.spearmanr(true_v, learned_v)[0] > 0.9
+
+
+def test_tabular_method_reports_values():
+    res = tabular_method(random_mdp(10, 3, np.random.default_rng(5)), TabularConfig(n_pairs=300, updates=100), 0)
+    v = res["value"]
+    assert v["uniform"] <= v["optimal"] and v["demonstrator"] <= v["optimal"] + 1e-9
+    for obj in ("drex", "lerp", "lerp-l"):
+        assert res["objectives"][obj]["value"] <= v["optimal"] + 1e-9
