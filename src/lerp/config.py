@@ -91,7 +91,7 @@ class PairsConfig:
     snippet_len: int = _f(50, "snippet length (shorter when an episode is shorter)")
     min_eta_gap: float = _f(0.05, "smallest |eta_i - eta_j| of a pair")
     progress_prior: bool = _f(True, "the better snippet starts no earlier than the worse one")
-    absorbing: bool = _f(False, "snippets may run into a fall (terminated episode), counted as reward 0 after it")
+    absorbing: bool = _f(True, "snippets may run into a fall (terminated episode), counted as reward 0 after it")
 
 
 @dataclass(frozen=True)
@@ -118,8 +118,9 @@ class RLConfig:
     """Stage 7: PPO on the learned reward; the ground truth is hidden from the learner."""
 
     steps: int = _f(600_000, "PPO steps (task preset; the paper: about 10M)")
-    reward_norm: str = _f("running", "learned reward per member: running (mean/std, clip 100), fixed "
-                          "(training-data mean/std), scale (training-data std only), sigmoid, or none")
+    reward_norm: str = _f("scale", "learned reward per member: scale (divided by its std on the training data), "
+                          "fixed (minus the training mean, then divided), running (running mean/std of the "
+                          "learner's states, clip 100, as D-REX), sigmoid, or none")
     ensemble_penalty: float = _f(0.0, "subtract this times the members' std (pessimism where they disagree)")
     ctrl_cost: float = _f(-1.0, "control penalty c * sum(a^2); negative = the task's preset value")
     curve_every: int = _f(50_000, "steps between ground-truth evaluations (learning curve)")
@@ -180,7 +181,7 @@ def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
     elif preset == "quick":
         over["demonstrator"]["unseen_steps"] = 0
         over["pairs"] = {"pairs_per_member": 3000}
-        over["reward"] = {"max_updates": 1500}
+        over["reward"] = {"max_updates": 1000, "patience": 5}
     elif preset == "paper":
         over["ppo"] = {"batch_size": 64}
         over["demonstrator"]["unseen_steps"] = 500_000

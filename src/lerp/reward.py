@@ -119,7 +119,13 @@ class RewardModel(nn.Module):
             folder = folder.parent
         state, meta = load_module(folder, "model", "reward")
         model = cls(meta["obs_dim"], meta["act_dim"], meta["hidden"], meta["ensemble"], meta["use_actions"])
-        model.load_state_dict(state)
+        try:
+            missing, unexpected = model.load_state_dict(state, strict=False)
+        except RuntimeError as exc:
+            raise LerpError(f"{folder}: the saved tensors do not fit the network in model.json ({exc})") from None
+        if unexpected or set(missing) - {"in_lo", "in_hi"}:  # models saved before input clipping lack these
+            raise LerpError(f"{folder}: model.safetensors does not match model.json (missing {missing}, "
+                            f"unexpected {unexpected})")
         model.meta = {k: v for k, v in meta.items()
                       if k not in ("kind", "obs_dim", "act_dim", "hidden", "ensemble", "use_actions")}
         return model.eval()

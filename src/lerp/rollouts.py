@@ -7,20 +7,26 @@ from typing import Any
 
 import numpy as np
 
-from lerp.policies import NoisyPolicy, Policy
+from lerp.errors import LerpError
+from lerp.policies import Policy, RandomPolicy
 from lerp.progress import progress
 from lerp.tasks import action_bounds, make_env
 from lerp.trajectories import Trajectory
 
 
 def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int = 1000,
-            eta: float = float("nan"), batch: int = 16, bar: Any | None = None) -> list[Trajectory]:
+            eta: float | Sequence[float] = float("nan"), batch: int = 16, bar: Any | None = None,
+            noise: bool = False) -> list[Trajectory]:
     """Run ``episodes`` episodes, ``batch`` environments at a time, the policy acting on all at once.
 
-    Episode ``i`` resets its environment with seed ``seed + i`` and the policy draws from
-    ``np.random.default_rng(seed)``, so the result is a function of the arguments.
+    ``eta`` labels the episodes (one value, or one per episode); with ``noise=True`` it is also applied:
+    each action is replaced with probability eta by a uniform one, eq. (10), so episodes of many noise
+    levels share one batch. Episode ``i`` resets its environment with seed ``seed + i`` and all
+    randomness comes from ``np.random.default_rng(seed)``: the result is a function of the arguments.
     """
     rng = np.random.default_rng(seed)
+    etas = np.broadcast_to(np.asarray(eta, dtype=np.float64), (episodes,))
+    uniform = RandomPolicy(*action_bounds(task)) if noise else None
     out: list[Trajectory] = []
     envs = [make_env(task) for _ in range(min(batch, episodes))]
     for start in range(0, episodes, len(envs)):
@@ -34,6 +40,11 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
         while live:
             batch_obs = np.stack([obs[k][-1] for k in live]).astype(np.float32)
             batch_acts = policy.act(batch_obs, rng)
+            if uniform is not None:
+                noisy = rng.random(len(live)) < etas[start + np.asarray(live)]
+                if noisy.any():
+                    batch_acts = batch_acts.copy()
+                    batch_acts[noisy] = uniform.act(batch_obs[noisy], rng)
             still = []
             for k, a in zip(live, batch_acts, strict=True):
                 o, r, term, trunc, info = envs[k].step(a)
@@ -50,7 +61,7 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
             live = still
         for k in range(n):
             out.append(Trajectory(obs=np.asarray(obs[k], np.float32), acts=np.asarray(acts[k], np.float32),
-                                  rews=np.asarray(rews[k]), terminated=terminated[k], eta=eta,
+                                  rews=np.asarray(rews[k]), terminated=terminated[k], eta=float(etas[start + k]),
                                   x_progress=progress_x[k]))
     for env in envs:
         env.close()
@@ -58,19 +69,18 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
 
 
 def noise_rollouts(task: str, base: Policy, noise_levels: Sequence[float], episodes_per_level: int,
-                   seed: int, max_steps: int = 1000, desc: str = "rollouts") -> list[Trajectory]:
-    """Eq. (10) at every noise level: ``episodes_per_level`` episodes of pi_eta, labelled with eta."""
-    low, high = action_bounds(task)
-    out: list[Trajectory] = []
-    total = len(noise_levels) * episodes_per_level * max_steps
-    with progress(total, desc) as bar:
-        for i, eta in enumerate(noise_levels):
-            policy = NoisyPolicy(base, float(eta), low, high)
-            trajs = collect(task, policy, episodes_per_level, seed=seed + 10_000 * i, max_steps=max_steps,
-                            eta=float(eta), bar=bar)
-            bar.set_postfix(eta=f"{eta:.2f}", ret=f"{np.mean([t.ret for t in trajs]):.0f}")
-            out += trajs
-    return out
+                   seed: int, max_steps: int = 1000, desc: str = "rollouts", batch: int = 100) -> list[Trajectory]:
+    """Eq. (10) at every noise level: ``episodes_per_level`` episodes of pi_eta, labelled with eta.
+
+    All levels run in one batch of environments, so the policy network is called once per time step
+    for up to ``batch`` episodes.
+    """
+    for eta in noise_levels:
+        if not 0.0 <= eta <= 1.0:
+            raise LerpError(f"noise level eta={eta} is outside [0, 1]")
+    etas = [float(eta) for eta in noise_levels for _ in range(episodes_per_level)]
+    with progress(len(etas) * max_steps, desc) as bar:
+        return collect(task, base, len(etas), seed, max_steps, eta=etas, batch=batch, bar=bar, noise=True)
 
 
 def noise_curve(trajs: Sequence[Trajectory]) -> list[dict[str, float]]:
