@@ -132,7 +132,8 @@ class EvalConfig:
     """Stage 8: ground-truth evaluation of the final policy, BC and a random policy."""
 
     episodes: int = _f(10, "evaluation episodes per policy (reference: 20)")
-    deterministic: bool = _f(True, "PPO policy acts with its mean action (as the demonstrator did)")
+    deterministic: bool = _f(False, "PPO policy acts with its mean action (default: samples, as the D-REX "
+                             "reference evaluated; the other mode is reported beside it)")
 
 
 @dataclass(frozen=True)

@@ -57,7 +57,8 @@ def stage_configs(cfg: Config, demos_file: str | None = None) -> dict[str, tuple
         "rollouts": (to_dict(cfg.rollouts), ["bc"]),
         "pairs": ({**to_dict(cfg.pairs), "members": cfg.reward.ensemble}, ["rollouts"]),
         "reward": (to_dict(cfg.reward), ["pairs"]),
-        "rl": ({"ppo": to_dict(cfg.ppo), **to_dict(cfg.rl)}, ["reward"]),
+        "rl": ({"ppo": to_dict(cfg.ppo), **to_dict(cfg.rl), "curve_deterministic": cfg.eval.deterministic},
+               ["reward"]),
         "eval": (to_dict(cfg.eval), ["rl"]),
     }
 
@@ -259,6 +260,8 @@ def run_eval(run: RunFolder, cfg: Config, overwrite: bool = False) -> Path:
             }
             result: dict[str, Any] = {"episodes": e.episodes,
                                       "policy_mode": "deterministic" if e.deterministic else "stochastic"}
+            other = "rl_deterministic" if not e.deterministic else "rl_stochastic"
+            policies[other] = policies["rl"].with_mode(not e.deterministic)
             for name, policy in policies.items():
                 trajs = collect(cfg.task, policy, e.episodes, seed)
                 result[name] = tj.summary(trajs)

@@ -3,7 +3,8 @@
 report.json keys: ``task``, ``objective``, ``seed``, ``preset``, ``demos`` {returns, mean, best, ...},
 ``bc`` {mean, std, ...}, ``random`` {mean, std, ...}, ``noise_curve`` [{eta, mean_return, mean_length}],
 ``reward`` {pref_acc_entire, pref_acc_similar, corr_synthetic, corr_initial, ...},
-``rl`` {mean, std, mean_length, mean_progress, episodes, timesteps}, ``curve`` [{timesteps, mean_return}],
+``rl`` {mean, std, mean_length, mean_progress, episodes, timesteps, policy_mode, other_mode {...}},
+``curve`` [{timesteps, mean_return}],
 ``timing`` {stage: seconds}, ``notes`` [str]. A section whose stage has not run is ``null``.
 """
 
@@ -46,6 +47,10 @@ def build_report(run: RunFolder, cfg: Config) -> dict[str, Any]:
         pol = _maybe(root / "rl" / "policy.json") or {}
         rl = {k: ev["rl"][k] for k in ("mean", "std", "mean_length", "mean_progress", "episodes")}
         rl.update(timesteps=pol.get("timesteps"), policy_mode=ev["policy_mode"])
+        other = "rl_deterministic" if ev["policy_mode"] == "stochastic" else "rl_stochastic"
+        if other in ev:
+            rl["other_mode"] = {"policy_mode": other.removeprefix("rl_"),
+                                **{k: ev[other][k] for k in ("mean", "std", "mean_length", "mean_progress")}}
     notes = []
     if demos and rl:
         if rl["mean"] <= demos["mean"]:
@@ -84,6 +89,9 @@ def write_markdown(report: dict[str, Any], path: Path) -> None:
               "|---|---|---|---|"]
     rows = [("demonstrations", r["demos"]), ("BC", r["bc"]), ("random", r["random"]),
             (f"PPO on learned reward ({r['objective']})", r["rl"])]
+    if r["rl"] and r["rl"].get("other_mode"):
+        o = r["rl"]["other_mode"]
+        rows.append((f"  the same policy, {o['policy_mode']} actions", o))
     for name, s in rows:
         if s:
             lines.append(f"| {name} | {_fmt(s['mean'])} +- {_fmt(s.get('std'))} | {_fmt(s.get('mean_length'), 0)}"

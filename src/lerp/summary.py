@@ -54,8 +54,8 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
     for r in reports:
         groups[(r["task"], r["objective"])].append(r)
     lines = ["| task | objective | seeds | demos mean | demos best | BC | random | learned policy | length | "
-             "progress (m) | demos progress (m) | beats demos | wall time (min) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "progress (m) | demos progress (m) | beats demos | learned policy, other mode | wall time (min) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rows = []
     for (task, obj), rs in sorted(groups.items()):
         ok = [r for r in rs if r.get("rl") and r.get("demos")]
@@ -68,12 +68,14 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
                "bc": [r["bc"]["mean"] for r in ok], "random": [r["random"]["mean"] for r in ok],
                "rl": [r["rl"]["mean"] for r in ok], "rl_length": [r["rl"]["mean_length"] for r in ok],
                "rl_progress": [r["rl"]["mean_progress"] for r in ok],
-               "demos_progress": [r["demos"].get("mean_progress") for r in ok], "wins": wins, "wall_min": wall}
+               "demos_progress": [r["demos"].get("mean_progress") for r in ok], "wins": wins, "wall_min": wall,
+               "policy_mode": ok[0]["rl"].get("policy_mode"),
+               "rl_other_mode": [(r["rl"].get("other_mode") or {}).get("mean") for r in ok]}
         rows.append(row)
         lines.append(f"| {task} | {obj} | {len(ok)} | {_ms(row['demos_mean'])} | {_ms(row['demos_best'])} | "
                      f"{_ms(row['bc'])} | {_ms(row['random'])} | **{_ms(row['rl'])}** | {_ms(row['rl_length'], 0)} | "
                      f"{_ms(row['rl_progress'])} | {_ms(row['demos_progress'])} | {wins}/{len(ok)} | "
-                     f"{_ms(wall)} |")
+                     f"{_ms(row['rl_other_mode'])} | {_ms(wall)} |")
     lines += ["", "Per run:", "",
               "| run | task | objective | seed | demos mean | learned policy | length | progress (m) | verdict |",
               "|---|---|---|---|---|---|---|---|---|"]
