@@ -99,7 +99,7 @@ def test_smoke_run_end_to_end(smoke_run):
     assert report["curve"] and "mean_return" in report["curve"][0]
     for png in ("learning_curve.png", "noise_curve.png", "reward_scatter.png"):
         assert (out / png).stat().st_size > 1000
-    for stage in ("demonstrator", "demos", "bc", "rollouts", "pairs", "reward", "rl", "eval"):
+    for stage in ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward", "rl", "eval"):
         assert (out / stage / "DONE").exists()
         assert not list((out / stage).rglob("*.pkl")) and not list((out / stage).rglob("*.zip"))
     # the learner's training env never carried the true reward as its reward: learned != true returns
@@ -115,6 +115,21 @@ def test_rerun_skips_finished_stages_and_refuses_changes(smoke_run):
     one_line_error(lerp("reward", "--out", str(out), "--objective", "drex"), "different config")
     assert (out / "reward" / "DONE").exists()
     one_line_error(lerp("run", "--task", "HalfCheetah-v5", "--out", str(out)), "made for Hopper-v5")
+
+
+def test_analyze_end_to_end(smoke_run, tmp_path):
+    out, _ = smoke_run
+    res = lerp("analyze", str(out), "--out", str(tmp_path / "an"))
+    assert res.returncode == 0, res.stderr[-2000:]
+    rep = json.loads((tmp_path / "an" / "report.json").read_text())
+    run = rep["runs"][0]
+    assert run["n_unseen"] == 3  # the smoke demonstrator keeps one later checkpoint, rolled out 3 times
+    for key in ("pref_acc_entire", "pref_acc_similar", "corr_synthetic", "corr_initial", "corr_unseen"):
+        assert key in run
+    assert (tmp_path / "an" / "preference_accuracy.png").stat().st_size > 1000
+    assert "Table 2" in (tmp_path / "an" / "report.md").read_text()
+    assert json.loads((out / "analysis.json").read_text())["n_unseen"] == 3
+    one_line_error(lerp("analyze", str(tmp_path), "--out", str(tmp_path / "x")), "no finished reward stage")
 
 
 def test_reuse_copies_matching_stages(smoke_run, tmp_path):

@@ -21,6 +21,7 @@ from lerp.tasks import MUJOCO_TASKS
 STAGE_HELP = {
     "demonstrator": "train the partially trained PPO demonstrator on the true reward (keeps checkpoints)",
     "demos": "record demonstrations with the demonstrator, or import them with --demos FILE.npz",
+    "unseen": "roll out the demonstrator's later checkpoints (better 'unseen' agents for lerp analyze)",
     "bc": "behavioural cloning with early stopping (--demos FILE.npz to bring your own)",
     "rollouts": "noise-injected rollouts of BC, eq. (10), at every --noise-levels",
     "pairs": "ranked snippet pairs with their noise labels",
@@ -142,6 +143,11 @@ def build_parser() -> argparse.ArgumentParser:
         _add_common(sub.add_parser(stage, help=text, description=text.capitalize() + "."), stage)
     p = sub.add_parser("report", help="(re)write report.json, report.md and plots of a run folder")
     p.add_argument("--out", required=True, help="run folder")
+    p = sub.add_parser("analyze", help="reward-inference analysis (Table 2, Figure 2) of several run folders")
+    p.add_argument("runs", nargs="+", help="run folders")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--unseen", action="append", default=None, metavar="[TASK=]FILE.npz",
+                   help="trajectories of better agents, with true rewards (repeatable; default: the runs' own)")
     p = sub.add_parser("theory", help="check the paper's lemmas exactly on small tabular MDPs (about a minute)")
     p.add_argument("--out", default="theory", help="output folder (default: theory)")
     p.add_argument("--mdps", type=int, default=20, help="random MDPs for the whole-method experiment (default: 20)")
@@ -206,6 +212,12 @@ def _dispatch(args: argparse.Namespace) -> int:
     from lerp.report import write_report
     from lerp.runs import RunFolder, write_json
 
+    if args.command == "analyze":
+        from lerp.analyze import analyze
+
+        analyze(args.runs, Path(args.out), args.unseen)
+        print((Path(args.out) / "report.md").read_text())
+        return 0
     if args.command == "theory":
         from lerp.theory_report import run_theory
 

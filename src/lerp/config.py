@@ -58,6 +58,14 @@ class DemosConfig:
 
 
 @dataclass(frozen=True)
+class UnseenConfig:
+    """Unseen trajectories: the demonstrator's later, better checkpoints rolled out (for the analysis)."""
+
+    episodes: int = _f(2, "episodes per checkpoint after the demonstrator")
+    deterministic: bool = _f(True, "checkpoints act with their mean action")
+
+
+@dataclass(frozen=True)
 class BCConfig:
     """Stage 3: behavioural cloning with early stopping on a held-out split."""
 
@@ -147,6 +155,7 @@ class Config:
     ppo: PPOConfig = PPOConfig()
     demonstrator: DemonstratorConfig = DemonstratorConfig()
     demos: DemosConfig = DemosConfig()
+    unseen: UnseenConfig = UnseenConfig()
     bc: BCConfig = BCConfig()
     rollouts: RolloutsConfig = RolloutsConfig()
     pairs: PairsConfig = PairsConfig()
@@ -155,7 +164,7 @@ class Config:
     eval: EvalConfig = EvalConfig()
 
 
-SECTIONS = ("ppo", "demonstrator", "demos", "bc", "rollouts", "pairs", "reward", "rl", "eval")
+SECTIONS = ("ppo", "demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward", "rl", "eval")
 OBJECTIVES = ("drex", "lerp", "lerp-l")
 PRESETS = ("smoke", "quick", "paper")
 REWARD_NORMS = ("running", "fixed", "scale", "sigmoid", "none")
@@ -171,6 +180,7 @@ def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
         over["ppo"] = {"n_envs": 2, "n_steps": 256, "batch_size": 128, "n_epochs": 2}
         over["demonstrator"].update(unseen_steps=512, checkpoint_every=1024, target_return=None)
         over["demos"] = {"episodes": 2, "max_steps": 100}
+        over["unseen"] = {"episodes": 3}
         over["bc"] = {"hidden": (32, 32), "max_epochs": 5, "patience": 2}
         over["rollouts"] = {"noise_levels": (0.0, 0.25, 0.5, 0.75, 1.0), "episodes_per_level": 2,
                             "heldout_per_level": 1, "max_steps": 100}

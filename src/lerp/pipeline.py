@@ -30,7 +30,7 @@ from lerp.rollouts import collect, noise_curve, noise_rollouts
 from lerp.runs import RunFolder, copy_finished_stage, read_json, save_npz, write_json
 from lerp.tasks import action_bounds, get_task
 
-STAGES = ("demonstrator", "demos", "bc", "rollouts", "pairs", "reward", "rl", "eval")
+STAGES = ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward", "rl", "eval")
 
 
 def stage_seed(seed: int, stage: str) -> int:
@@ -53,6 +53,7 @@ def stage_configs(cfg: Config, demos_file: str | None = None) -> dict[str, tuple
     return {
         "demonstrator": ({"ppo": to_dict(cfg.ppo), **to_dict(cfg.demonstrator)}, []),
         "demos": demos_cfg,
+        "unseen": (to_dict(cfg.unseen), ["demonstrator"]),
         "bc": (to_dict(cfg.bc), ["demos"]),
         "rollouts": (to_dict(cfg.rollouts), ["bc"]),
         "pairs": ({**to_dict(cfg.pairs), "members": cfg.reward.ensemble}, ["rollouts"]),
@@ -115,6 +116,26 @@ def run_demos(run: RunFolder, cfg: Config, demos_file: str | None = None, overwr
             s = tj.summary(trajs)
             _log(f"demos: mean return {s['mean']:.1f}, best {s['best']:.1f}, mean length {s['mean_length']:.0f}")
     return run.stage_dir("demos")
+
+
+def run_unseen(run: RunFolder, cfg: Config, overwrite: bool = False) -> Path:
+    """Roll out the demonstrator's checkpoints after the demonstrator: the 'unseen' better agents of the
+    reward analysis (Table 2). Writes ``unseen/unseen.npz`` when there are such checkpoints."""
+    conf, inputs = stage_configs(cfg)["unseen"]
+    with run.stage("unseen", conf, inputs, overwrite) as out:
+        if out is not None:
+            info = read_json(run.require("demonstrator") / "demonstrator.json")
+            trajs: list[tj.Trajectory] = []
+            for k, ckpt in enumerate(info["unseen"]):
+                policy = PPOPolicy.load(run.stage_dir("demonstrator") / ckpt, cfg.unseen.deterministic)
+                trajs += collect(cfg.task, policy, cfg.unseen.episodes, stage_seed(cfg.seed, "unseen") + 1000 * k)
+            if trajs:
+                tj.save(out / "unseen.npz", trajs, {"task": cfg.task, "source": "demonstrator checkpoints",
+                                                     "checkpoints": info["unseen"]})
+                _log(f"unseen: {len(trajs)} episodes of {len(info['unseen'])} later checkpoints, returns "
+                     f"{min(t.ret for t in trajs):.0f} .. {max(t.ret for t in trajs):.0f}")
+            write_json(out / "unseen.json", {"checkpoints": info["unseen"], "episodes": len(trajs)})
+    return run.stage_dir("unseen")
 
 
 def load_demos(run: RunFolder) -> list[tj.Trajectory]:
@@ -272,7 +293,7 @@ def run_eval(run: RunFolder, cfg: Config, overwrite: bool = False) -> Path:
 
 
 STAGE_FUNCS: dict[str, Callable[..., Path]] = {
-    "demonstrator": run_demonstrator, "demos": run_demos, "bc": run_bc, "rollouts": run_rollouts,
+    "demonstrator": run_demonstrator, "demos": run_demos, "unseen": run_unseen, "bc": run_bc, "rollouts": run_rollouts,
     "pairs": run_pairs, "reward": run_reward, "rl": run_rl, "eval": run_eval,
 }
 
@@ -285,7 +306,7 @@ def run_all(out: str | Path, cfg: Config, overwrite: bool = False, reuse: str | 
     run = RunFolder(out, cfg.task, cfg.seed)
     confs = stage_configs(cfg, demos_file)
     for name in STAGES:
-        if name == "demonstrator" and demos_file is not None:
+        if name in ("demonstrator", "unseen") and demos_file is not None:
             continue
         if reuse is not None and not run.is_done(name):
             conf, inputs = confs[name]

@@ -119,6 +119,13 @@ class PairSet:
 
     @classmethod
     def from_arrays(cls, data: dict[str, np.ndarray], prefix: str) -> PairSet:
+        data = dict(data)
+        if f"{prefix}length" in data:  # files written before per-side lengths
+            data.setdefault(f"{prefix}length_better", data[f"{prefix}length"])
+            data.setdefault(f"{prefix}length_worse", data[f"{prefix}length"])
+        missing = [k for k in cls.__dataclass_fields__ if f"{prefix}{k}" not in data]
+        if missing:
+            raise LerpError(f"pair file lacks {', '.join(prefix + k for k in missing)}")
         return cls(**{k: data[f"{prefix}{k}"] for k in cls.__dataclass_fields__})
 
 

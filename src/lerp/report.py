@@ -63,8 +63,11 @@ def build_report(run: RunFolder, cfg: Config) -> dict[str, Any]:
     if cfg.task in ("Ant-v5", "Humanoid-v5"):
         notes.append("MuJoCo v5 observations differ from the paper's v2/v3 for this task; returns are not "
                      "directly comparable with the paper's.")
-    timing = {s: run.seconds(s) for s in ("demonstrator", "demos", "bc", "rollouts", "pairs", "reward", "rl",
-                                           "eval") if run.seconds(s) is not None}
+    timing = {s: run.seconds(s) for s in ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward",
+                                           "rl", "eval") if run.seconds(s) is not None}
+    analysis = _maybe(root / "analysis.json")
+    if reward is not None and analysis:  # written by `lerp analyze` (with unseen trajectories)
+        reward.update({k: v for k, v in analysis.items() if k.startswith(("corr_", "spearman_", "pref_acc_", "n_"))})
     return {
         "schema_version": SCHEMA_VERSION, "task": cfg.task, "objective": cfg.reward.objective,
         "seed": cfg.seed, "preset": cfg.preset, "demos": demos,

@@ -1,0 +1,173 @@
+"""``lerp analyze RUN...``: the paper's reward-inference analysis (Table 2 and Figure 2) for any runs.
+
+For every run folder: correlation (Pearson, Spearman) of predicted and true returns per trajectory on
+three sets, as in Table 2:
+
+* synthetic: the held-out noise-injected rollouts (``rollouts/heldout.npz``, never used for training);
+* initial: the demonstrations;
+* unseen: trajectories of agents better than the demonstrator: the run's own ``unseen`` stage (the
+  demonstrator's later checkpoints rolled out) and/or a user's ``--unseen FILE.npz`` with true returns;
+
+and preference accuracy on the held-out test pairs, "entire" and "similar" (Figure 2). Runs are grouped
+by task and objective (mean +- std over seeds). Any objective name is accepted, so baselines added later
+(ME-IRL, ...) appear as further columns without changing this command.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from lerp import trajectories as tj  # noqa: E402
+from lerp.analysis import reward_metrics  # noqa: E402
+from lerp.errors import LerpError  # noqa: E402
+from lerp.preferences import PairSet  # noqa: E402
+from lerp.reward import RewardModel  # noqa: E402
+from lerp.runs import read_json, write_json  # noqa: E402
+from lerp.tasks import get_task  # noqa: E402
+
+SETS = ("synthetic", "initial", "unseen")
+
+
+def analyze_run(root: Path, unseen_files: dict[str, Path]) -> dict[str, Any]:
+    """All reward-inference numbers of one run folder."""
+    cfg_path = root / "config.json"
+    if not cfg_path.exists() or not (root / "reward" / "DONE").exists():
+        raise LerpError(f"{root} has no finished reward stage (run `lerp run` or `lerp reward` first)")
+    cfg = read_json(cfg_path)
+    task = cfg["task"]
+    spec = get_task(task)
+    model = RewardModel.load(root / "reward")
+    heldout = tj.load(root / "rollouts" / "heldout.npz", spec.obs_dim, spec.act_dim)
+    demos = tj.load(root / "demos" / "demos.npz", spec.obs_dim, spec.act_dim)
+    with np.load(root / "pairs" / "pairs.npz", allow_pickle=False) as data:
+        test = PairSet.from_arrays({k: data[k] for k in data.files}, "test_")
+    unseen: list[tj.Trajectory] = []
+    own = root / "unseen" / "unseen.npz"
+    if (root / "unseen" / "DONE").exists() and own.exists():
+        unseen += tj.load(own, spec.obs_dim, spec.act_dim)
+    if task in unseen_files:
+        extra = tj.load(unseen_files[task], spec.obs_dim, spec.act_dim)
+        if any(np.isnan(t.ret) for t in extra):
+            raise LerpError(f"{unseen_files[task]}: unseen trajectories need true rewards (rews)")
+        unseen += extra
+    m = reward_metrics(model, heldout, test, demos, unseen, eta_floor=cfg["reward"]["eta_floor"])
+    m.update(task=task, objective=cfg["reward"]["objective"], seed=cfg["seed"], run=str(root),
+             demos_best=max(t.ret for t in demos), n_unseen=len(unseen),
+             n_unseen_better=int(sum(t.ret > max(d.ret for d in demos) for t in unseen)))
+    write_json(root / "analysis.json", {k: v for k, v in m.items() if not k.startswith("points_")})
+    return m
+
+
+def _ms(values: list[float | None], digits: int = 3) -> str:
+    v = np.array([x for x in values if x is not None and np.isfinite(x)], dtype=float)
+    if len(v) == 0:
+        return "n/a"
+    return f"{v.mean():.{digits}f} +- {v.std():.{digits}f}" if len(v) > 1 else f"{v[0]:.{digits}f}"
+
+
+def analyze(runs: list[str | Path], out: Path, unseen: list[str] | None = None) -> dict[str, Any]:
+    """Analyse ``runs`` and write ``out``/report.md, report.json and PNG figures."""
+    unseen_files: dict[str, Path] = {}
+    for item in unseen or []:
+        if "=" in item:
+            task, path = item.split("=", 1)
+        else:
+            path = item
+            if not Path(path).exists():
+                raise LerpError(f"no such file: {path}")
+            task = tj.read_meta(path).get("task", "")
+            if not task:
+                raise LerpError(f"{path} names no task in its metadata; pass --unseen TASK=FILE")
+        get_task(task)
+        unseen_files[task] = Path(path)
+    per_run = [analyze_run(Path(r), unseen_files) for r in runs]
+    out.mkdir(parents=True, exist_ok=True)
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for m in per_run:
+        groups[(m["task"], m["objective"])].append(m)
+    keys = ["pref_acc_entire", "pref_acc_similar"] + [f"{k}_{s}" for s in SETS for k in ("corr", "spearman")]
+    grouped = []
+    for (task, obj), ms in sorted(groups.items()):
+        row: dict[str, Any] = {"task": task, "objective": obj, "seeds": [m["seed"] for m in ms]}
+        for k in keys:
+            vals = [m.get(k) for m in ms]
+            finite = [v for v in vals if v is not None and np.isfinite(v)]
+            row[k] = {"mean": float(np.mean(finite)) if finite else None,
+                      "std": float(np.std(finite)) if finite else None, "values": vals}
+        grouped.append(row)
+    report = {"runs": [{k: v for k, v in m.items() if not k.startswith("points_")} for m in per_run],
+              "groups": grouped}
+    write_json(out / "report.json", report)
+    (out / "report.md").write_text(_markdown(groups))
+    _figures(out, groups, per_run)
+    return report
+
+
+def _markdown(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> str:
+    tasks = sorted({t for t, _ in groups})
+    objs = sorted({o for _, o in groups})
+    lines = ["# Reward inference", "",
+             "## Correlation of predicted and true returns (Pearson; Spearman below), as in Table 2", ""]
+    for kind in ("corr", "spearman"):
+        lines += [f"### {'Pearson' if kind == 'corr' else 'Spearman'}", "",
+                  "| task | " + " | ".join(f"{s}: {o}" for s in SETS for o in objs) + " |",
+                  "|---|" + "---|" * (len(SETS) * len(objs))]
+        for t in tasks:
+            cells = [_ms([m.get(f"{kind}_{s}") for m in groups.get((t, o), [])]) for s in SETS for o in objs]
+            lines.append(f"| {t} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines += ["## Preference accuracy on held-out pairs (Figure 2)", "",
+              "| task | objective | seeds | similar | entire |", "|---|---|---|---|---|"]
+    for (t, o), ms in sorted(groups.items()):
+        lines.append(f"| {t} | {o} | {len(ms)} | {_ms([m['pref_acc_similar'] for m in ms])} | "
+                     f"{_ms([m['pref_acc_entire'] for m in ms])} |")
+    n_unseen = {t: sum(m["n_unseen"] for (tt, _), ms in groups.items() if tt == t for m in ms) for t in tasks}
+    missing = [t for t, n in n_unseen.items() if n == 0]
+    lines += ["", "Synthetic: held-out noise rollouts (not used in training). Initial: the demonstrations. "
+              "Unseen: trajectories of better agents (the run's `unseen` stage or `--unseen FILE.npz`). "
+              "Similar pairs: the sixth of test pairs with the smallest |log eta_i - log eta_j|."]
+    if missing:
+        lines += ["", f"No unseen trajectories for: {', '.join(missing)} (their runs kept no later demonstrator "
+                  "checkpoints; pass `--unseen-steps` when training the demonstrator or `--unseen FILE.npz`)."]
+    lines += ["", "Figures: `preference_accuracy.png` (Figure 2), `scatter_<run>.png` (per run)."]
+    return "\n".join(lines) + "\n"
+
+
+def _figures(out: Path, groups: dict[tuple[str, str], list[dict[str, Any]]], per_run: list[dict[str, Any]]) -> None:
+    labels = [f"{t}\n{o}" for t, o in sorted(groups)]
+    sim = [[m["pref_acc_similar"] for m in groups[k]] for k in sorted(groups)]
+    ent = [[m["pref_acc_entire"] for m in groups[k]] for k in sorted(groups)]
+    x = np.arange(len(labels))
+    fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(labels)), 4))
+    for off, vals, name in ((-0.2, sim, "similar pairs"), (0.2, ent, "entire pairs")):
+        ax.bar(x + off, [np.nanmean(v) for v in vals], 0.4, yerr=[np.nanstd(v) for v in vals], capsize=3, label=name)
+    ax.set_xticks(x, labels, fontsize=7)
+    ax.set_ylim(0.4, 1.0)
+    ax.set_ylabel("preference accuracy")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "preference_accuracy.png", dpi=100)
+    plt.close(fig)
+    for m in per_run:
+        fig, ax = plt.subplots(figsize=(5, 4))
+        for s, marker in zip(SETS, ("o", "s", "^"), strict=True):
+            pts = m.get(f"points_{s}")
+            if pts and pts["true"]:
+                c = m.get(f"corr_{s}")
+                ax.scatter(pts["true"], pts["predicted"], marker=marker, s=14,
+                           label=f"{s} (r = {c:.2f})" if c is not None and np.isfinite(c) else s)
+        ax.set_xlabel("true return")
+        ax.set_ylabel("predicted return")
+        ax.set_title(f"{m['task']} {m['objective']} seed {m['seed']}", fontsize=9)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / f"scatter_{Path(m['run']).name}.png", dpi=90)
+        plt.close(fig)
