@@ -79,3 +79,13 @@ def test_load_rejects_foreign_files(tmp_path):
     (tmp_path / "model.json").write_text('{"kind": "reward", "obs_dim": 4}')
     with pytest.raises(LerpError, match="safetensors"):
         RewardModel.load(tmp_path)
+
+
+def test_frozen_ensemble_matches_the_model():
+    from lerp.reward import FrozenEnsemble
+
+    model, _ = fit(seed=1)
+    model.in_lo.fill_(-1.5)  # exercise input clipping too
+    model.in_hi.fill_(1.5)
+    obs = np.random.default_rng(0).normal(scale=3, size=(9, 4)).astype(np.float32)
+    np.testing.assert_allclose(FrozenEnsemble(model)(obs), model.predict_members(obs), rtol=1e-5, atol=1e-6)

@@ -25,7 +25,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper,
 from lerp.config import PPOConfig
 from lerp.policies import PPOPolicy
 from lerp.progress import progress
-from lerp.reward import RewardModel
+from lerp.reward import FrozenEnsemble, RewardModel
 from lerp.rollouts import collect
 from lerp.runs import write_json
 from lerp.tasks import make_env
@@ -45,6 +45,7 @@ class RewardVecEnv(VecEnvWrapper):
         self._len = np.zeros(n, dtype=np.int64)
         self._actions = np.zeros((n,) + venv.action_space.shape, dtype=np.float32)  # type: ignore[operator]
         self.rms = [RunningMeanStd(shape=()) for _ in range(model.ensemble)] if model is not None else []
+        self.frozen = FrozenEnsemble(model) if model is not None else None
 
     def reset(self) -> Any:
         self._true[:] = 0
@@ -57,8 +58,9 @@ class RewardVecEnv(VecEnvWrapper):
         self.venv.step_async(actions)
 
     def learned_reward(self, next_obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        assert self.model is not None
-        members = self.model.predict_members(next_obs, actions if self.model.use_actions else None)
+        assert self.model is not None and self.frozen is not None
+        x = np.concatenate([next_obs, actions], axis=1) if self.model.use_actions else next_obs
+        members = self.frozen(x)
         if self.reward_norm == "running":
             for m, rms in enumerate(self.rms):
                 rms.update(members[m])
