@@ -53,9 +53,13 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in reports:
         groups[(r["task"], r["objective"])].append(r)
-    lines = ["| task | objective | seeds | demos mean | demos best | BC | random | learned policy | length | "
-             "progress (m) | demos progress (m) | beats demos | learned policy, other mode | wall time (min) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    modes = {(r.get("rl") or {}).get("policy_mode", "") for r in reports} - {""}
+    mode = modes.pop() if len(modes) == 1 else "stated"
+    other = {"stochastic": "deterministic", "deterministic": "stochastic"}.get(mode, "other mode")
+    lines = [f"| task | objective | seeds | demos mean | demos best | BC | random | learned policy ({mode}) | length | "
+             f"progress (m) | demos progress (m) | beats demos | learned policy ({other}) | progress (m) | beats demos "
+             "| wall time (min) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rows = []
     for (task, obj), rs in sorted(groups.items()):
         ok = [r for r in rs if r.get("rl") and r.get("demos")]
@@ -70,20 +74,28 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
                "rl_progress": [r["rl"]["mean_progress"] for r in ok],
                "demos_progress": [r["demos"].get("mean_progress") for r in ok], "wins": wins, "wall_min": wall,
                "policy_mode": ok[0]["rl"].get("policy_mode"),
-               "rl_other_mode": [(r["rl"].get("other_mode") or {}).get("mean") for r in ok]}
+               "rl_other_mode": [(r["rl"].get("other_mode") or {}).get("mean") for r in ok],
+               "rl_other_mode_progress": [(r["rl"].get("other_mode") or {}).get("mean_progress") for r in ok],
+               "wins_other_mode": sum(1 for r in ok if (r["rl"].get("other_mode") or {}).get("mean", -np.inf)
+                                      > r["demos"]["mean"])}
         rows.append(row)
         lines.append(f"| {task} | {obj} | {len(ok)} | {_ms(row['demos_mean'])} | {_ms(row['demos_best'])} | "
                      f"{_ms(row['bc'])} | {_ms(row['random'])} | **{_ms(row['rl'])}** | {_ms(row['rl_length'], 0)} | "
                      f"{_ms(row['rl_progress'])} | {_ms(row['demos_progress'])} | {wins}/{len(ok)} | "
-                     f"{_ms(row['rl_other_mode'])} | {_ms(wall)} |")
+                     f"{_ms(row['rl_other_mode'])} | {_ms(row['rl_other_mode_progress'])} | "
+                     f"{row['wins_other_mode']}/{len(ok)} | {_ms(wall)} |")
     lines += ["", "Per run:", "",
-              "| run | task | objective | seed | demos mean | learned policy | length | progress (m) | verdict |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              f"| run | demos mean | learned policy ({mode}) | length | progress (m) | verdict | "
+              f"learned policy ({other}) | verdict |", "|---|---|---|---|---|---|---|---|"]
     for r in sorted(reports, key=lambda r: (r["task"], r["objective"], r["seed"])):
         if r.get("rl") and r.get("demos"):
-            lines.append(f"| {Path(r['_path']).name} | {r['task']} | {r['objective']} | {r['seed']} | "
-                         f"{r['demos']['mean']:.1f} | {r['rl']['mean']:.1f} +- {r['rl']['std']:.1f} | "
-                         f"{r['rl']['mean_length']:.0f} | {r['rl']['mean_progress']:.1f} | {verdict(r)} |")
+            o = r["rl"].get("other_mode")
+            alt = {**r, "rl": {**r["rl"], **o}} if o else None
+            lines.append(f"| {Path(r['_path']).name} | {r['demos']['mean']:.1f} | "
+                         f"{r['rl']['mean']:.1f} +- {r['rl']['std']:.1f} | {r['rl']['mean_length']:.0f} | "
+                         f"{r['rl']['mean_progress']:.1f} | {verdict(r)} | "
+                         + (f"{o['mean']:.1f} +- {o['std']:.1f}, {o['mean_progress']:.1f} m | {verdict(alt)} |"
+                            if o and alt else "n/a | |"))
     return "\n".join(lines) + "\n", {"groups": rows}
 
 
