@@ -29,6 +29,7 @@ from lerp import trajectories as tj  # noqa: E402
 from lerp.analysis import reward_metrics  # noqa: E402
 from lerp.errors import LerpError  # noqa: E402
 from lerp.preferences import PairSet  # noqa: E402
+from lerp.report import plot_reward_scatter  # noqa: E402
 from lerp.reward import RewardModel  # noqa: E402
 from lerp.runs import read_json, write_json  # noqa: E402
 from lerp.tasks import get_task  # noqa: E402
@@ -157,17 +158,5 @@ def _figures(out: Path, groups: dict[tuple[str, str], list[dict[str, Any]]], per
     fig.savefig(out / "preference_accuracy.png", dpi=100)
     plt.close(fig)
     for m in per_run:
-        fig, ax = plt.subplots(figsize=(5, 4))
-        for s, marker in zip(SETS, ("o", "s", "^"), strict=True):
-            pts = m.get(f"points_{s}")
-            if pts and pts["true"]:
-                c = m.get(f"corr_{s}")
-                ax.scatter(pts["true"], pts["predicted"], marker=marker, s=14,
-                           label=f"{s} (r = {c:.2f})" if c is not None and np.isfinite(c) else s)
-        ax.set_xlabel("true return")
-        ax.set_ylabel("predicted return")
-        ax.set_title(f"{m['task']} {m['objective']} seed {m['seed']}", fontsize=9)
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(out / f"scatter_{Path(m['run']).name}.png", dpi=90)
-        plt.close(fig)
+        plot_reward_scatter(m, f"{m['task']} {m['objective']} seed {m['seed']}",
+                            out / f"scatter_{Path(m['run']).name}.png")

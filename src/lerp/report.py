@@ -151,20 +151,25 @@ def write_plots(report: dict[str, Any], root: Path) -> None:
         plt.close(fig)
     metrics_path = root / "reward" / "metrics.json"
     if metrics_path.exists():
-        metrics = json.loads(metrics_path.read_text())
-        fig, ax = plt.subplots(figsize=(6, 4))
-        for name, marker in (("synthetic", "o"), ("initial", "s"), ("unseen", "^")):
-            pts = metrics.get(f"points_{name}")
-            if pts and pts["true"]:
-                ax.scatter(pts["true"], pts["predicted"], marker=marker, s=16,
-                           label=f"{name} (r = {_fmt(metrics.get(f'corr_{name}'), 2)})")
-        ax.set_xlabel("true return")
-        ax.set_ylabel("predicted return")
-        ax.set_title(f"{r['task']}: learned reward ({r['objective']})")
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(root / "reward_scatter.png", dpi=100)
-        plt.close(fig)
+        plot_reward_scatter(json.loads(metrics_path.read_text()), f"{r['task']}: learned reward ({r['objective']})",
+                            root / "reward_scatter.png")
+
+
+def plot_reward_scatter(metrics: dict[str, Any], title: str, path: Path) -> None:
+    """Predicted against true return per trajectory for the synthetic, initial and unseen sets."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, marker in (("synthetic", "o"), ("initial", "s"), ("unseen", "^")):
+        pts = metrics.get(f"points_{name}")
+        if pts and pts["true"]:
+            ax.scatter(pts["true"], pts["predicted"], marker=marker, s=16,
+                       label=f"{name} (r = {_fmt(metrics.get(f'corr_{name}'), 2)})")
+    ax.set_xlabel("true return")
+    ax.set_ylabel("predicted return")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def write_report(run: RunFolder, cfg: Config) -> dict[str, Any]:
