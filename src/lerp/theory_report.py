@@ -164,6 +164,7 @@ def _figures(out: Path, report: dict[str, Any], mdp: Any, s: int, freq: np.ndarr
 def _markdown(r: dict[str, Any]) -> str:
     l2 = r["lemma2"]
     lines = ["# Theory lab", "", f"Finished in {r['seconds']} s. Figures: `lemma2.png`, `lemma3.png`, `method.png`.",
+             "", "## Verdicts", ""] + [f"- {v}" for v in _verdicts(r)] + [
              "", "## Lemma 2: Gumbel noise gives a softmax demonstrator", "",
              f"MDP {l2['mdp']}, gamma {l2['gamma']}. Noise on Q (Lemma 1 taken as exact), beta = 0.05: mean total "
              "variation distance between the greedy demonstrator's empirical action frequencies and "
@@ -216,6 +217,37 @@ def _markdown(r: dict[str, Any]) -> str:
         lines.append(f"| {obj} | {v['bd_rate']:.2f} | {v['normalised_value_mean']:.3f} | "
                      f"{v['reward_corr_mean']:.3f} +- {v['reward_corr_std']:.3f} |")
     return "\n".join(lines) + "\n"
+
+
+def _verdicts(r: dict[str, Any]) -> list[str]:
+    """One line per statement of the paper: does it hold here, with the number that says so."""
+    l2 = r["lemma2"]
+    last = l2["sampling"][-1]
+    worst = max(b["tv_reward_noise"] for b in l2["by_beta"])
+    out = [f"Lemma 2 holds exactly when the Gumbel noise is added to Q* (Lemma 1 taken as exact): the TV distance "
+           f"to softmax(lambda Q*) falls to {last['tv']:.4f} with {last['samples']} samples.",
+           f"With the noise on the reward, as the lemma's premise says, the demonstrator is not that softmax: TV up "
+           f"to {worst:.3f}; a softmax with lambda = 1/beta (immediate noise only) fits better for small beta. "
+           "Lemma 1's beta/(1 - gamma) scaling is the approximation that breaks."]
+    rows = r["lemma3"]
+    sq = [row["beta_fits"]["sqrt"]["r2"] for row in rows]
+    sq_small = [row["beta_fits"]["sqrt_small"]["r2"] for row in rows]
+    out.append(f"Lemma 3 (gap proportional to sqrt(beta_i - beta_j)) is not borne out: R^2 of the proportional fit "
+               f"{min(sq):.2f}..{max(sq):.2f} over all pairs and {min(sq_small):.2f}..{max(sq_small):.2f} "
+               "for beta <= 0.2, though sqrt fits better than linear in the small-noise regime.")
+    lg = [row["eta_fits"]["sqrt_log"]["r2"] for row in rows]
+    lin = [row["eta_fits"]["linear"]["r2"] for row in rows]
+    out.append(f"Corollary 1 (gap proportional to sqrt(log eta_i - log eta_j)) does not hold for eps-greedy noise: "
+               f"R^2 {min(lg):.2f}..{max(lg):.2f}, against {min(lin):.3f}..{max(lin):.3f} for the linear "
+               "|eta_i - eta_j| (the value of an eps-greedy mixture is close to linear in eta).")
+    m = r["method"]["objectives"]
+    best = max(m, key=lambda o: m[o]["bd_rate"])
+    out.append("The whole method beats the demonstrator on " + ", ".join(
+        f"{o} {v['bd_rate']:.0%}" for o, v in m.items()) + f" of {r['method']['mdps']} MDPs; "
+        f"{best} does best here; LERP against D-REX: normalised value {m['lerp']['normalised_value_mean']:.3f} vs "
+        f"{m['drex']['normalised_value_mean']:.3f}, reward correlation {m['lerp']['reward_corr_mean']:.3f} vs "
+        f"{m['drex']['reward_corr_mean']:.3f}.")
+    return out
 
 
 def _lemma3_verdict(rows: list[dict[str, Any]]) -> str:
