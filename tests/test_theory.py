@@ -81,3 +81,18 @@ def test_tabular_method_reports_values():
     assert v["uniform"] <= v["optimal"] and v["demonstrator"] <= v["optimal"] + 1e-9
     for obj in ("drex", "lerp", "lerp-l"):
         assert res["objectives"][obj]["value"] <= v["optimal"] + 1e-9
+
+
+def test_lerp_theory_command(tmp_path):
+    from lerp.cli import main
+
+    assert main(["theory", "--out", str(tmp_path), "--mdps", "3"]) == 0
+    text = (tmp_path / "report.md").read_text()
+    assert "## Verdicts" in text and "Corollary 1" in text
+    for png in ("lemma2.png", "lemma3.png", "method.png"):
+        assert (tmp_path / png).stat().st_size > 1000
+    import json
+
+    rep = json.loads((tmp_path / "report.json").read_text())
+    assert set(rep["method"]["objectives"]) == {"drex", "lerp", "lerp-l"}
+    assert rep["lemma2"]["sampling"][-1]["tv"] < rep["lemma2"]["sampling"][0]["tv"]
