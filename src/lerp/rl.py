@@ -34,7 +34,7 @@ from lerp.tasks import make_env
 class RewardVecEnv(VecEnvWrapper):
     """Swap the true reward for a learned one (or keep it, with ``model=None``) and log both."""
 
-    def __init__(self, venv: VecEnv, model: RewardModel | None = None, reward_norm: str = "running",
+    def __init__(self, venv: VecEnv, model: RewardModel | None = None, reward_norm: str = "scale",
                  ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0, clip: float = 100.0) -> None:
         super().__init__(venv)
         self.model, self.reward_norm, self.ctrl_cost, self.clip = model, reward_norm, ctrl_cost, clip
@@ -100,7 +100,7 @@ class RewardVecEnv(VecEnvWrapper):
 
 
 def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = None,
-              reward_norm: str = "running", ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0) -> VecNormalize:
+              reward_norm: str = "scale", ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0) -> VecNormalize:
     """Task envs -> :class:`RewardVecEnv` -> VecNormalize."""
     venv = DummyVecEnv([lambda: make_env(task) for _ in range(cfg.n_envs)])
     venv.seed(seed)
@@ -236,7 +236,7 @@ class Checkpoints(BaseCallback):
 
 
 def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threads: int = 1,
-              model: RewardModel | None = None, reward_norm: str = "running", ctrl_cost: float = 0.0,
+              model: RewardModel | None = None, reward_norm: str = "scale", ctrl_cost: float = 0.0,
               ensemble_penalty: float = 0.0, eval_every: int = 0, eval_episodes: int = 3, desc: str = "ppo",
               deterministic_eval: bool = True, extra_callbacks: list[BaseCallback] | None = None
               ) -> tuple[PPO, VecNormalize, Progress]:
