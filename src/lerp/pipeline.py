@@ -233,17 +233,12 @@ def run_reward(run: RunFolder, cfg: Config, overwrite: bool = False) -> Path:
                                        spec.act_dim, stage_seed(cfg.seed, "reward"))
             model.save(out)
             write_json(out / "training.json", info)
-            metrics = reward_metrics(model, load_rollouts(run, "heldout"), pairs.get("test", _empty_pairs()),
+            metrics = reward_metrics(model, load_rollouts(run, "heldout"), pairs["test"],
                                      load_demos(run), eta_floor=cfg.reward.eta_floor) \
                 if "test" in pairs else {}
             write_json(out / "metrics.json", metrics)
             _log("reward: " + ", ".join(f"{k} {v:.3f}" for k, v in metrics.items() if isinstance(v, float)))
     return run.stage_dir("reward")
-
-
-def _empty_pairs() -> PairSet:
-    z = np.zeros(0, np.int64)
-    return PairSet(z, z, z, z, z, z, z.astype(float), z.astype(float), z)
 
 
 def run_rl(run: RunFolder, cfg: Config, overwrite: bool = False) -> Path:

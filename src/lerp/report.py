@@ -23,6 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from lerp import trajectories as tj  # noqa: E402
 from lerp.config import Config  # noqa: E402
 from lerp.runs import RunFolder, read_json, write_json  # noqa: E402
+from lerp.summary import verdict  # noqa: E402
 
 SCHEMA_VERSION = 1
 
@@ -53,13 +54,9 @@ def build_report(run: RunFolder, cfg: Config) -> dict[str, Any]:
                                 **{k: ev[other][k] for k in ("mean", "std", "mean_length", "mean_progress")}}
     notes = []
     if demos and rl:
-        if rl["mean"] <= demos["mean"]:
-            notes.append(f"The learned policy ({rl['mean']:.1f}) does not beat the demonstrations' mean "
-                         f"({demos['mean']:.1f}).")
-        elif (rl["mean_progress"] or 0.0) < max(1.0, 0.5 * (demos["mean_progress"] or 0.0)):
-            notes.append(f"The learned policy beats the demonstrations' mean but moves only "
-                         f"{rl['mean_progress']:.1f} m (demonstrations: {demos['mean_progress']:.1f} m): "
-                         "it mostly survives rather than runs.")
+        v = verdict({"demos": demos, "rl": rl})
+        if v.startswith("does not beat") or "only by surviving" in v:
+            notes.append(f"The learned policy {v}.")
     if cfg.task in ("Ant-v5", "Humanoid-v5"):
         notes.append("MuJoCo v5 observations differ from the paper's v2/v3 for this task; returns are not "
                      "directly comparable with the paper's.")
