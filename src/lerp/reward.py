@@ -132,29 +132,32 @@ class RewardModel(nn.Module):
 
 
 class FrozenEnsemble:
-    """A read-only copy of a :class:`RewardModel` for the RL hot path: the members' weights stacked so that
-    the whole ensemble is one batched matmul per layer (about 6x faster than member by member on a few
-    observations). ``__call__(x)`` on raw inputs [N, n_in] returns per-member rewards [M, N]."""
+    """A read-only copy of a :class:`RewardModel` for the RL hot path: the members' weights stacked into
+    float32 numpy arrays so that the whole ensemble is one batched matmul per layer. On the few
+    observations of one vectorised step, numpy's per-call overhead is a fraction of torch's (about 100 us
+    against 150 us for 3 x 2x256 members on 8 observations). ``__call__(x)`` on raw inputs [N, n_in]
+    returns per-member rewards [M, N]."""
 
     def __init__(self, model: RewardModel) -> None:
         linears = [[mod for mod in member.modules() if isinstance(mod, nn.Linear)] for member in model.members]
         depth = len(linears[0])
         with torch.no_grad():
-            self.weights = [torch.stack([ls[i].weight.T for ls in linears]).contiguous() for i in range(depth)]
-            self.biases = [torch.stack([ls[i].bias for ls in linears])[:, None, :].contiguous() for i in range(depth)]
-            self.mean, self.std = model.in_mean.clone(), model.in_std.clone()
-            self.lo, self.hi = model.in_lo.clone(), model.in_hi.clone()
+            self.weights = [np.ascontiguousarray(torch.stack([ls[i].weight.T for ls in linears]).numpy())
+                            for i in range(depth)]
+            self.biases = [torch.stack([ls[i].bias for ls in linears])[:, None, :].numpy().copy()
+                           for i in range(depth)]
+            self.mean, self.std = model.in_mean.numpy().copy(), model.in_std.numpy().copy()
+            self.lo, self.hi = model.in_lo.numpy().copy(), model.in_hi.numpy().copy()
         self.ensemble = model.ensemble
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        with torch.inference_mode():
-            z = (torch.as_tensor(x, dtype=torch.float32) - self.mean) / self.std
-            h = torch.maximum(torch.minimum(z, self.hi), self.lo).expand(self.ensemble, -1, -1)
-            for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-                h = torch.baddbmm(b, h, w)
-                if i < len(self.weights) - 1:
-                    h = torch.relu(h)
-            return h[..., 0].numpy()
+        z = np.clip((np.asarray(x, dtype=np.float32) - self.mean) / self.std, self.lo, self.hi)
+        h: np.ndarray = np.broadcast_to(z, (self.ensemble, *z.shape))
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            h = h @ w + b
+            if i < len(self.weights) - 1:
+                np.maximum(h, 0.0, out=h)
+        return h[..., 0]
 
 
 class SnippetIndex:

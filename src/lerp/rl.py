@@ -46,6 +46,9 @@ class RewardVecEnv(VecEnvWrapper):
         self._actions = np.zeros((n,) + venv.action_space.shape, dtype=np.float32)  # type: ignore[operator]
         self.rms = [RunningMeanStd(shape=()) for _ in range(model.ensemble)] if model is not None else []
         self.frozen = FrozenEnsemble(model) if model is not None else None
+        if model is not None:  # per-member output statistics as [M, 1] arrays, read once
+            self._out_mean = model.out_mean.numpy()[:, None].astype(np.float32)
+            self._out_std = model.out_std.numpy()[:, None].astype(np.float32)
 
     def reset(self) -> Any:
         self._true[:] = 0
@@ -66,10 +69,9 @@ class RewardVecEnv(VecEnvWrapper):
                 rms.update(members[m])
                 members[m] = np.clip((members[m] - rms.mean) / np.sqrt(rms.var + 1e-8), -self.clip, self.clip)
         elif self.reward_norm == "fixed":
-            mean, std = self.model.out_mean.numpy(), self.model.out_std.numpy()
-            members = np.clip((members - mean[:, None]) / std[:, None], -self.clip, self.clip)
+            members = np.clip((members - self._out_mean) / self._out_std, -self.clip, self.clip)
         elif self.reward_norm == "scale":
-            members = np.clip(members / self.model.out_std.numpy()[:, None], -self.clip, self.clip)
+            members = np.clip(members / self._out_std, -self.clip, self.clip)
         elif self.reward_norm == "sigmoid":
             members = 1.0 / (1.0 + np.exp(-members))
         reward = members.mean(0)
@@ -82,9 +84,12 @@ class RewardVecEnv(VecEnvWrapper):
         if self.model is None:
             rews = true_rews
         else:
-            next_obs = np.stack([info["terminal_observation"] if done else o
-                                 for o, done, info in zip(obs, dones, infos, strict=True)])
-            rews = self.learned_reward(next_obs.astype(np.float32), self._actions).astype(np.float32)
+            next_obs = np.asarray(obs, dtype=np.float32)
+            if dones.any():  # the reward is for s_{t+1}: the true last state, not the reset one
+                next_obs = next_obs.copy()
+                for k in np.flatnonzero(dones):
+                    next_obs[k] = infos[k]["terminal_observation"]
+            rews = self.learned_reward(next_obs, self._actions).astype(np.float32)
         self._true += true_rews
         self._learned += rews
         self._len += 1
@@ -99,10 +104,31 @@ class RewardVecEnv(VecEnvWrapper):
         return obs, rews, dones, infos
 
 
+class InfoCopyVecEnv(DummyVecEnv):
+    """SB3's DummyVecEnv, but the step's info dicts are copied shallowly instead of deep-copied.
+
+    Gymnasium environments return a fresh info dict at every step, so a copy of each dict is enough to
+    keep later wrappers from editing the buffered ones; ``deepcopy`` of eight MuJoCo info dicts costs about
+    as much as the eight physics steps themselves (measured with cProfile here: 0.78 against 0.82 ms)."""
+
+    def step_wait(self) -> Any:
+        for i, env in enumerate(self.envs):
+            obs, self.buf_rews[i], terminated, truncated, info = env.step(self.actions[i])
+            self.buf_dones[i] = terminated or truncated
+            info["TimeLimit.truncated"] = truncated and not terminated
+            if self.buf_dones[i]:
+                info["terminal_observation"] = obs
+                obs, self.reset_infos[i] = env.reset()
+            self.buf_infos[i] = info
+            self._save_obs(i, obs)
+        return (self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones),
+                [dict(info) for info in self.buf_infos])
+
+
 def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = None,
               reward_norm: str = "scale", ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0) -> VecNormalize:
     """Task envs -> :class:`RewardVecEnv` -> VecNormalize."""
-    venv = DummyVecEnv([lambda: make_env(task) for _ in range(cfg.n_envs)])
+    venv = InfoCopyVecEnv([lambda: make_env(task) for _ in range(cfg.n_envs)])
     venv.seed(seed)
     wrapped = RewardVecEnv(venv, model, reward_norm, ctrl_cost, ensemble_penalty)
     return VecNormalize(wrapped, norm_obs=cfg.norm_obs, norm_reward=cfg.norm_reward, gamma=cfg.gamma)
