@@ -140,3 +140,17 @@ def test_reuse_copies_matching_stages(smoke_run, tmp_path):
     assert "bc: reused" in res.stdout and "pairs: reused" in res.stdout and "reward: reused" not in res.stdout
     report = json.loads((tmp_path / "drex" / "report.json").read_text())
     assert report["objective"] == "drex"
+
+
+def test_until_stops_after_the_named_stage(smoke_run, tmp_path):
+    out, _ = smoke_run
+    dest = tmp_path / "lerp-l"
+    res = lerp("run", "--task", "Hopper-v5", "--preset", "smoke", "--objective", "lerp-l", "--reuse", str(out),
+               "--until", "reward", "--out", str(dest))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert (dest / "reward" / "DONE").exists()
+    assert not (dest / "rl").exists() and not (dest / "eval").exists()
+    report = json.loads((dest / "report.json").read_text())
+    assert report["objective"] == "lerp-l" and report["reward"]["pref_acc_entire"] is not None
+    one_line_error(lerp("run", "--preset", "smoke", "--until", "nowhere", "--out", str(tmp_path / "x")),
+                   "unknown stage 'nowhere'")

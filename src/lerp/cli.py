@@ -102,6 +102,8 @@ def _add_common(p: argparse.ArgumentParser, stage: str | None) -> None:
         g.add_argument("--reuse", default=None, metavar="RUN_DIR",
                        help="copy finished stages with identical configs from another run folder "
                             "(e.g. the same seed with another objective; default: none)")
+        g.add_argument("--until", default=None, metavar="STAGE",
+                       help="stop after this stage, e.g. reward for a reward-inference study (default: all)")
     groups: dict[str, argparse._ArgumentGroup] = {}
     for section, name, typ, opt in _fields():
         if section not in groups:
@@ -244,7 +246,7 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.demos is not None and not Path(args.demos).exists():
         raise LerpError(f"no such file: {args.demos}")
     if args.command == "run":
-        report = pipeline.run_all(out, cfg, args.overwrite, args.reuse, args.demos)
+        report = pipeline.run_all(out, cfg, args.overwrite, args.reuse, args.demos, args.until)
         print((out / "report.md").read_text())
         rl = report.get("rl")
         if rl and report.get("demos"):

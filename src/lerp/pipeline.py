@@ -22,6 +22,7 @@ from lerp import trajectories as tj
 from lerp.analysis import reward_metrics
 from lerp.bc import train_bc
 from lerp.config import Config, to_dict
+from lerp.errors import LerpError
 from lerp.policies import BCPolicy, PPOPolicy, RandomPolicy
 from lerp.preferences import PairSet, make_pairs
 from lerp.reward import RewardModel, train_reward
@@ -294,8 +295,13 @@ STAGE_FUNCS: dict[str, Callable[..., Path]] = {
 
 
 def run_all(out: str | Path, cfg: Config, overwrite: bool = False, reuse: str | Path | None = None,
-            demos_file: str | None = None) -> dict[str, Any]:
-    """Run every stage (skipping finished ones) and write the report; returns ``report.json``'s content."""
+            demos_file: str | None = None, until: str | None = None) -> dict[str, Any]:
+    """Run every stage (skipping finished ones) and write the report; returns ``report.json``'s content.
+
+    With ``until`` the run stops after that stage (e.g. ``"reward"`` for a reward-inference study that
+    needs no RL); the report then holds what is there."""
+    if until is not None and until not in STAGES:
+        raise LerpError(f"unknown stage {until!r}; stages: {', '.join(STAGES)}")
     from lerp.report import write_report
 
     run = RunFolder(out, cfg.task, cfg.seed)
@@ -314,5 +320,7 @@ def run_all(out: str | Path, cfg: Config, overwrite: bool = False, reuse: str | 
         else:
             STAGE_FUNCS[name](run, cfg, overwrite)
         write_json(run.root / "config.json", to_dict(cfg))
+        if name == until:
+            break
     report = write_report(run, cfg)
     return report
