@@ -89,3 +89,15 @@ def test_frozen_ensemble_matches_the_model():
     model.in_hi.fill_(1.5)
     obs = np.random.default_rng(0).normal(scale=3, size=(9, 4)).astype(np.float32)
     np.testing.assert_allclose(FrozenEnsemble(model)(obs), model.predict_members(obs), rtol=1e-5, atol=1e-6)
+
+
+def test_output_statistics_for_rl_normalisation():
+    """out_mean/out_std are each member's output statistics on the training transitions; out_floor its
+    mean on the noisiest level's transitions, which a reward that ranks noise correctly puts lowest."""
+    model, _ = fit()
+    train = synthetic(4, [0.0, 0.2, 0.4, 0.6, 0.8, 1.0], seed=1)
+    everything = model.predict_members(np.concatenate([t.obs[1:] for t in train]))
+    noisiest = model.predict_members(np.concatenate([t.obs[1:] for t in train if t.eta == 1.0]))
+    np.testing.assert_allclose(model.out_mean.numpy(), everything.mean(1), rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(model.out_floor.numpy(), noisiest.mean(1), rtol=1e-4, atol=1e-5)
+    assert (model.out_floor < model.out_mean).all()

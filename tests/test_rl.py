@@ -1,6 +1,7 @@
 """The learned reward replaces the ground truth in RL: the learner never sees it, but it is logged."""
 
 import numpy as np
+import pytest
 import torch
 
 from lerp import RewardModel
@@ -18,15 +19,18 @@ def model_for(task: str) -> RewardModel:
     model = RewardModel(spec.obs_dim, spec.act_dim, (16, 16), 2, False,
                         rng.normal(size=spec.obs_dim), rng.uniform(0.5, 2.0, size=spec.obs_dim))
     model.out_std.copy_(torch.tensor([2.0, 0.5]))
+    model.out_floor.copy_(torch.tensor([0.3, -0.2]))
     return model
 
 
-def test_learned_reward_replaces_truth_and_uses_the_terminal_state():
-    """Reward = mean over members of member(s_{t+1}) / out_std - c |a|^2; at a fall s_{t+1} is the true
-    last state (not the reset one), and the true reward only reaches ``info``."""
+@pytest.mark.parametrize("norm", ["scale", "floor"])
+def test_learned_reward_replaces_truth_and_uses_the_terminal_state(norm):
+    """Reward = mean over members of (member(s_{t+1}) - floor) / out_std - c |a|^2 (floor = 0 for
+    ``scale``); at a fall s_{t+1} is the true last state (not the reset one), and the true reward only
+    reaches ``info``."""
     model = model_for(TASK)
     cfg = PPOConfig(n_envs=2)
-    venv = make_venv(TASK, cfg, seed=0, model=model, reward_norm="scale", ctrl_cost=0.5)
+    venv = make_venv(TASK, cfg, seed=0, model=model, reward_norm=norm, ctrl_cost=0.5)
     wrapper = venv.venv
     assert isinstance(wrapper, RewardVecEnv)
     wrapper.reset()
@@ -37,7 +41,8 @@ def test_learned_reward_replaces_truth_and_uses_the_terminal_state():
         wrapper.step_async(acts)
         obs, rews, dones, infos = wrapper.step_wait()
         nxt = np.stack([infos[i]["terminal_observation"] if d else obs[i] for i, d in enumerate(dones)])
-        members = model.predict_members(nxt) / np.array([[2.0], [0.5]])
+        floor = np.array([[0.3], [-0.2]]) if norm == "floor" else 0.0
+        members = (model.predict_members(nxt) - floor) / np.array([[2.0], [0.5]])
         expected = members.mean(0) - 0.5 * np.sum(acts ** 2, axis=1)
         np.testing.assert_allclose(rews, expected, rtol=1e-4, atol=1e-5)
         truth = np.array([info["true_reward"] for info in infos])

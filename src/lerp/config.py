@@ -127,7 +127,8 @@ class RLConfig:
 
     steps: int = _f(600_000, "PPO steps (task preset; the paper: about 10M)")
     reward_norm: str = _f("scale", "learned reward per member: scale (divided by its std on the training data), "
-                          "fixed (minus the training mean, then divided), running (running mean/std of the "
+                          "fixed (minus the training mean, then divided), floor (minus its mean on the noisiest "
+                          "rollouts, then divided), running (running mean/std of the "
                           "learner's states, clip 100, as D-REX), sigmoid, or none")
     ensemble_penalty: float = _f(0.0, "subtract this times the members' std (pessimism where they disagree)")
     ctrl_cost: float = _f(-1.0, "control penalty c * sum(a^2); negative = the task's preset value")
@@ -167,7 +168,7 @@ class Config:
 SECTIONS = ("ppo", "demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward", "rl", "eval")
 OBJECTIVES = ("drex", "lerp", "lerp-l")
 PRESETS = ("smoke", "quick", "paper")
-REWARD_NORMS = ("running", "fixed", "scale", "sigmoid", "none")
+REWARD_NORMS = ("running", "fixed", "scale", "floor", "sigmoid", "none")
 
 
 def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:

@@ -58,7 +58,8 @@ def stage_configs(cfg: Config, demos_file: str | None = None) -> dict[str, tuple
         "bc": (to_dict(cfg.bc), ["demos"]),
         "rollouts": (to_dict(cfg.rollouts), ["bc"]),
         "pairs": ({**to_dict(cfg.pairs), "members": cfg.reward.ensemble}, ["rollouts"]),
-        "reward": (to_dict(cfg.reward), ["pairs"]),
+        # format 2: the model carries out_floor (a format-1 model would be copied by --reuse without it)
+        "reward": ({**to_dict(cfg.reward), "format": 2}, ["pairs"]),
         "rl": ({"ppo": to_dict(cfg.ppo), **to_dict(cfg.rl), "curve_deterministic": cfg.eval.deterministic},
                ["reward"]),
         "eval": (to_dict(cfg.eval), ["rl"]),

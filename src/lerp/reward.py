@@ -44,6 +44,7 @@ class RewardModel(nn.Module):
     in_hi: torch.Tensor
     out_mean: torch.Tensor
     out_std: torch.Tensor
+    out_floor: torch.Tensor
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int] = (256, 256), ensemble: int = 3,
                  use_actions: bool = False, in_mean: np.ndarray | None = None,
@@ -64,6 +65,9 @@ class RewardModel(nn.Module):
         # Mean/std of each member's output on the training states ("fixed" normalisation in RL).
         self.register_buffer("out_mean", torch.zeros(ensemble))
         self.register_buffer("out_std", torch.ones(ensemble))
+        # Each member's mean output on the noisiest rollouts ("floor" normalisation in RL: near-random
+        # behaviour earns about 0, so neither dying nor flailing pays).
+        self.register_buffer("out_floor", torch.zeros(ensemble))
         self.meta: dict[str, Any] = {}
 
     @property
@@ -123,7 +127,8 @@ class RewardModel(nn.Module):
             missing, unexpected = model.load_state_dict(state, strict=False)
         except RuntimeError as exc:
             raise LerpError(f"{folder}: the saved tensors do not fit the network in model.json ({exc})") from None
-        if unexpected or set(missing) - {"in_lo", "in_hi"}:  # models saved before input clipping lack these
+        # models saved before input clipping and the floor statistic lack these (defaults: no clip, 0)
+        if unexpected or set(missing) - {"in_lo", "in_hi", "out_floor"}:
             raise LerpError(f"{folder}: model.safetensors does not match model.json (missing {missing}, "
                             f"unexpected {unexpected})")
         model.meta = {k: v for k, v in meta.items()
@@ -264,5 +269,8 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
         outs = model(index.x)
         model.out_mean.copy_(outs.mean(1))
         model.out_std.copy_(outs.std(1) + 1e-8)
+        etas = np.array([t.eta for t in trajs])
+        noisiest = np.repeat(etas == np.nanmax(etas), [len(t) for t in trajs])
+        model.out_floor.copy_(outs[:, torch.as_tensor(noisiest)].mean(1))
     model.meta = {"objective": cfg.objective, "eta_floor": cfg.eta_floor}
     return model.eval(), {"members": summary, "history": history}

@@ -4,7 +4,8 @@
 replaces the environment's reward by the learned one, so PPO never sees the ground truth; the true
 reward, episode length and forward progress are recorded in ``info`` beside the learned return for
 monitoring only. Each member's output is normalised on its own (``running``: running mean/std and
-clip to +-100 as in D-REX; ``fixed``: the training data's mean/std; ``sigmoid``; ``none``), the members
+clip to +-100 as in D-REX; ``fixed``: the training data's mean/std; ``scale``: divided by that std;
+``floor``: minus its mean on the noisiest rollouts, then divided; ``sigmoid``; ``none``), the members
 are averaged, and a control penalty ``c * sum(a^2)`` is subtracted.
 """
 
@@ -49,6 +50,7 @@ class RewardVecEnv(VecEnvWrapper):
         if model is not None:  # per-member output statistics as [M, 1] arrays, read once
             self._out_mean = model.out_mean.numpy()[:, None].astype(np.float32)
             self._out_std = model.out_std.numpy()[:, None].astype(np.float32)
+            self._out_floor = model.out_floor.numpy()[:, None].astype(np.float32)
 
     def reset(self) -> Any:
         self._true[:] = 0
@@ -72,6 +74,8 @@ class RewardVecEnv(VecEnvWrapper):
             members = np.clip((members - self._out_mean) / self._out_std, -self.clip, self.clip)
         elif self.reward_norm == "scale":
             members = np.clip(members / self._out_std, -self.clip, self.clip)
+        elif self.reward_norm == "floor":
+            members = np.clip((members - self._out_floor) / self._out_std, -self.clip, self.clip)
         elif self.reward_norm == "sigmoid":
             members = 1.0 / (1.0 + np.exp(-members))
         reward = members.mean(0)
