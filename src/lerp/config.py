@@ -98,7 +98,8 @@ class PairsConfig:
     test_pairs: int = _f(1200, "test pairs from the held-out rollouts (preference accuracy)")
     snippet_len: int = _f(50, "snippet length (shorter when an episode is shorter)")
     min_eta_gap: float = _f(0.05, "smallest |eta_i - eta_j| of a pair")
-    progress_prior: bool = _f(True, "the better snippet starts no earlier than the worse one")
+    progress_prior: bool = _f(True, "the better snippet starts no earlier than the worse one (task preset: "
+                              "off where episodes end at a fall)")
     absorbing: bool = _f(True, "snippets may run into a fall (terminated episode), counted as reward 0 after it")
 
 
@@ -112,7 +113,7 @@ class RewardConfig:
     hidden: tuple[int, ...] = _f((256, 256), "hidden sizes")
     use_actions: bool = _f(False, "reward on (state, action) instead of state")
     standardize_obs: bool = _f(True, "standardise inputs with the rollouts' mean/std")
-    clip_inputs: bool = _f(False, "clamp inputs to the range seen in training (no reward for extrapolation)")
+    clip_inputs: bool = _f(True, "clamp inputs to the range seen in training (no reward for extrapolation)")
     learning_rate: float = _f(1e-4, "Adam learning rate (reference: 1e-4)")
     weight_decay: float = _f(1e-2, "L2 penalty (reference: 1e-2)")
     batch_size: int = _f(64, "pairs per optimiser step (reference: 64)")
@@ -176,6 +177,7 @@ def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
     over: dict[str, dict[str, Any]] = {
         "demonstrator": {"steps": spec.demonstrator_steps[preset], "target_return": spec.demonstrator_target},
         "rl": {"steps": spec.rl_steps[preset], "ctrl_cost": spec.ctrl_cost},
+        "pairs": {"progress_prior": not spec.terminates},
     }
     if preset == "smoke":
         over["ppo"] = {"n_envs": 2, "n_steps": 256, "batch_size": 128, "n_epochs": 2}
@@ -185,14 +187,14 @@ def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
         over["bc"] = {"hidden": (32, 32), "max_epochs": 5, "patience": 2}
         over["rollouts"] = {"noise_levels": (0.0, 0.25, 0.5, 0.75, 1.0), "episodes_per_level": 2,
                             "heldout_per_level": 1, "max_steps": 100}
-        over["pairs"] = {"pairs_per_member": 64, "val_pairs": 32, "test_pairs": 36, "snippet_len": 20}
+        over["pairs"].update(pairs_per_member=64, val_pairs=32, test_pairs=36, snippet_len=20)
         over["reward"] = {"ensemble": 2, "hidden": (32, 32), "max_updates": 40, "eval_every": 10,
                           "batch_size": 16}
         over["rl"].update(curve_every=1024, curve_episodes=1)
         over["eval"] = {"episodes": 2}
     elif preset == "quick":
         over["demonstrator"]["unseen_steps"] = 0
-        over["pairs"] = {"pairs_per_member": 3000}
+        over["pairs"]["pairs_per_member"] = 3000
         over["reward"] = {"max_updates": 1000, "patience": 5}
     elif preset == "paper":
         over["ppo"] = {"batch_size": 64}

@@ -32,13 +32,17 @@ class TaskSpec:
     """Most PPO steps on the true reward before the demonstrator is frozen, per preset."""
     rl_steps: dict[str, int]
     """PPO steps on the learned reward, per preset."""
+    terminates: bool = True
+    """Episodes end when the body falls (all but HalfCheetah). There the progress prior is off by
+    default: it always puts the early states on the worse side of a pair, so the learned reward pays less
+    than nothing near the start state and the learner's best move is to fall (results/levers.md)."""
 
 
 MUJOCO_TASKS: dict[str, TaskSpec] = {
     t.name: t
     for t in [
         TaskSpec("HalfCheetah-v5", 17, 6, 0.1, 500, {"smoke": 2048, "quick": 400_000, "paper": 400_000},
-                 {"smoke": 2048, "quick": 600_000, "paper": 10_000_000}),
+                 {"smoke": 2048, "quick": 600_000, "paper": 10_000_000}, terminates=False),
         TaskSpec("Hopper-v5", 11, 3, 0.001, 700, {"smoke": 2048, "quick": 400_000, "paper": 400_000},
                  {"smoke": 2048, "quick": 600_000, "paper": 10_000_000}),
         TaskSpec("Walker2d-v5", 17, 6, 0.001, 600, {"smoke": 2048, "quick": 500_000, "paper": 500_000},
