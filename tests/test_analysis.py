@@ -50,3 +50,27 @@ def test_summary_groups_seeds():
     assert row["wins"] == 1 and row["rl"] == [150, 50]
     assert "100.0 +- 50.0" in md
     json.dumps(data)
+
+
+def test_reward_metrics_better_set_is_the_unseen_above_the_demos_best():
+    """'better' = the unseen trajectories whose true return beats the best demonstration."""
+    from lerp import RewardModel
+    from lerp.analysis import reward_metrics
+    from lerp.preferences import PairSet
+    from lerp.trajectories import Trajectory
+
+    rng = np.random.default_rng(0)
+
+    def traj(ret, eta=float("nan")):
+        return Trajectory(obs=rng.normal(size=(11, 3)).astype(np.float32), acts=np.zeros((10, 1), np.float32),
+                          rews=np.full(10, ret / 10), eta=eta)
+
+    demos = [traj(5.0), traj(7.0)]
+    unseen = [traj(r) for r in (2.0, 6.0, 8.0, 9.0, 12.0)]
+    held = [traj(3.0, 0.0), traj(1.0, 0.5), traj(0.0, 1.0)]
+    pairs = PairSet(better=np.array([0]), worse=np.array([1]), start_better=np.array([0]),
+                    start_worse=np.array([0]), length_better=np.array([5]), length_worse=np.array([5]),
+                    eta_better=np.array([0.0]), eta_worse=np.array([0.5]), member=np.array([-1]))
+    m = reward_metrics(RewardModel(3, 1, (8,), 1), held, pairs, demos, unseen)
+    assert m["points_better"]["true"] == pytest.approx([8.0, 9.0, 12.0])
+    assert len(m["points_unseen"]["true"]) == 5

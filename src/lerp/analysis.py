@@ -46,7 +46,9 @@ def reward_metrics(model: RewardModel, heldout: Sequence[Trajectory], test_pairs
     acc = preference_accuracy(correct, test_pairs.eta_better, test_pairs.eta_worse, eta_floor)
     out: dict[str, Any] = {"pref_acc_entire": acc["entire"], "pref_acc_similar": acc["similar"],
                            "n_test_pairs": acc["n_entire"], "n_similar_pairs": acc["n_similar"]}
-    for name, trajs in (("synthetic", heldout), ("initial", demos), ("unseen", unseen)):
+    best = max((d.ret for d in demos), default=float("inf"))
+    better = [t for t in unseen if t.ret > best]  # the paper's "better agent": above the demonstrations' best
+    for name, trajs in (("synthetic", heldout), ("initial", demos), ("unseen", unseen), ("better", better)):
         pred = [model.predict_return(t) for t in trajs]
         true = [t.ret for t in trajs]
         c = correlation(pred, true)

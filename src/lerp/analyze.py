@@ -5,8 +5,9 @@ three sets, as in Table 2:
 
 * synthetic: the held-out noise-injected rollouts (``rollouts/heldout.npz``, never used for training);
 * initial: the demonstrations;
-* unseen: trajectories of agents better than the demonstrator: the run's own ``unseen`` stage (the
+* unseen: trajectories of agents trained past the demonstrator: the run's own ``unseen`` stage (the
   demonstrator's later checkpoints rolled out) and/or a user's ``--unseen FILE.npz`` with true returns;
+  "better" is the part of them whose true return exceeds the demonstrations' best;
 
 and preference accuracy on the held-out test pairs, "entire" and "similar" (Figure 2). Runs are grouped
 by task and objective (mean +- std over seeds). Any objective name is accepted, so baselines added later
@@ -34,7 +35,7 @@ from lerp.reward import RewardModel  # noqa: E402
 from lerp.runs import read_json, write_json  # noqa: E402
 from lerp.tasks import get_task  # noqa: E402
 
-SETS = ("synthetic", "initial", "unseen")
+SETS = ("synthetic", "initial", "unseen", "better")
 
 
 def analyze_run(root: Path, unseen_files: dict[str, Path]) -> dict[str, Any]:
@@ -133,7 +134,8 @@ def _markdown(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> str:
     n_unseen = {t: sum(m["n_unseen"] for (tt, _), ms in groups.items() if tt == t for m in ms) for t in tasks}
     missing = [t for t, n in n_unseen.items() if n == 0]
     lines += ["", "Synthetic: held-out noise rollouts (not used in training). Initial: the demonstrations. "
-              "Unseen: trajectories of better agents (the run's `unseen` stage or `--unseen FILE.npz`). "
+              "Unseen: trajectories of agents trained past the demonstrator (the run's `unseen` stage or "
+              "`--unseen FILE.npz`); better: those of them whose true return exceeds the demonstrations' best. "
               "Similar pairs: the sixth of test pairs with the smallest |log eta_i - log eta_j|."]
     if missing:
         lines += ["", f"No unseen trajectories for: {', '.join(missing)} (their runs kept no later demonstrator "

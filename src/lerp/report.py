@@ -155,7 +155,7 @@ def write_plots(report: dict[str, Any], root: Path) -> None:
 def plot_reward_scatter(metrics: dict[str, Any], title: str, path: Path) -> None:
     """Predicted against true return per trajectory for the synthetic, initial and unseen sets."""
     fig, ax = plt.subplots(figsize=(6, 4))
-    for name, marker in (("synthetic", "o"), ("initial", "s"), ("unseen", "^")):
+    for name, marker in (("synthetic", "o"), ("initial", "s"), ("unseen", "^")):  # "better" lies within unseen
         pts = metrics.get(f"points_{name}")
         if pts and pts["true"]:
             ax.scatter(pts["true"], pts["predicted"], marker=marker, s=16,
