@@ -97,7 +97,8 @@ class PairsConfig:
     val_pairs: int = _f(500, "validation pairs (early stopping), from the training rollouts")
     test_pairs: int = _f(1200, "test pairs from the held-out rollouts (preference accuracy)")
     snippet_len: int = _f(50, "snippet length (shorter when an episode is shorter)")
-    min_eta_gap: float = _f(0.05, "smallest |eta_i - eta_j| of a pair")
+    min_eta_gap: float = _f(0.05, "smallest |eta_i - eta_j| of a pair (task preset: 0.3, D-REX's value, where "
+                            "episodes end at a fall)")
     progress_prior: bool = _f(True, "the better snippet starts no earlier than the worse one (task preset: "
                               "off where episodes end at a fall)")
     absorbing: bool = _f(True, "snippets may run into a fall (terminated episode), counted as reward 0 after it")
@@ -177,7 +178,7 @@ def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
     over: dict[str, dict[str, Any]] = {
         "demonstrator": {"steps": spec.demonstrator_steps[preset], "target_return": spec.demonstrator_target},
         "rl": {"steps": spec.rl_steps[preset], "ctrl_cost": spec.ctrl_cost},
-        "pairs": {"progress_prior": not spec.terminates},
+        "pairs": {"progress_prior": not spec.terminates, "min_eta_gap": 0.3 if spec.terminates else 0.05},
     }
     if preset == "smoke":
         over["ppo"] = {"n_envs": 2, "n_steps": 256, "batch_size": 128, "n_epochs": 2}

@@ -35,7 +35,9 @@ class TaskSpec:
     terminates: bool = True
     """Episodes end when the body falls (all but HalfCheetah). There the progress prior is off by
     default: it always puts the early states on the worse side of a pair, so the learned reward pays less
-    than nothing near the start state and the learner's best move is to fall (results/levers.md)."""
+    than nothing near the start state and the learner's best move is to fall; and pairs need noise levels
+    at least 0.3 apart (D-REX's rule): among near-random rollouts the less noisy one often falls first,
+    so close pairs teach that flailing is worse than falling (results/levers.md)."""
 
 
 MUJOCO_TASKS: dict[str, TaskSpec] = {
