@@ -63,7 +63,7 @@ def analyze_run(root: Path, unseen_files: dict[str, Path]) -> dict[str, Any]:
     m = reward_metrics(model, heldout, test, demos, unseen, eta_floor=cfg["reward"]["eta_floor"])
     m.update(task=task, objective=cfg["reward"]["objective"], seed=cfg["seed"], run=str(root),
              demos_best=max(t.ret for t in demos), n_unseen=len(unseen),
-             n_unseen_better=int(sum(t.ret > max(d.ret for d in demos) for t in unseen)))
+             n_unseen_better=len(m["points_better"]["true"]))  # reward_metrics' "better" set
     write_json(root / "analysis.json", {k: v for k, v in m.items() if not k.startswith("points_")})
     return m
 
