@@ -154,3 +154,22 @@ def test_until_stops_after_the_named_stage(smoke_run, tmp_path):
     assert report["objective"] == "lerp-l" and report["reward"]["pref_acc_entire"] is not None
     one_line_error(lerp("run", "--preset", "smoke", "--until", "nowhere", "--out", str(tmp_path / "x")),
                    "unknown stage 'nowhere'")
+
+
+def test_closed_output_pipe_gives_no_traceback(tmp_path):
+    """`lerp summarize ... | head` must not end in a BrokenPipeError traceback."""
+    import os
+
+    run = tmp_path / "r0"
+    run.mkdir()
+    (run / "report.json").write_text(json.dumps({
+        "task": "Hopper-v5", "objective": "lerp", "seed": 0,
+        "demos": {"mean": 1.0, "best": 2.0, "mean_progress": 1.0}, "bc": {"mean": 1.0}, "random": {"mean": 0.0},
+        "rl": {"mean": 3.0, "std": 0.0, "mean_length": 10, "mean_progress": 2.0}, "timing": {"rl": 1.0}}))
+    read, write = os.pipe()
+    os.close(read)  # the reader is gone before lerp writes anything
+    res = subprocess.run([sys.executable, "-m", "lerp.cli", "summarize", str(run), "--out", str(tmp_path / "s.md")],
+                         stdout=write, stderr=subprocess.PIPE, text=True, timeout=120)
+    os.close(write)
+    assert "Traceback" not in res.stderr, res.stderr
+    assert (tmp_path / "s.md").exists()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 import typing
 from pathlib import Path
@@ -203,6 +204,9 @@ def main(argv: list[str] | None = None) -> int:
     except LerpError as exc:
         print(f"lerp: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `lerp summarize ... | head`: the reader left; no traceback
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except KeyboardInterrupt:
         print("lerp: interrupted; finished stages are kept, the interrupted one will be redone", file=sys.stderr)
         return 130
