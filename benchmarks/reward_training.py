@@ -14,11 +14,12 @@ import time
 
 import numpy as np
 import torch
+from gymnasium import spaces
 
 from lerp.config import RewardConfig
-from lerp.preferences import make_pairs
-from lerp.reward import train_reward
-from lerp.trajectories import Trajectory
+from lerp.data.pairs import make_pairs
+from lerp.data.trajectories import Trajectory
+from lerp.rewards.training import train_reward
 
 
 def data(seed: int = 0) -> list[Trajectory]:
@@ -36,7 +37,8 @@ def pairs_per_second(trajs: list[Trajectory], batch_size: int, seconds: float) -
     while True:
         cfg = RewardConfig(ensemble=1, batch_size=batch_size, max_updates=updates, eval_every=10**9, patience=10**9)
         start = time.perf_counter()
-        train_reward(trajs, train, val, cfg, 17, 6, seed=0, show_progress=False)
+        train_reward(trajs, train, val, cfg, spaces.Box(-np.inf, np.inf, (17,)), spaces.Box(-1, 1, (6,)), seed=0,
+                     show_progress=False)
         dt = time.perf_counter() - start
         if dt > seconds or updates > 10**6:
             return updates * batch_size / dt

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from lerp.algorithms.ppo import make_venv, train_ppo
 from lerp.config import PPOConfig
-from lerp.reward import RewardModel
-from lerp.rl import make_venv, train_ppo
-from lerp.tasks import get_task
+from lerp.envs import task_spaces
+from lerp.rewards.model import RewardModel
 
 
 def steps_per_second(task: str, steps: int, model: RewardModel | None) -> float:
@@ -46,9 +46,9 @@ def main() -> None:
     parser.add_argument("--task", default="HalfCheetah-v5")
     parser.add_argument("--steps", type=int, default=40_960)
     args = parser.parse_args()
-    spec = get_task(args.task)
-    model = RewardModel(spec.obs_dim, spec.act_dim, (256, 256), 3, False,
-                        np.zeros(spec.obs_dim), np.ones(spec.obs_dim))
+    obs_space, act_space = task_spaces(args.task)
+    d, a = obs_space.shape[0], act_space.shape[0]
+    model = RewardModel(d, a, (256, 256), 3, False, np.zeros(d), np.ones(d))
     truth = steps_per_second(args.task, args.steps, None)
     learned = steps_per_second(args.task, args.steps, model)
     truth2 = steps_per_second(args.task, args.steps, None)  # bracket the learned run against drift

@@ -16,10 +16,10 @@ import time
 import numpy as np
 import torch
 
+from lerp.data.rollouts import noise_rollouts
+from lerp.envs import make_env, task_spaces
 from lerp.nets import mlp
 from lerp.policies import BCPolicy
-from lerp.rollouts import noise_rollouts
-from lerp.tasks import action_bounds, get_task, make_env
 
 
 def raw_rate(task: str, steps: int) -> float:
@@ -40,10 +40,10 @@ def main() -> None:
     parser.add_argument("--episodes-per-level", type=int, default=4)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    spec = get_task(args.task)
-    low, high = action_bounds(args.task)
-    policy = BCPolicy(mlp(spec.obs_dim, (256,) * 4, spec.act_dim), np.zeros(spec.obs_dim, np.float32),
-                      np.ones(spec.obs_dim, np.float32), low, high, (256,) * 4)
+    obs_space, act_space = task_spaces(args.task)
+    d, a = obs_space.shape[0], act_space.shape[0]
+    policy = BCPolicy(mlp(d, (256,) * 4, a), np.zeros(d, np.float32), np.ones(d, np.float32), obs_space, act_space,
+                      (256,) * 4)
     raw = raw_rate(args.task, 20_000)
     start = time.perf_counter()
     trajs = noise_rollouts(args.task, policy, [0.0, 0.25, 0.5, 0.75], args.episodes_per_level, seed=0)

@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from lerp.analysis import correlation, preference_accuracy
-from lerp.summary import summarize, verdict
+from lerp.analysis.metrics import correlation, preference_accuracy
+from lerp.analysis.summary import summarize, verdict
 
 
 def test_correlation_hand_computed():
@@ -55,9 +55,9 @@ def test_summary_groups_seeds():
 def test_reward_metrics_better_set_is_the_unseen_above_the_demos_best():
     """'better' = the unseen trajectories whose true return beats the best demonstration."""
     from lerp import RewardModel
-    from lerp.analysis import reward_metrics
-    from lerp.preferences import PairSet
-    from lerp.trajectories import Trajectory
+    from lerp.analysis.metrics import reward_metrics
+    from lerp.data.pairs import PairSet
+    from lerp.data.trajectories import Trajectory
 
     rng = np.random.default_rng(0)
 

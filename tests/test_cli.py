@@ -7,9 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from lerp import trajectories as tj
 from lerp.cli import main
-from lerp.trajectories import Trajectory
+from lerp.data import trajectories as tj
+from lerp.data.trajectories import Trajectory
 
 
 def lerp(*args, cwd=None):
@@ -102,8 +102,20 @@ def test_smoke_run_end_to_end(smoke_run):
     for stage in ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward", "rl", "eval"):
         assert (out / stage / "DONE").exists()
         assert not list((out / stage).rglob("*.pkl")) and not list((out / stage).rglob("*.zip"))
-    # the learner's training env never carried the true reward as its reward: learned != true returns
-    assert (out / "rl" / "tensorboard").exists()
+    assert report["schema_version"] == 2 and report["method"] == "lerp"
+    assert report["progress_label"] == "forward progress (m)"
+    assert report["reward"]["reward_for_metrics"] == "rl" and "raw_corr_synthetic" in report["reward"]
+    # (that PPO learns from the learned reward only is tested on its rollout buffer in test_rl.py)
+
+
+def test_heldout_rollouts_start_where_no_training_rollout_started(smoke_run):
+    """Held-out noise rollouts have a seed stream of their own: no shared start states with training."""
+    out, _ = smoke_run
+    train = tj.load(out / "rollouts" / "rollouts.npz")
+    held = tj.load(out / "rollouts" / "heldout.npz")
+    starts = {t.obs[0].tobytes() for t in train}
+    assert not any(t.obs[0].tobytes() in starts for t in held)
+    assert len({t.obs[0].tobytes() for t in held}) == len(held)
 
 
 def test_rerun_skips_finished_stages_and_refuses_changes(smoke_run):
@@ -154,6 +166,59 @@ def test_until_stops_after_the_named_stage(smoke_run, tmp_path):
     assert report["objective"] == "lerp-l" and report["reward"]["pref_acc_entire"] is not None
     one_line_error(lerp("run", "--preset", "smoke", "--until", "nowhere", "--out", str(tmp_path / "x")),
                    "unknown stage 'nowhere'")
+
+
+def test_methods_are_listed_and_chosen_by_name(tmp_path):
+    res = lerp("methods")
+    assert res.returncode == 0
+    names = [line.split()[0] for line in res.stdout.splitlines()]
+    assert names == ["drex", "lerp", "lerp-l", "less"]
+    one_line_error(lerp("run", "--method", "gail2", "--out", str(tmp_path / "x")), "unknown method 'gail2'")
+    one_line_error(lerp("run", "--method", "drex", "--objective", "lerp", "--out", str(tmp_path / "y")),
+                   "give one of --method and --objective")
+
+
+def test_bad_options_and_paths(tmp_path):
+    (tmp_path / "afile").write_text("x")
+    one_line_error(lerp("run", "--preset", "smoke", "--out", str(tmp_path / "afile")), "is a file")
+    one_line_error(lerp("run", "--preset", "smoke", "--val-fraction", "1.5", "--out", str(tmp_path / "a")),
+                   "bc.val_fraction must lie in (0, 1)")
+    one_line_error(lerp("run", "--preset", "smoke", "--rl-steps", "0", "--out", str(tmp_path / "b")),
+                   "rl.steps must be at least 1")
+    one_line_error(lerp("run", "--preset", "smoke", "--noise-levels", "0.0,0.5,0.5", "--out", str(tmp_path / "c")),
+                   "given more than once")
+    (tmp_path / "text.npz").write_text("obs,acts\n1,2\n")
+    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "text.npz"), "--out",
+                        str(tmp_path / "d")), "not a zip archive")
+    write_demos(tmp_path / "wild.npz", obs_dim=11, act_dim=3)
+    data = dict(np.load(tmp_path / "wild.npz"))
+    data["acts"] = data["acts"] * 5
+    np.savez(tmp_path / "wild.npz", **data)
+    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "wild.npz"), "--out",
+                        str(tmp_path / "e")), "outside the task's bounds")
+
+
+def test_resolve_rejects_a_misspelled_section():
+    from lerp import LerpError, resolve
+
+    with pytest.raises(LerpError, match="unknown config section.*rewrad"):
+        resolve("Hopper-v5", overrides={"rewrad": {"objective": "drex"}})
+
+
+def test_discrete_task_end_to_end(tmp_path):
+    """CartPole-v1 (Discrete actions): BC is a classifier, noise and the random policy are uniform over
+    actions, PPO's policy is categorical, there is no control cost, progress is the family's."""
+    out = tmp_path / "cartpole"
+    res = lerp("run", "--task", "CartPole-v1", "--preset", "smoke", "--method", "less", "--out", str(out))
+    assert res.returncode == 0, res.stderr[-3000:]
+    report = json.loads((out / "report.json").read_text())
+    assert report["method"] == "less" and report["progress_label"] == "steps balanced"
+    assert json.loads((out / "bc" / "training.json").read_text())["loss"] == "cross-entropy"
+    rollouts = tj.load(out / "rollouts" / "rollouts.npz")
+    acts = np.concatenate([t.acts for t in rollouts if t.eta == 1.0])
+    assert acts.dtype == np.int64 and set(np.unique(acts)) == {0, 1}
+    assert json.loads((out / "rl" / "policy.json").read_text())["act_space"]["type"] == "Discrete"
+    assert report["rl"]["mean"] > 0 and report["random"]["mean"] > 0
 
 
 def test_closed_output_pipe_gives_no_traceback(tmp_path):

@@ -73,3 +73,35 @@ def test_wrong_order_and_unknown_objective_are_rejected():
     with pytest.raises(LerpError, match="eta_floor"):
         preference_loss(np.array([1.0]), np.array([0.0]), np.array([0.0]), np.array([0.005]), "lerp",
                         eta_floor=0.01)
+
+
+def test_less_weight_on_known_distances():
+    """LESS: w = 1/sqrt(max(d / d_median, 0.05)); the distance is what the weight reads, not the noise."""
+    d = np.array([1.0, 0.25, 4.0, 0.0])
+    got = preference_loss(np.array([2.0] * 4), np.array([1.0] * 4), np.array([0.5, 0.5, 0.0, 0.9]),
+                          np.array([0.5, 0.6, 0.95, 0.1]), "less", distance=d)
+    w = [1.0, 2.0, 0.5, 1 / math.sqrt(0.05)]
+    np.testing.assert_allclose(got, [bt(x, 2, 1) for x in w], rtol=1e-12)
+    with pytest.raises(LerpError, match="distance"):
+        preference_loss(np.array([1.0]), np.array([0.0]), np.array([0.1]), np.array([0.5]), "less")
+
+
+def test_less_distances_from_snippet_features():
+    """d = |phi_better - phi_worse| / sqrt(D) of the standardised (s_{t+1}, a_t) snippet means, over the median."""
+    from gymnasium import spaces
+
+    from lerp.data.pairs import PairSet
+    from lerp.data.trajectories import Trajectory
+    from lerp.rewards.less import pair_distances, raw_distances
+
+    # three 4-step episodes: features constant per episode at 0, 1 and 3 (obs) with zero actions
+    trajs = [Trajectory(obs=np.full((5, 1), v, np.float32), acts=np.zeros((4, 1), np.float32), rews=np.zeros(4))
+             for v in (0.0, 1.0, 3.0)]
+    pairs = PairSet(better=np.array([0, 0, 1]), worse=np.array([1, 2, 2]), start_better=np.zeros(3, int),
+                    start_worse=np.zeros(3, int), length_better=np.full(3, 2), length_worse=np.full(3, 2),
+                    eta_better=np.zeros(3), eta_worse=np.ones(3), member=np.zeros(3, int))
+    std = np.std(np.repeat([0.0, 1.0, 3.0], 4)) + 1e-6  # the action feature is constant: standardised to 0
+    raw = raw_distances(trajs, pairs, spaces.Box(-1, 1, (1,)))
+    np.testing.assert_allclose(raw, np.array([1.0, 3.0, 2.0]) / std / np.sqrt(2), rtol=1e-5)
+    scaled = pair_distances(trajs, {"train": pairs}, spaces.Box(-1, 1, (1,)))["train"]
+    np.testing.assert_allclose(scaled, [0.5, 1.5, 1.0], rtol=1e-5)  # median d = 2 / std / sqrt 2

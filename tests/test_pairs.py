@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from lerp.preferences import make_pairs, similar_mask
-from lerp.trajectories import Trajectory
+from lerp.data.pairs import make_pairs, similar_mask
+from lerp.data.trajectories import Trajectory
 
 
 def trajs(lengths, etas):

@@ -3,12 +3,15 @@
 import numpy as np
 import pytest
 import torch
+from gymnasium import spaces
 
 from lerp import LerpError, RewardModel, make_pairs
 from lerp.config import RewardConfig
-from lerp.preferences import PairSet
-from lerp.reward import SnippetIndex, pair_accuracy, train_reward
-from lerp.trajectories import Trajectory
+from lerp.data.pairs import PairSet
+from lerp.data.trajectories import Trajectory
+from lerp.rewards.training import SnippetIndex, pair_accuracy, train_reward
+
+OBS, ACT = spaces.Box(-np.inf, np.inf, (4,)), spaces.Box(-1, 1, (2,))
 
 W = np.array([1.0, -0.5, 0.0, 0.25])
 
@@ -30,18 +33,22 @@ CFG = RewardConfig(objective="lerp", ensemble=2, hidden=(32, 32), learning_rate=
                    batch_size=32, max_updates=300, eval_every=50, patience=3)
 
 
-def fit(objective="lerp", seed=0):
+def fit(objective="lerp", seed=0, flip_member=None, **cfg_kw):
     levels = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
     train = synthetic(4, levels, seed=1)
     rng = np.random.default_rng(0)
     pairs = [make_pairs(train, 300, 20, rng, member=m) for m in range(2)]
+    if flip_member is not None:  # this member's pairs say the opposite
+        p = pairs[flip_member]
+        pairs[flip_member] = PairSet(p.worse, p.better, p.start_worse, p.start_better, p.length_worse,
+                                     p.length_better, p.eta_better, p.eta_worse, p.member)
     tr = PairSet.concat(pairs)
     val = make_pairs(train, 100, 20, rng)
-    cfg = RewardConfig(**{**CFG.__dict__, "objective": objective})
-    return train_reward(train, tr, val, cfg, obs_dim=4, act_dim=2, seed=seed, show_progress=False)
+    cfg = RewardConfig(**{**CFG.__dict__, "objective": objective, **cfg_kw})
+    return train_reward(train, tr, val, cfg, OBS, ACT, seed=seed, show_progress=False)
 
 
-@pytest.mark.parametrize("objective", ["drex", "lerp", "lerp-l"])
+@pytest.mark.parametrize("objective", ["drex", "lerp", "lerp-l", "less"])
 def test_trained_reward_ranks_heldout_pairs(objective):
     model, info = fit(objective)
     held = synthetic(3, [0.0, 0.2, 0.4, 0.6, 0.8, 1.0], seed=99)
@@ -71,6 +78,70 @@ def test_same_seed_same_model_and_save_load(tmp_path):
         loaded.predict(obs[:, :3])
 
 
+def test_predict_on_known_weights():
+    """One linear member r(s) = w . z + b on standardised inputs z = (s - mean) / std, clamped to [lo, hi]."""
+    model = RewardModel(2, 1, hidden=(), ensemble=2, in_mean=np.array([1.0, -1.0]), in_std=np.array([2.0, 0.5]))
+    with torch.no_grad():
+        model.members[0][0].weight.copy_(torch.tensor([[1.0, 2.0]]))
+        model.members[0][0].bias.fill_(0.5)
+        model.members[1][0].weight.copy_(torch.tensor([[-1.0, 0.0]]))
+        model.members[1][0].bias.fill_(0.0)
+    obs = np.array([[3.0, 0.0], [1.0, -1.0]], np.float32)  # z = (1, 2) and (0, 0)
+    np.testing.assert_allclose(model.predict_members(obs), [[5.5, 0.5], [-1.0, 0.0]], rtol=1e-6)
+    np.testing.assert_allclose(model.predict(obs), [2.25, 0.25], rtol=1e-6)
+    model.in_lo.copy_(torch.tensor([-1.0, -1.0]))
+    model.in_hi.copy_(torch.tensor([1.0, 1.0]))  # z = (1, 2) is clamped to (1, 1)
+    np.testing.assert_allclose(model.predict_members(obs)[:, 0], [3.5, -1.0], rtol=1e-6)
+
+
+def test_each_member_trains_on_its_own_pairs():
+    """Member 1's pairs are reversed: it learns the opposite reward while member 0 learns the true one."""
+    model, info = fit("drex", flip_member=1)
+    held = synthetic(3, [0.0, 0.2, 0.4, 0.6, 0.8, 1.0], seed=99)
+    true = [t.ret for t in held]
+    per_member = np.array([model.predict_members(t.obs[1:]).sum(1) for t in held])  # [N, 2]
+    assert np.corrcoef(per_member[:, 0], true)[0, 1] > 0.8
+    assert np.corrcoef(per_member[:, 1], true)[0, 1] < -0.8
+    assert [m["pairs"] for m in info["members"]] == [300, 300]
+
+
+def test_early_stopping_restores_the_best_validation_state():
+    """The model returned is each member's best validation state, not its last one."""
+    levels = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+    train = synthetic(4, levels, seed=1)
+    rng = np.random.default_rng(0)
+    tr = PairSet.concat([make_pairs(train, 300, 20, rng, member=m) for m in range(2)])
+    val = make_pairs(train, 100, 20, rng)
+    cfg = RewardConfig(**{**CFG.__dict__, "learning_rate": 3e-2, "max_updates": 600, "eval_every": 10,
+                          "patience": 4})
+    model, info = train_reward(train, tr, val, cfg, OBS, ACT, seed=0, show_progress=False)
+    index = SnippetIndex(train, False)
+    stopped_after_best = 0
+    for m, summary in enumerate(info["members"]):
+        acc = pair_accuracy(model, index, val, member=m).mean()
+        assert acc == pytest.approx(summary["best_val_acc"])
+        evals = [h for h in info["history"] if h["member"] == m]
+        assert summary["best_val_acc"] == max(h["val_acc"] for h in evals)
+        stopped_after_best += summary["updates"] > summary["best_update"]
+        if summary["updates"] > summary["best_update"]:  # the last state seen is not the one returned
+            assert summary["updates"] == summary["best_update"] + cfg.patience * cfg.eval_every
+    assert stopped_after_best >= 1
+
+
+def test_clip_inputs_bounds_are_the_training_range():
+    model, _ = fit(clip_inputs=True)
+    train = synthetic(4, [0.0, 0.2, 0.4, 0.6, 0.8, 1.0], seed=1)
+    z = (np.concatenate([t.obs[1:] for t in train]) - model.in_mean.numpy()) / model.in_std.numpy()
+    np.testing.assert_allclose(model.in_lo.numpy(), z.min(0), rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(model.in_hi.numpy(), z.max(0), rtol=1e-5, atol=1e-5)
+    far = np.array([[100.0, -100.0, 100.0, 100.0]], np.float32)
+    edge = np.clip(far, model.in_lo.numpy() * model.in_std.numpy() + model.in_mean.numpy(),
+                   model.in_hi.numpy() * model.in_std.numpy() + model.in_mean.numpy())
+    np.testing.assert_allclose(model.predict(far), model.predict(edge), rtol=1e-5)
+    free, _ = fit(clip_inputs=False)
+    assert np.isinf(free.in_hi.numpy()).all()
+
+
 def test_load_rejects_foreign_files(tmp_path):
     (tmp_path / "model.json").write_text('{"kind": "bc"}')
     (tmp_path / "model.safetensors").write_bytes(b"garbage")
@@ -82,7 +153,7 @@ def test_load_rejects_foreign_files(tmp_path):
 
 
 def test_frozen_ensemble_matches_the_model():
-    from lerp.reward import FrozenEnsemble
+    from lerp.rewards.model import FrozenEnsemble
 
     model, _ = fit(seed=1)
     model.in_lo.fill_(-1.5)  # exercise input clipping too

@@ -1,23 +1,30 @@
-"""The learned reward replaces the ground truth in RL: the learner never sees it, but it is logged."""
+"""The learned reward replaces the ground truth in RL: the learner never sees it, but it is logged.
+Also: the RL-time normalisers, the demonstrator's checkpoint freezing, PPO policies saved and loaded."""
 
 import numpy as np
 import pytest
 import torch
+from stable_baselines3.common.callbacks import BaseCallback
 
 from lerp import RewardModel
+from lerp.algorithms.ppo import Checkpoints, make_venv, train_ppo
 from lerp.config import PPOConfig
-from lerp.rl import RewardVecEnv, make_venv
-from lerp.tasks import get_task
+from lerp.envs import task_spaces
+from lerp.policies import PPOPolicy
+from lerp.rewards.normalizers import NORMALIZERS, get_normalizer
+from lerp.rewards.vecenv import RewardVecEnv
 
 TASK = "Hopper-v5"
+SMALL = PPOConfig(n_envs=2, n_steps=64, batch_size=64, n_epochs=1)
 
 
 def model_for(task: str) -> RewardModel:
-    spec = get_task(task)
+    obs_space, act_space = task_spaces(task)
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
-    model = RewardModel(spec.obs_dim, spec.act_dim, (16, 16), 2, False,
-                        rng.normal(size=spec.obs_dim), rng.uniform(0.5, 2.0, size=spec.obs_dim))
+    d = obs_space.shape[0]
+    model = RewardModel(d, act_space.shape[0], (16, 16), 2, False, rng.normal(size=d), rng.uniform(0.5, 2.0, size=d))
+    model.out_mean.copy_(torch.tensor([0.7, -0.1]))
     model.out_std.copy_(torch.tensor([2.0, 0.5]))
     model.out_floor.copy_(torch.tensor([0.3, -0.2]))
     return model
@@ -29,8 +36,7 @@ def test_learned_reward_replaces_truth_and_uses_the_terminal_state(norm):
     ``scale``); at a fall s_{t+1} is the true last state (not the reset one), and the true reward only
     reaches ``info``."""
     model = model_for(TASK)
-    cfg = PPOConfig(n_envs=2)
-    venv = make_venv(TASK, cfg, seed=0, model=model, reward_norm=norm, ctrl_cost=0.5)
+    venv = make_venv(TASK, PPOConfig(n_envs=2), seed=0, model=model, reward_norm=norm, ctrl_cost=0.5)
     wrapper = venv.venv
     assert isinstance(wrapper, RewardVecEnv)
     wrapper.reset()
@@ -45,10 +51,58 @@ def test_learned_reward_replaces_truth_and_uses_the_terminal_state(norm):
         members = (model.predict_members(nxt) - floor) / np.array([[2.0], [0.5]])
         expected = members.mean(0) - 0.5 * np.sum(acts ** 2, axis=1)
         np.testing.assert_allclose(rews, expected, rtol=1e-4, atol=1e-5)
-        truth = np.array([info["true_reward"] for info in infos])
-        assert not np.allclose(rews, truth)
+        assert all("true_reward" in info for info in infos)
         saw_done |= bool(dones.any())
     assert saw_done, "random actions should make Hopper fall within 300 steps"
+
+
+def test_normalisers_on_known_outputs():
+    model = model_for(TASK)
+    members = np.array([[1.0, 3.0], [0.4, -0.1]], np.float32)
+    std, mean, floor = np.array([[2.0], [0.5]]), np.array([[0.7], [-0.1]]), np.array([[0.3], [-0.2]])
+    expected = {"scale": members / std, "fixed": (members - mean) / std, "floor": (members - floor) / std,
+                "sigmoid": 1 / (1 + np.exp(-members)), "none": members, "running": (members - mean) / std}
+    assert set(expected) == set(NORMALIZERS)
+    for name, want in expected.items():
+        np.testing.assert_allclose(get_normalizer(name, model)(members, False), want, rtol=1e-5, atol=1e-6,
+                                   err_msg=name)
+    np.testing.assert_allclose(get_normalizer("scale", model, clip=1.0)(members, False), np.clip(members / std, -1, 1))
+    running = get_normalizer("running", model)
+    batches = [np.random.default_rng(k).normal(3.0, 2.0, size=(2, 500)) for k in range(4)]
+    for b in batches:
+        out = running(b, True)
+    seen = np.concatenate(batches, axis=1)
+    np.testing.assert_allclose(out, (b - seen.mean(1, keepdims=True)) / seen.std(1, keepdims=True), rtol=1e-2,
+                               atol=1e-2)
+
+
+class RecordRewards(BaseCallback):
+    """What PPO's rollout buffer received, against what the wrapper handed out and the truth."""
+
+    def __init__(self, wrapper: RewardVecEnv) -> None:
+        super().__init__()
+        self.wrapper, self.given, self.truth, self.buffers = wrapper, [], [], []
+
+    def _on_step(self) -> bool:
+        self.given.append(np.array(self.locals["rewards"]))
+        self.truth.append(np.array([info["true_reward"] for info in self.locals["infos"]]))
+        return True
+
+    def _on_rollout_end(self) -> None:
+        self.buffers.append(self.model.rollout_buffer.rewards.copy())
+
+
+def test_ppo_learns_from_the_learned_reward_only(tmp_path):
+    """The rewards in PPO's rollout buffer are those of the learned formula, never the true ones."""
+    cfg = PPOConfig(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, norm_reward=False)
+    model = model_for(TASK)
+    probe = make_venv(TASK, cfg, seed=0, model=model)
+    cb = RecordRewards(probe.venv)
+    train_ppo(TASK, cfg, 128, seed=0, out=tmp_path, model=model, extra_callbacks=[cb])
+    buffer = np.concatenate(cb.buffers)  # [steps, envs]
+    given, truth = np.stack(cb.given), np.stack(cb.truth)
+    np.testing.assert_allclose(buffer, given, rtol=1e-5, atol=1e-6)  # no truncation in 64 steps
+    assert np.abs(buffer - truth).min() > 1e-6
 
 
 def test_episode_record_carries_learned_and_true_return():
@@ -65,6 +119,38 @@ def test_episode_record_carries_learned_and_true_return():
         if dones[0]:
             ep = infos[0]["episode"]
             assert np.isclose(ep["r"], learned, rtol=1e-5) and np.isclose(ep["true_r"], true)
-            assert ep["l"] > 0 and np.isfinite(ep["x_progress"])
+            assert ep["l"] > 0 and np.isfinite(ep["progress"])
             return
     raise AssertionError("no episode ended")
+
+
+@pytest.mark.parametrize("target,expect_first", [(0.0, True), (1e9, False)])
+def test_checkpoints_freeze_at_the_first_checkpoint_reaching_the_target(tmp_path, target, expect_first):
+    ckpt = Checkpoints(tmp_path / "ck", "CartPole-v1", seed=0, every=256, max_steps=1024, unseen_steps=256,
+                       target=target, deterministic=True, net_arch=(64, 64), episodes=1)
+    train_ppo("CartPole-v1", SMALL, 4096, seed=0, out=tmp_path, extra_callbacks=[ckpt])
+    steps = [c["timesteps"] for c in ckpt.saved]
+    if expect_first:  # every return is >= 0: frozen at the first checkpoint, then 256 more steps
+        assert ckpt.frozen_at == steps[0] == 256
+    else:  # never reached: frozen at the step budget
+        assert ckpt.frozen_at == 1024
+    assert steps[-1] == ckpt.frozen_at + 256 and ckpt.model.num_timesteps < 4096
+    assert all((tmp_path / "ck" / f"step_{s:09d}" / "policy.safetensors").exists() for s in steps)
+
+
+@pytest.mark.parametrize("task", ["Hopper-v5", "CartPole-v1"])
+def test_ppo_policy_save_load_acts_the_same(tmp_path, task):
+    ppo, venv, _ = train_ppo(task, SMALL, 128, seed=0, out=tmp_path)
+    PPOPolicy.save_from(tmp_path / "p", ppo, venv, (64, 64))
+    from lerp.algorithms.ppo import current_policy
+
+    live = current_policy(ppo, venv, deterministic=False)
+    loaded = PPOPolicy.load(tmp_path / "p", deterministic=False)
+    obs = np.stack([venv.venv.venv.envs[0].observation_space.sample() for _ in range(16)]).astype(np.float32)
+    obs = np.clip(obs, -5, 5)
+    a = live.act(obs, np.random.default_rng(3))
+    b = loaded.act(obs, np.random.default_rng(3))
+    np.testing.assert_allclose(a, b, rtol=1e-6)
+    np.testing.assert_allclose(live.with_mode(True).act(obs, np.random.default_rng(0)),
+                               loaded.with_mode(True).act(obs, np.random.default_rng(0)), rtol=1e-6)
+    assert b.shape[0] == 16 and (b.dtype == np.int64) == (task == "CartPole-v1")

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from lerp import LerpError
-from lerp.runs import RunFolder
+from lerp.pipeline.runs import RunFolder
 
 
 class Boom(Exception):
@@ -68,3 +68,47 @@ def test_folder_of_another_task_or_seed_is_refused(tmp_path):
     with pytest.raises(LerpError, match="not a lerp run folder"):
         RunFolder(tmp_path / "other", "Hopper-v5", 0)
     assert json.loads((tmp_path / "run.json").read_text())["task"] == "Hopper-v5"
+
+
+def test_fingerprint_carries_the_code_version_and_every_setting_read(tmp_path):
+    """A stage's fingerprint changes with its code version and with any setting it reads (here the
+    demonstrator's, which freezes its checkpoint with ``demos.deterministic``), and with nothing else."""
+    import dataclasses
+
+    from lerp import resolve
+    from lerp.pipeline.stage import RunOptions
+    from lerp.pipeline.stages import get_stage
+
+    cfg = resolve("CartPole-v1", "smoke")
+    run = RunFolder(tmp_path, "CartPole-v1", 0)
+    stage = get_stage("demonstrator")
+
+    def fp(stage, cfg):
+        conf, inputs = stage.record(cfg, RunOptions())
+        return run.record(stage.name, conf, list(inputs))["fingerprint"]
+
+    base = fp(stage, cfg)
+    assert fp(dataclasses.replace(stage, version=stage.version + 1), cfg) != base
+    other_mode = dataclasses.replace(cfg, demos=dataclasses.replace(cfg.demos, deterministic=False))
+    assert fp(stage, other_mode) != base
+    more_demos = dataclasses.replace(cfg, demos=dataclasses.replace(cfg.demos, episodes=9))
+    assert fp(stage, more_demos) == base  # the number of demonstrations is not the demonstrator's business
+    demos = get_stage("demos")
+    assert demos.record(more_demos, RunOptions())[0] != demos.record(cfg, RunOptions())[0]
+
+
+def test_refused_command_leaves_the_folder_untouched(tmp_path):
+    """A run refused for a changed setting writes nothing: not config.json, not any stage."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "cp"
+    cmd = [sys.executable, "-m", "lerp.cli", "run", "--task", "CartPole-v1", "--preset", "smoke", "--out", str(out)]
+    assert subprocess.run(cmd, capture_output=True, timeout=600).returncode == 0
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    res = subprocess.run([*cmd[:3], "run", "--out", str(out), "--rl-steps", "4096"], capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 2 and "different config" in res.stderr
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    res = subprocess.run([*cmd[:3], "run", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from lerp.theory import (
+from lerp.theory.lab import (
     TabularConfig,
     eps_greedy,
     greedy,

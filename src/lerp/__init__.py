@@ -1,16 +1,17 @@
 """lerp: learning noise-induced reward functions from suboptimal demonstrations.
 
 Public API: :func:`preference_loss` (eqs. 11 and 14), :class:`RewardModel`, the trajectory format
-(:mod:`lerp.trajectories`), configs (:func:`resolve`) and one function per pipeline stage
-(:mod:`lerp.pipeline`).
+(:mod:`lerp.data.trajectories`), configs (:func:`resolve`), the registries of tasks, methods and
+objectives, and :func:`lerp.pipeline.run_all`.
 """
 
 from lerp.config import Config, resolve
+from lerp.data.pairs import make_pairs
+from lerp.data.trajectories import Trajectory
 from lerp.errors import LerpError
-from lerp.preferences import make_pairs, pair_weight, preference_loss
-from lerp.reward import RewardModel
-from lerp.trajectories import Trajectory
+from lerp.rewards.model import RewardModel
+from lerp.rewards.objectives import pair_weight, preference_loss
 
 __all__ = ["Config", "LerpError", "RewardModel", "Trajectory", "make_pairs", "pair_weight",
            "preference_loss", "resolve"]
-__version__ = "0.1.0"
+__version__ = "0.2.0"

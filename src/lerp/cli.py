@@ -15,21 +15,11 @@ import typing
 from pathlib import Path
 from typing import Any
 
-from lerp.config import OBJECTIVES, PRESETS, SECTIONS, Config, resolve
+from lerp.config import PRESETS, SECTIONS, Config, resolve
+from lerp.envs import tasks
 from lerp.errors import LerpError
-from lerp.tasks import MUJOCO_TASKS
-
-STAGE_HELP = {
-    "demonstrator": "train the partially trained PPO demonstrator on the true reward (keeps checkpoints)",
-    "demos": "record demonstrations with the demonstrator, or import them with --demos FILE.npz",
-    "unseen": "roll out the demonstrator's later checkpoints (better 'unseen' agents for lerp analyze)",
-    "bc": "behavioural cloning with early stopping (--demos FILE.npz to bring your own)",
-    "rollouts": "noise-injected rollouts of BC, eq. (10), at every --noise-levels",
-    "pairs": "ranked snippet pairs with their noise labels",
-    "reward": "train the reward ensemble with --objective drex | lerp | lerp-l",
-    "rl": "PPO on the learned reward (the ground truth is hidden from the learner)",
-    "eval": "ground-truth evaluation of the learned policy, BC and a random policy",
-}
+from lerp.methods import methods
+from lerp.rewards.objectives import objectives
 
 
 def _fields() -> list[tuple[str, str, Any, str]]:
@@ -90,7 +80,9 @@ def _show(value: Any) -> str:
 def _add_common(p: argparse.ArgumentParser, stage: str | None) -> None:
     shown = resolve("HalfCheetah-v5", "quick")
     g = p.add_argument_group("run")
-    g.add_argument("--task", default=None, help=f"task (default: HalfCheetah-v5; one of {', '.join(MUJOCO_TASKS)})")
+    g.add_argument("--task", default=None, help=f"task (default: HalfCheetah-v5; one of {', '.join(tasks())})")
+    g.add_argument("--method", default=None, help="method (default: lerp, or the --objective's; `lerp methods` "
+                   f"lists them: {', '.join(methods())})")
     g.add_argument("--preset", default=None, choices=PRESETS, help="budget preset (default: quick)")
     g.add_argument("--seed", type=int, default=None, help="run seed (default: 0)")
     g.add_argument("--out", default=None, help="run folder (default: runs/<task>-<objective>-<seed>)")
@@ -112,7 +104,7 @@ def _add_common(p: argparse.ArgumentParser, stage: str | None) -> None:
             groups[section] = p.add_argument_group(section, doc)
         meta = next(f for f in dataclasses.fields(getattr(shown, section)) if f.name == name).metadata
         default = getattr(getattr(shown, section), name)
-        extra = f" (choices: {', '.join(OBJECTIVES)})" if name == "objective" else ""
+        extra = f" (choices: {', '.join(objectives())})" if name == "objective" else ""
         groups[section].add_argument(opt, dest=f"{section}.{name}", default=None, metavar=_metavar(typ),
                                      type=_parser_for(typ),
                                      help=f"{meta.get('help', '')}{extra} (default: {_show(default)})")
@@ -139,11 +131,16 @@ def build_parser() -> argparse.ArgumentParser:
         "train policies that beat the demonstrator. Defaults shown are those of HalfCheetah-v5 with the quick "
         "preset; --task and --preset change the budgets.")
     sub = parser.add_subparsers(dest="command")
-    p = sub.add_parser("run", help="the whole pipeline, demonstrator to report (the default command)",
-                       description="Run every stage, skipping finished ones, then write report.json/md and plots.")
+    from lerp.pipeline.stages import STAGES
+
+    p = sub.add_parser("run", help="the whole pipeline of a method, demonstrator to report (the default command)",
+                       description="Run every stage of the method, skipping finished ones, then write "
+                       "report.json/md and plots.")
     _add_common(p, None)
-    for stage, text in STAGE_HELP.items():
-        _add_common(sub.add_parser(stage, help=text, description=text.capitalize() + "."), stage)
+    for name, stage in STAGES.items():
+        _add_common(sub.add_parser(name, help=stage.help, description=stage.help[0].upper() + stage.help[1:] + "."),
+                    name)
+    sub.add_parser("methods", help="list the methods `lerp run --method` runs, one line each")
     p = sub.add_parser("report", help="(re)write report.json, report.md and plots of a run folder")
     p.add_argument("--out", required=True, help="run folder")
     p = sub.add_parser("analyze", help="reward-inference analysis (Table 2, Figure 2) of several run folders")
@@ -166,10 +163,14 @@ def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
     """Resolve the config: saved run config (if any) < preset < explicit options."""
     out = Path(args.out) if args.out else None
     saved: dict[str, Any] = {}
+    if out is not None and out.exists() and not out.is_dir():
+        raise LerpError(f"--out {out} is a file, not a run folder")
     if out is not None and (out / "config.json").exists():
-        from lerp.runs import read_json
+        from lerp.io import read_json
 
         saved = read_json(out / "config.json")
+        if not isinstance(saved, dict) or "task" not in saved:
+            raise LerpError(f"{out / 'config.json'} is not a lerp config")
     task = args.task or saved.get("task") or "HalfCheetah-v5"
     preset = args.preset or saved.get("preset") or "quick"
     seed = args.seed if args.seed is not None else int(saved.get("seed", 0))
@@ -187,9 +188,14 @@ def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
         if "." in key and value is not None:
             section, name = key.split(".", 1)
             overrides.setdefault(section, {})[name] = value
-    cfg = resolve(task, preset, seed, overrides, threads)
+    method = getattr(args, "method", None)
+    if method is None and "objective" not in overrides.get("reward", {}) and vars(args).get("reward.objective") is None:
+        method = saved.get("method") if saved and task == saved.get("task") else None
+    if method is not None and vars(args).get("reward.objective") is None:
+        overrides.get("reward", {}).pop("objective", None)  # the method decides it
+    cfg = resolve(task, preset, seed, overrides, threads, method)
     if out is None:
-        out = Path("runs") / f"{task.replace('/', '_')}-{cfg.reward.objective}-{seed}"
+        out = Path("runs") / f"{task.replace('/', '_')}-{cfg.method}-{seed}"
     return cfg, out
 
 
@@ -214,18 +220,22 @@ def main(argv: list[str] | None = None) -> int:
 
 def _dispatch(args: argparse.Namespace) -> int:
     from lerp import pipeline
-    from lerp.config import to_dict
-    from lerp.report import write_report
-    from lerp.runs import RunFolder, write_json
+    from lerp.analysis.report import write_report
+    from lerp.pipeline.runs import RunFolder
+    from lerp.pipeline.stage import RunOptions
 
+    if args.command == "methods":
+        for m in methods().values():
+            print(f"{m.name:<8} {m.summary}")
+        return 0
     if args.command == "analyze":
-        from lerp.analyze import analyze
+        from lerp.analysis.analyze import analyze
 
         analyze(args.runs, Path(args.out), args.unseen)
         print((Path(args.out) / "report.md").read_text())
         return 0
     if args.command == "theory":
-        from lerp.theory_report import run_theory
+        from lerp.theory.report import run_theory
 
         if args.mdps < 2:
             raise LerpError(f"--mdps must be at least 2, got {args.mdps}")
@@ -233,7 +243,7 @@ def _dispatch(args: argparse.Namespace) -> int:
         print((Path(args.out) / "report.md").read_text())
         return 0
     if args.command == "summarize":
-        from lerp.summary import write_summary
+        from lerp.analysis.summary import write_summary
 
         print(write_summary(args.runs, Path(args.out), args.title))
         return 0
@@ -242,12 +252,12 @@ def _dispatch(args: argparse.Namespace) -> int:
         if not (out / "config.json").exists():
             raise LerpError(f"{out} is not a lerp run folder (no config.json)")
         cfg, _ = config_from_args(argparse.Namespace(out=str(out), task=None, preset=None, seed=None,
-                                                     threads=None))
+                                                     threads=None, method=None))
         write_report(RunFolder(out, cfg.task, cfg.seed), cfg)
         print(out / "report.md")
         return 0
     cfg, out = config_from_args(args)
-    if args.demos is not None and not Path(args.demos).exists():
+    if args.demos is not None and not Path(args.demos).is_file():
         raise LerpError(f"no such file: {args.demos}")
     if args.command == "run":
         report = pipeline.run_all(out, cfg, args.overwrite, args.reuse, args.demos, args.until)
@@ -257,13 +267,10 @@ def _dispatch(args: argparse.Namespace) -> int:
             print(f"final: {rl['mean']:.1f} +- {rl['std']:.1f} vs demonstrations {report['demos']['mean']:.1f}")
         return 0
     run = RunFolder(out, cfg.task, cfg.seed)
-    if args.command in ("demos", "bc") and args.demos is not None:
-        pipeline.run_demos(run, cfg, args.demos, args.overwrite)
-    elif args.command == "demos":
-        pipeline.run_demos(run, cfg, None, args.overwrite)
-    if args.command != "demos":
-        pipeline.STAGE_FUNCS[args.command](run, cfg, args.overwrite)
-    write_json(run.root / "config.json", to_dict(cfg))
+    options = RunOptions(args.demos, args.overwrite)
+    if args.demos is not None and args.command != "demos":
+        pipeline.run_stage("demos", run, cfg, options)
+    pipeline.run_stage(args.command, run, cfg, options)
     write_report(run, cfg)
     print(f"{args.command}: done ({run.stage_dir(args.command)})")
     return 0

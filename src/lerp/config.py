@@ -11,8 +11,8 @@ import dataclasses
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from lerp.envs import get_task
 from lerp.errors import LerpError
-from lerp.tasks import get_task
 
 
 def _f(default: Any, help: str) -> Any:  # noqa: A002 - 'help' mirrors argparse
@@ -108,7 +108,8 @@ class PairsConfig:
 class RewardConfig:
     """Stage 6: the reward model, an ensemble of MLPs trained with a preference objective."""
 
-    objective: str = _f("lerp", "drex (eq. 11), lerp (eq. 14) or lerp-l (linear weight)")
+    objective: str = _f("lerp", "preference objective: drex (eq. 11), lerp (eq. 14), lerp-l (linear weight) or less "
+                        "(`lerp methods` lists them)")
     eta_floor: float = _f(0.01, "eta below this is raised to it before log (log 0 = -inf)")
     ensemble: int = _f(3, "ensemble members; their outputs are averaged")
     hidden: tuple[int, ...] = _f((256, 256), "hidden sizes")
@@ -143,18 +144,20 @@ class EvalConfig:
     """Stage 8: ground-truth evaluation of the final policy, BC and a random policy."""
 
     episodes: int = _f(10, "evaluation episodes per policy (reference: 20)")
+    max_steps: int = _f(1000, "episode length cap (task preset)")
     deterministic: bool = _f(False, "PPO policy acts with its mean action (default: samples, as the D-REX "
                              "reference evaluated; the other mode is reported beside it)")
 
 
 @dataclass(frozen=True)
 class Config:
-    """A whole run. ``task``, ``seed`` and ``preset`` identify it; the rest configures stages."""
+    """A whole run. ``task``, ``method``, ``seed`` and ``preset`` identify it; the rest configures stages."""
 
     task: str = "HalfCheetah-v5"
     seed: int = 0
     preset: str = "quick"
     threads: int = 1
+    method: str = "lerp"
     ppo: PPOConfig = PPOConfig()
     demonstrator: DemonstratorConfig = DemonstratorConfig()
     demos: DemosConfig = DemosConfig()
@@ -168,9 +171,7 @@ class Config:
 
 
 SECTIONS = ("ppo", "demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward", "rl", "eval")
-OBJECTIVES = ("drex", "lerp", "lerp-l")
 PRESETS = ("smoke", "quick", "paper")
-REWARD_NORMS = ("running", "fixed", "scale", "floor", "sigmoid", "none")
 
 
 def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
@@ -179,11 +180,15 @@ def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
         "demonstrator": {"steps": spec.demonstrator_steps[preset], "target_return": spec.demonstrator_target},
         "rl": {"steps": spec.rl_steps[preset], "ctrl_cost": spec.ctrl_cost},
         "pairs": {"progress_prior": not spec.terminates, "min_eta_gap": 0.3 if spec.terminates else 0.05},
+        "demos": {"max_steps": spec.max_steps},
+        "rollouts": {"max_steps": spec.max_steps},
+        "eval": {"max_steps": spec.max_steps},
     }
     if preset == "smoke":
         over["ppo"] = {"n_envs": 2, "n_steps": 256, "batch_size": 128, "n_epochs": 2}
         over["demonstrator"].update(unseen_steps=512, checkpoint_every=1024, target_return=None)
         over["demos"] = {"episodes": 2, "max_steps": 100}
+        over["eval"] = {"max_steps": 100, "episodes": 2}
         over["unseen"] = {"episodes": 3}
         over["bc"] = {"hidden": (32, 32), "max_epochs": 5, "patience": 2}
         over["rollouts"] = {"noise_levels": (0.0, 0.25, 0.5, 0.75, 1.0), "episodes_per_level": 2,
@@ -192,28 +197,48 @@ def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
         over["reward"] = {"ensemble": 2, "hidden": (32, 32), "max_updates": 40, "eval_every": 10,
                           "batch_size": 16}
         over["rl"].update(curve_every=1024, curve_episodes=1)
-        over["eval"] = {"episodes": 2}
-    elif preset == "quick":
+    if preset == "quick":
         over["demonstrator"]["unseen_steps"] = 0
         over["pairs"]["pairs_per_member"] = 3000
         over["reward"] = {"max_updates": 1000, "patience": 5}
-    elif preset == "paper":
+    if preset == "paper":
         over["ppo"] = {"batch_size": 64}
         over["demonstrator"]["unseen_steps"] = 500_000
-        over["rollouts"] = {"episodes_per_level": 10, "heldout_per_level": 3}
+        over["rollouts"].update(episodes_per_level=10, heldout_per_level=3)
         over["rl"].update(curve_every=250_000, curve_episodes=5)
-        over["eval"] = {"episodes": 20}
+        over["eval"]["episodes"] = 20
+    for section, values in spec.preset_overrides.get(preset, {}).items():  # the family's own settings
+        over.setdefault(section, {}).update(values)
     return over
 
 
 def resolve(task: str = "HalfCheetah-v5", preset: str = "quick", seed: int = 0,
-            overrides: dict[str, dict[str, Any]] | None = None, threads: int = 1) -> Config:
-    """Build a :class:`Config` from a task, a preset and ``{section: {field: value}}`` overrides."""
+            overrides: dict[str, dict[str, Any]] | None = None, threads: int = 1,
+            method: str | None = None) -> Config:
+    """Build a :class:`Config` from a task, a preset, a method and ``{section: {field: value}}`` overrides.
+
+    For a preference method (``lerp``, ``drex``, ...) the method is its objective: ``method="drex"`` and
+    ``overrides={"reward": {"objective": "drex"}}`` are the same run; naming both differently is an error.
+    """
+    from lerp.methods import get_method
+
     if preset not in PRESETS:
         raise LerpError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
-    get_task(task)
+    spec = get_task(task)
+    overrides = {k: dict(v) for k, v in (overrides or {}).items()}
+    unknown_sections = set(overrides) - set(SECTIONS)
+    if unknown_sections:
+        raise LerpError(f"unknown config section(s) {', '.join(sorted(unknown_sections))}; "
+                        f"sections: {', '.join(SECTIONS)}")
+    objective = overrides.get("reward", {}).get("objective")
+    m = get_method(method if method is not None else (objective or "lerp"))
+    if m.objective is not None:
+        if objective is not None and objective != m.objective:
+            raise LerpError(f"method {m.name!r} trains with objective {m.objective!r}, not {objective!r}; "
+                            "give one of --method and --objective")
+        overrides.setdefault("reward", {})["objective"] = m.objective
     merged = _preset_overrides(preset, task)
-    for section, values in (overrides or {}).items():
+    for section, values in overrides.items():
         merged.setdefault(section, {}).update(values)
     base = Config()
     parts: dict[str, Any] = {}
@@ -225,31 +250,78 @@ def resolve(task: str = "HalfCheetah-v5", preset: str = "quick", seed: int = 0,
         if unknown:
             raise LerpError(f"unknown option(s) for {section}: {', '.join(sorted(unknown))}")
         parts[section] = dataclasses.replace(sub, **values)
-    cfg = Config(task=task, seed=seed, preset=preset, threads=threads, **parts)
+    cfg = Config(task=spec.name, seed=seed, preset=preset, threads=threads, method=m.name, **parts)
     validate(cfg)
     return cfg
 
 
 def validate(cfg: Config) -> None:
-    """Reject values that would fail deep inside a library, with a message naming the field."""
-    if cfg.reward.objective not in OBJECTIVES:
-        raise LerpError(f"unknown objective {cfg.reward.objective!r}; choose one of {', '.join(OBJECTIVES)}")
-    for eta in cfg.rollouts.noise_levels:
+    """Reject values that would fail deep inside a library or give a meaningless run, naming the field."""
+    from lerp.rewards.normalizers import NORMALIZERS
+    from lerp.rewards.objectives import get_objective
+
+    get_objective(cfg.reward.objective)
+    levels = cfg.rollouts.noise_levels
+    for eta in levels:
         if not 0.0 <= eta <= 1.0:
             raise LerpError(f"noise level {eta} is outside [0, 1]")
-    if len(set(cfg.rollouts.noise_levels)) < 2:
+    if len(set(levels)) != len(levels):
+        dup = sorted({e for e in levels if levels.count(e) > 1})
+        raise LerpError(f"noise level(s) {', '.join(map(str, dup))} given more than once")
+    if len(set(levels)) < 2:
         raise LerpError("at least two distinct noise levels are needed to rank rollouts")
-    if cfg.rl.reward_norm not in REWARD_NORMS:
-        raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose one of {', '.join(REWARD_NORMS)}")
+    if cfg.rl.reward_norm not in NORMALIZERS:
+        raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose one of {', '.join(NORMALIZERS)}")
     if not 0.0 < cfg.reward.eta_floor < 1.0:
         raise LerpError(f"eta_floor must lie in (0, 1), got {cfg.reward.eta_floor}")
-    positive = [("demos.episodes", cfg.demos.episodes), ("rollouts.episodes_per_level",
-                cfg.rollouts.episodes_per_level), ("pairs.pairs_per_member", cfg.pairs.pairs_per_member),
+    if not 0.0 < cfg.bc.val_fraction < 1.0:
+        raise LerpError(f"bc.val_fraction must lie in (0, 1), got {cfg.bc.val_fraction}")
+    if not 0.0 <= cfg.pairs.min_eta_gap <= 1.0:
+        raise LerpError(f"pairs.min_eta_gap must lie in [0, 1], got {cfg.pairs.min_eta_gap}")
+    positive: list[tuple[str, float]] = [
+                ("demos.episodes", cfg.demos.episodes), ("demos.max_steps", cfg.demos.max_steps),
+                ("rollouts.episodes_per_level", cfg.rollouts.episodes_per_level),
+                ("rollouts.max_steps", cfg.rollouts.max_steps),
+                ("pairs.pairs_per_member", cfg.pairs.pairs_per_member), ("pairs.val_pairs", cfg.pairs.val_pairs),
                 ("pairs.snippet_len", cfg.pairs.snippet_len), ("reward.ensemble", cfg.reward.ensemble),
-                ("reward.batch_size", cfg.reward.batch_size), ("ppo.n_envs", cfg.ppo.n_envs)]
+                ("reward.batch_size", cfg.reward.batch_size), ("reward.max_updates", cfg.reward.max_updates),
+                ("reward.eval_every", cfg.reward.eval_every), ("ppo.n_envs", cfg.ppo.n_envs),
+                ("ppo.n_steps", cfg.ppo.n_steps), ("ppo.batch_size", cfg.ppo.batch_size),
+                ("ppo.n_epochs", cfg.ppo.n_epochs), ("demonstrator.steps", cfg.demonstrator.steps),
+                ("demonstrator.checkpoint_every", cfg.demonstrator.checkpoint_every),
+                ("rl.steps", cfg.rl.steps), ("eval.episodes", cfg.eval.episodes),
+                ("eval.max_steps", cfg.eval.max_steps), ("bc.max_epochs", cfg.bc.max_epochs),
+                ("bc.batch_size", cfg.bc.batch_size), ("threads", cfg.threads)]
     for name, value in positive:
         if value < 1:
             raise LerpError(f"{name} must be at least 1, got {value}")
+    non_negative: list[tuple[str, float]] = [("demonstrator.unseen_steps", cfg.demonstrator.unseen_steps),
+                    ("rollouts.heldout_per_level", cfg.rollouts.heldout_per_level),
+                    ("pairs.test_pairs", cfg.pairs.test_pairs), ("unseen.episodes", cfg.unseen.episodes),
+                    ("rl.curve_every", cfg.rl.curve_every), ("rl.ensemble_penalty", cfg.rl.ensemble_penalty),
+                    ("reward.weight_decay", cfg.reward.weight_decay), ("bc.weight_decay", cfg.bc.weight_decay)]
+    for name, value in non_negative:
+        if value < 0:
+            raise LerpError(f"{name} must be at least 0, got {value}")
+    for name, value in (("ppo.learning_rate", cfg.ppo.learning_rate), ("bc.learning_rate", cfg.bc.learning_rate),
+                        ("reward.learning_rate", cfg.reward.learning_rate)):
+        if not value > 0:
+            raise LerpError(f"{name} must be positive, got {value}")
+    for name, value in (("ppo.gamma", cfg.ppo.gamma), ("ppo.gae_lambda", cfg.ppo.gae_lambda)):
+        if not 0.0 <= value <= 1.0:
+            raise LerpError(f"{name} must lie in [0, 1], got {value}")
+
+
+def from_dict(d: dict[str, Any]) -> Config:
+    """Rebuild a :class:`Config` from what :func:`to_dict` wrote (a run folder's ``config.json``), checking it
+    as :func:`resolve` does. Fields missing from an older file take the task's preset values."""
+    try:
+        overrides = {s: {k: tuple(v) if isinstance(v, list) else v for k, v in d.get(s, {}).items()}
+                     for s in SECTIONS if s in d}
+        return resolve(d["task"], d.get("preset", "quick"), int(d.get("seed", 0)), overrides,
+                       int(d.get("threads", 1)), d.get("method"))
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise LerpError(f"not a lerp config ({type(exc).__name__}: {exc})") from None
 
 
 def to_dict(obj: Any) -> Any:

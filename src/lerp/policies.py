@@ -1,7 +1,8 @@
-"""Policies that act on batches of observations: BC, a saved PPO agent, random, and noise injection.
+"""Policies that act on batches of observations: BC, a saved PPO agent, random, and eq. (10)'s noise.
 
-Every policy maps ``obs`` [N, D] to actions [N, A] inside the action bounds and draws any randomness
-from an explicit :class:`numpy.random.Generator`, so rollouts are reproducible from a seed.
+Every policy maps ``obs`` [N, ...] to actions [N, ...] of the task's action space (a Box: float32 inside
+the bounds; a Discrete space: int64 indices) and draws any randomness from an explicit
+:class:`numpy.random.Generator`, so rollouts are reproducible from a seed.
 """
 
 from __future__ import annotations
@@ -9,12 +10,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Protocol
 
+import gymnasium as gym
 import numpy as np
 import torch
 from gymnasium import spaces
 
+from lerp.envs.base import is_discrete, space_from_json, space_to_json, uniform_actions
 from lerp.errors import LerpError
-from lerp.nets import load_module, mlp, save_module
+from lerp.nets import body_for, load_module, save_module
 
 
 class Policy(Protocol):
@@ -22,66 +25,81 @@ class Policy(Protocol):
 
 
 class RandomPolicy:
-    """Uniform actions in the bounds: the paper's 'Random' row and U in eq. (10)."""
+    """Uniform actions over the action space: the paper's 'Random' row and U in eq. (10)."""
 
-    def __init__(self, low: np.ndarray, high: np.ndarray) -> None:
-        self.low, self.high = low, high
-
-    def act(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        return rng.uniform(self.low, self.high, size=(len(obs), len(self.low))).astype(np.float32)
-
-
-class NoisyPolicy:
-    """Eq. (10): pi_eta(a|s) = eta U(a) + (1 - eta) pi_0(a|s), i.e. epsilon-greedy with epsilon = eta."""
-
-    def __init__(self, base: Policy, eta: float, low: np.ndarray, high: np.ndarray) -> None:
-        if not 0.0 <= eta <= 1.0:
-            raise LerpError(f"noise level eta={eta} is outside [0, 1]")
-        self.base, self.eta, self.uniform = base, eta, RandomPolicy(low, high)
+    def __init__(self, space: gym.Space[Any]) -> None:
+        self.space = space
 
     def act(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        acts = self.base.act(obs, rng)
-        noisy = rng.random(len(obs)) < self.eta
-        if noisy.any():
-            acts = acts.copy()
-            acts[noisy] = self.uniform.act(obs[noisy], rng)
-        return acts
+        return uniform_actions(self.space, len(obs), rng)
+
+
+def inject_noise(actions: np.ndarray, etas: np.ndarray, space: gym.Space[Any],
+                 rng: np.random.Generator) -> np.ndarray:
+    """Eq. (10), pi_eta(a|s) = eta U(a) + (1 - eta) pi_0(a|s): each row's action is replaced with
+    probability ``etas[row]`` by a uniform one (epsilon-greedy with epsilon = eta). The one implementation
+    of noise injection; :func:`lerp.data.rollouts.collect` calls it at every step."""
+    etas = np.broadcast_to(np.asarray(etas, dtype=np.float64), (len(actions),))
+    if np.isnan(etas).any() or (etas < 0).any() or (etas > 1).any():
+        raise LerpError("noise levels eta must lie in [0, 1]")
+    noisy = rng.random(len(actions)) < etas
+    if not noisy.any():
+        return actions
+    out = actions.copy()
+    out[noisy] = uniform_actions(space, int(noisy.sum()), rng)
+    return out
 
 
 class BCPolicy:
-    """Deterministic MLP policy fitted by behavioural cloning; inputs standardised, outputs clipped."""
+    """The policy fitted by behavioural cloning: a regressor of the mean action (Box, outputs clipped to
+    the bounds) or a classifier acting greedily (Discrete); inputs standardised."""
 
     def __init__(self, net: torch.nn.Module, obs_mean: np.ndarray, obs_std: np.ndarray,
-                 low: np.ndarray, high: np.ndarray, hidden: tuple[int, ...]) -> None:
+                 obs_space: gym.Space[Any], act_space: gym.Space[Any], hidden: tuple[int, ...]) -> None:
         self.net, self.obs_mean, self.obs_std = net.eval(), obs_mean, obs_std
-        self.low, self.high, self.hidden = low, high, hidden
+        self.obs_space, self.act_space, self.hidden = obs_space, act_space, hidden
+
+    def logits_or_actions(self, obs: np.ndarray) -> torch.Tensor:
+        x = torch.as_tensor((obs - self.obs_mean) / self.obs_std, dtype=torch.float32)
+        return self.net(x)
 
     def act(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        x = torch.as_tensor((obs - self.obs_mean) / self.obs_std, dtype=torch.float32)
         with torch.no_grad():
-            out = self.net(x).numpy()
-        return np.clip(out, self.low, self.high).astype(np.float32)
+            out = self.logits_or_actions(obs).numpy()
+        if isinstance(self.act_space, spaces.Discrete):
+            return (out.argmax(1) + self.act_space.start).astype(np.int64)
+        assert isinstance(self.act_space, spaces.Box)
+        return np.clip(out, self.act_space.low, self.act_space.high).astype(np.float32)
 
     def save(self, folder: Path) -> None:
         save_module(folder, "policy", self.net.state_dict(), {
             "kind": "bc", "hidden": list(self.hidden), "obs_mean": self.obs_mean.tolist(),
-            "obs_std": self.obs_std.tolist(), "low": self.low.tolist(), "high": self.high.tolist()})
+            "obs_std": self.obs_std.tolist(), "obs_space": space_to_json(self.obs_space),
+            "act_space": space_to_json(self.act_space)})
 
     @classmethod
     def load(cls, folder: Path) -> BCPolicy:
         state, meta = load_module(folder, "policy", "bc")
-        mean, low = np.array(meta["obs_mean"], np.float32), np.array(meta["low"], np.float32)
-        net = mlp(len(mean), meta["hidden"], len(low))
+        obs_space, act_space = space_from_json(meta["obs_space"]), space_from_json(meta["act_space"])
+        net = body_for(obs_space, 0, meta["hidden"], bc_outputs(act_space))
         net.load_state_dict(state)
-        return cls(net, mean, np.array(meta["obs_std"], np.float32), low,
-                   np.array(meta["high"], np.float32), tuple(meta["hidden"]))
+        return cls(net, np.array(meta["obs_mean"], np.float32), np.array(meta["obs_std"], np.float32),
+                   obs_space, act_space, tuple(meta["hidden"]))
+
+
+def bc_outputs(space: gym.Space[Any]) -> int:
+    """Outputs of BC's network: one logit per action (Discrete) or the action vector (Box)."""
+    if isinstance(space, spaces.Discrete):
+        return int(space.n)
+    return int(np.prod(space.shape or ()))
 
 
 class PPOPolicy:
     """A Stable-Baselines3 actor-critic policy with the VecNormalize observation statistics it was
     trained with, saved as ``state_dict`` + JSON (no SB3 zip, no pickle).
 
-    ``deterministic=True`` acts with the Gaussian mean; otherwise it samples with ``rng``.
+    ``deterministic=True`` acts with the Gaussian mean (Box) or the most likely action (Discrete);
+    otherwise it samples with ``rng``.
     """
 
     def __init__(self, policy: Any, obs_mean: np.ndarray | None, obs_var: np.ndarray | None,
@@ -90,8 +108,7 @@ class PPOPolicy:
         self.obs_mean, self.obs_var = obs_mean, obs_var
         self.clip_obs, self.epsilon, self.net_arch = clip_obs, epsilon, net_arch
         self.deterministic = deterministic
-        space = policy.action_space
-        self.low, self.high = space.low.astype(np.float32), space.high.astype(np.float32)
+        self.act_space = policy.action_space
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         if self.obs_mean is None or self.obs_var is None:
@@ -103,9 +120,14 @@ class PPOPolicy:
         x = torch.as_tensor(self.normalize(obs), dtype=torch.float32)
         with torch.no_grad():
             dist = self.policy.get_distribution(x).distribution
-            mean, std = dist.mean.numpy(), dist.stddev.numpy()
+        if is_discrete(self.act_space):
+            probs = dist.probs.numpy()
+            # deterministic: the most likely action; else inverse-CDF sampling with the caller's generator
+            idx = probs.argmax(1) if self.deterministic else (rng.random((len(probs), 1)) < probs.cumsum(1)).argmax(1)
+            return (idx + self.act_space.start).astype(np.int64)
+        mean, std = dist.mean.numpy(), dist.stddev.numpy()
         acts = mean if self.deterministic else mean + std * rng.standard_normal(mean.shape)
-        return np.clip(acts, self.low, self.high).astype(np.float32)
+        return np.clip(acts, self.act_space.low, self.act_space.high).astype(np.float32)
 
     def with_mode(self, deterministic: bool) -> PPOPolicy:
         return PPOPolicy(self.policy, self.obs_mean, self.obs_var, self.clip_obs, self.epsilon,
@@ -116,9 +138,8 @@ class PPOPolicy:
                   extra: dict[str, Any] | None = None) -> None:
         """Save an SB3 ``PPO`` model's policy and its VecNormalize statistics."""
         meta: dict[str, Any] = {
-            "kind": "ppo", "net_arch": list(net_arch),
-            "obs_dim": int(model.observation_space.shape[0]), "act_dim": int(model.action_space.shape[0]),
-            "low": model.action_space.low.tolist(), "high": model.action_space.high.tolist(),
+            "kind": "ppo", "net_arch": list(net_arch), "policy_class": type(model.policy).__name__,
+            "obs_space": space_to_json(model.observation_space), "act_space": space_to_json(model.action_space),
             "obs_mean": None, "obs_var": None, "clip_obs": 10.0, "epsilon": 1e-8, **(extra or {})}
         if vecnorm is not None and vecnorm.norm_obs:
             meta.update(obs_mean=vecnorm.obs_rms.mean.tolist(), obs_var=vecnorm.obs_rms.var.tolist(),
@@ -130,12 +151,14 @@ class PPOPolicy:
         from stable_baselines3.common.policies import ActorCriticPolicy
 
         state, meta = load_module(folder, "policy", "ppo")
-        obs_space = spaces.Box(-np.inf, np.inf, shape=(meta["obs_dim"],), dtype=np.float32)
-        act_space = spaces.Box(np.array(meta["low"], np.float32), np.array(meta["high"], np.float32))
+        obs_space, act_space = space_from_json(meta["obs_space"]), space_from_json(meta["act_space"])
         arch = list(meta["net_arch"])
-        policy = ActorCriticPolicy(obs_space, act_space, lambda _: 0.0,
-                                   net_arch={"pi": arch, "vf": arch})
-        policy.load_state_dict(state)
+        policy = ActorCriticPolicy(obs_space, act_space, lambda _: 0.0, net_arch={"pi": arch, "vf": arch})
+        try:
+            policy.load_state_dict(state)
+        except RuntimeError as exc:
+            raise LerpError(f"{folder}: policy.safetensors does not fit policy.json ({exc})") from None
+
         def as_array(v: Any) -> np.ndarray | None:
             return None if v is None else np.array(v, dtype=np.float64)
 

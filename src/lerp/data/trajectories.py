@@ -1,18 +1,22 @@
 """Trajectory records and their ``.npz`` format.
 
 A :class:`Trajectory` is frozen: ``obs`` holds T+1 observations (the last is the one after the final
-action), ``acts`` and ``rews`` hold T entries. A set of trajectories is stored flat in one ``.npz``:
+action), ``acts`` and ``rews`` hold T entries. Observations are [T+1, *obs_shape] (float32 vectors, or
+uint8 images as they come), actions [T, *act_shape] (float32 for a Box, int64 [T] for a Discrete space).
+A set of trajectories is stored flat in one ``.npz``:
 
 ========================  ===================  ============================================
 key                       shape                meaning
 ========================  ===================  ============================================
-``obs``                   [sum(T_i + 1), D]    observations, episode after episode
-``acts``                  [sum(T_i), A]        actions
+``obs``                   [sum(T_i + 1), ...]  observations, episode after episode
+``acts``                  [sum(T_i), ...]      actions
 ``rews``                  [sum(T_i)]           ground-truth rewards (optional for user demos)
 ``lengths``               [E]                  T_i, the number of actions of each episode
 ``terminated``            [E]                  episode ended by the task (not by the time limit)
 ``eta``                   [E]                  noise level that produced it (optional)
-``x_progress``            [E]                  torso x displacement (optional)
+``progress``              [E]                  the task family's progress measure (optional; MuJoCo:
+                                               torso x displacement; read from ``x_progress`` in
+                                               version-1 files)
 ``meta``                  []                   JSON string: format, version, task, ...
 ========================  ===================  ============================================
 
@@ -28,32 +32,35 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
 from lerp.errors import LerpError
-from lerp.runs import save_npz, write_json
+from lerp.io import save_npz, write_json
 
 FORMAT = "lerp.trajectories"
-VERSION = 1
+VERSION = 2
 
 
 @dataclass(frozen=True)
 class Trajectory:
-    """One episode: ``obs`` [T+1, D], ``acts`` [T, A], ``rews`` [T] (NaN when unknown)."""
+    """One episode: ``obs`` [T+1, ...], ``acts`` [T, ...], ``rews`` [T] (NaN when unknown); ``progress`` is
+    the task family's progress measure at the end of the episode."""
 
     obs: np.ndarray
     acts: np.ndarray
     rews: np.ndarray
     terminated: bool = False
     eta: float = float("nan")
-    x_progress: float = float("nan")
+    progress: float = float("nan")
     info: dict[str, Any] = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
         t = len(self.acts)
-        if self.obs.ndim != 2 or self.acts.ndim != 2 or self.rews.shape != (t,) or len(self.obs) != t + 1:
+        if self.obs.ndim < 2 or self.acts.ndim < 1 or self.rews.shape != (t,) or len(self.obs) != t + 1:
             raise LerpError(f"inconsistent trajectory shapes: obs {self.obs.shape}, acts {self.acts.shape}, "
-                            f"rews {self.rews.shape} (need obs [T+1, D], acts [T, A], rews [T])")
+                            f"rews {self.rews.shape} (need obs [T+1, ...], acts [T, ...], rews [T])")
 
     def __len__(self) -> int:
         return len(self.acts)
@@ -71,24 +78,31 @@ def save(path: str | Path, trajs: Sequence[Trajectory], meta: dict[str, Any]) ->
         raise LerpError("refusing to save an empty trajectory set")
     meta = {"format": FORMAT, "version": VERSION, **meta}
     arrays = {
-        "obs": np.concatenate([t.obs for t in trajs]).astype(np.float32),
-        "acts": np.concatenate([t.acts for t in trajs]).astype(np.float32),
+        "obs": _as_stored(np.concatenate([t.obs for t in trajs])),
+        "acts": _as_stored(np.concatenate([t.acts for t in trajs])),
         "rews": np.concatenate([t.rews for t in trajs]).astype(np.float64),
         "lengths": np.array([len(t) for t in trajs], dtype=np.int64),
         "terminated": np.array([t.terminated for t in trajs], dtype=bool),
         "eta": np.array([t.eta for t in trajs], dtype=np.float64),
-        "x_progress": np.array([t.x_progress for t in trajs], dtype=np.float64),
+        "progress": np.array([t.progress for t in trajs], dtype=np.float64),
         "meta": np.array(json.dumps(meta)),
     }
     save_npz(path, arrays)
     summary = {**meta, "episodes": len(trajs),
                "returns": [t.ret for t in trajs], "lengths": [len(t) for t in trajs],
-               "eta": [t.eta for t in trajs], "x_progress": [t.x_progress for t in trajs]}
+               "eta": [t.eta for t in trajs], "progress": [t.progress for t in trajs]}
     write_json(path.with_suffix(".json"), summary)
 
 
-def load(path: str | Path, obs_dim: int | None = None, act_dim: int | None = None) -> list[Trajectory]:
-    """Read a trajectory ``.npz``, checking it is well formed (and matches ``obs_dim``/``act_dim``).
+def _as_stored(a: np.ndarray) -> np.ndarray:
+    if a.dtype == np.uint8:
+        return a
+    return a.astype(np.int64) if np.issubdtype(a.dtype, np.integer) else a.astype(np.float32)
+
+
+def load(path: str | Path, obs_space: gym.Space[Any] | None = None,
+         act_space: gym.Space[Any] | None = None) -> list[Trajectory]:
+    """Read a trajectory ``.npz``, checking it is well formed (and fits ``obs_space``/``act_space``).
 
     Files written by other tools are accepted when they carry ``obs``, ``acts`` and ``lengths``
     in the layout above; every problem is reported as one :class:`LerpError`.
@@ -96,11 +110,7 @@ def load(path: str | Path, obs_dim: int | None = None, act_dim: int | None = Non
     path = Path(path)
     if not path.exists():
         raise LerpError(f"no such file: {path}")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
-        raise LerpError(f"{path} is not a readable .npz file ({type(exc).__name__}: {exc})") from None
+    arrays = read_npz(path)
     missing = [k for k in ("obs", "acts", "lengths") if k not in arrays]
     if missing:
         raise LerpError(f"{path} is not a trajectory file: missing array(s) {', '.join(missing)} "
@@ -111,22 +121,27 @@ def load(path: str | Path, obs_dim: int | None = None, act_dim: int | None = Non
     if (lengths < 1).any():
         raise LerpError(f"{path}: every episode needs at least one action")
     n_eps, n_acts = len(lengths), int(lengths.sum())
-    if obs.ndim != 2 or acts.ndim != 2:
-        raise LerpError(f"{path}: obs and acts must be 2-D, got {obs.shape} and {acts.shape}")
+    if obs.ndim < 2 or acts.ndim < 1:
+        raise LerpError(f"{path}: obs must be [N, ...] and acts [N, ...], got {obs.shape} and {acts.shape}")
     if len(acts) != n_acts or len(obs) != n_acts + n_eps:
         raise LerpError(f"{path}: lengths sum to {n_acts} actions over {n_eps} episodes, so obs needs "
                         f"{n_acts + n_eps} rows and acts {n_acts}; got {len(obs)} and {len(acts)}")
-    if obs_dim is not None and obs.shape[1] != obs_dim:
-        raise LerpError(f"{path}: observations have {obs.shape[1]} features, the task has {obs_dim}")
-    if act_dim is not None and acts.shape[1] != act_dim:
-        raise LerpError(f"{path}: actions have {acts.shape[1]} dimensions, the task has {act_dim}")
     if not (np.isfinite(obs).all() and np.isfinite(acts).all()):
         raise LerpError(f"{path}: observations or actions contain NaN or infinity")
+    if obs_space is not None and obs.shape[1:] != obs_space.shape:
+        shape = tuple(obs_space.shape or ())
+        what = f"{obs.shape[1]} features" if obs.ndim == 2 else f"shape {obs.shape[1:]}"
+        want = f"{shape[0]}" if len(shape) == 1 else f"shape {shape}"
+        raise LerpError(f"{path}: observations have {what}, the task has {want}")
+    if act_space is not None:
+        _check_actions(path, acts, act_space)
     rews = arrays.get("rews", np.full(n_acts, np.nan))
     if rews.shape != (n_acts,):
         raise LerpError(f"{path}: rews has shape {rews.shape}, expected ({n_acts},)")
     per_ep = {k: arrays.get(k, np.full(n_eps, default)) for k, default in
-              (("terminated", False), ("eta", np.nan), ("x_progress", np.nan))}
+              (("terminated", False), ("eta", np.nan), ("progress", np.nan))}
+    if "progress" not in arrays and "x_progress" in arrays:  # version-1 files
+        per_ep["progress"] = arrays["x_progress"]
     for k, v in per_ep.items():
         if v.shape != (n_eps,):
             raise LerpError(f"{path}: {k} has shape {v.shape}, expected ({n_eps},)")
@@ -134,18 +149,57 @@ def load(path: str | Path, obs_dim: int | None = None, act_dim: int | None = Non
     for i, t in enumerate(lengths):
         out.append(Trajectory(obs=obs[o:o + t + 1], acts=acts[a:a + t], rews=rews[a:a + t],
                               terminated=bool(per_ep["terminated"][i]), eta=float(per_ep["eta"][i]),
-                              x_progress=float(per_ep["x_progress"][i])))
+                              progress=float(per_ep["progress"][i])))
         o += t + 1
         a += t
     return out
 
 
+def _check_actions(path: Path, acts: np.ndarray, space: gym.Space[Any]) -> None:
+    if isinstance(space, spaces.Discrete):
+        ok = acts.ndim == 1 and np.all(acts == np.round(acts))
+        if not ok:
+            raise LerpError(f"{path}: actions must be integers of shape [N] for the task's {space}, "
+                            f"got shape {acts.shape}")
+        if acts.min() < space.start or acts.max() >= space.start + space.n:
+            raise LerpError(f"{path}: actions lie outside the task's {space} "
+                            f"(from {acts.min():g} to {acts.max():g})")
+        return
+    assert isinstance(space, spaces.Box)
+    if acts.shape[1:] != space.shape:
+        raise LerpError(f"{path}: actions have {acts.shape[1] if acts.ndim == 2 else acts.shape[1:]} dimensions, "
+                        f"the task has {space.shape[0] if len(space.shape) == 1 else space.shape}")
+    tol = 1e-4 * np.maximum(1.0, np.abs(space.high - space.low))
+    if (acts < space.low - tol).any() or (acts > space.high + tol).any():
+        raise LerpError(f"{path}: actions lie outside the task's bounds [{space.low.min():g}, {space.high.max():g}] "
+                        f"(from {acts.min():g} to {acts.max():g})")
+
+
+def read_npz(path: str | Path) -> dict[str, np.ndarray]:
+    """All arrays of an ``.npz``, never unpickling; a file that is not one is a :class:`LerpError`."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            magic = f.read(4)
+    except OSError as exc:
+        raise LerpError(f"cannot read {path} ({exc.strerror})") from None
+    if magic != b"PK\x03\x04":  # every .npz is a zip archive; np.load would take anything else for a pickle
+        raise LerpError(f"{path} is not a readable .npz file (not a zip archive)")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except ValueError as exc:
+        if "pickle" in str(exc).lower():
+            raise LerpError(f"{path} holds pickled (object) arrays, which lerp never loads") from None
+        raise LerpError(f"{path} is not a readable .npz file ({exc})") from None
+    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+        raise LerpError(f"{path} is not a readable .npz file ({type(exc).__name__}: {exc})") from None
+
+
 def read_meta(path: str | Path) -> dict[str, Any]:
     """The metadata stored in a trajectory file (empty for foreign files)."""
-    with np.load(path, allow_pickle=False) as data:
-        if "meta" not in data.files:
-            return {}
-        return dict(json.loads(str(data["meta"])))
+    arrays = read_npz(path)
+    return dict(json.loads(str(arrays["meta"]))) if "meta" in arrays else {}
 
 
 def summary(trajs: Sequence[Trajectory]) -> dict[str, Any]:
@@ -153,5 +207,5 @@ def summary(trajs: Sequence[Trajectory]) -> dict[str, Any]:
     rets = np.array([t.ret for t in trajs])
     return {"returns": rets.tolist(), "mean": float(rets.mean()), "std": float(rets.std()),
             "best": float(rets.max()), "mean_length": float(np.mean([len(t) for t in trajs])),
-            "mean_progress": float(np.nanmean([t.x_progress for t in trajs]))
-            if any(np.isfinite(t.x_progress) for t in trajs) else float("nan"), "episodes": len(trajs)}
+            "mean_progress": float(np.nanmean([t.progress for t in trajs]))
+            if any(np.isfinite(t.progress) for t in trajs) else float("nan"), "episodes": len(trajs)}

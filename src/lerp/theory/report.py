@@ -13,9 +13,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from lerp.preferences import OBJECTIVES  # noqa: E402
-from lerp.runs import write_json  # noqa: E402
-from lerp.theory import (  # noqa: E402
+from lerp.io import write_json  # noqa: E402
+from lerp.theory.lab import (  # noqa: E402
+    OBJECTIVES,
     TabularConfig,
     gridworld,
     lemma2_frequencies,

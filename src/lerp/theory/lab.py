@@ -20,7 +20,10 @@ from typing import Any
 import numpy as np
 import torch
 
-from lerp.preferences import OBJECTIVES, preference_loss
+from lerp.rewards.objectives import preference_loss
+
+OBJECTIVES = ("drex", "lerp", "lerp-l")
+"""The noise-weighted objectives the lab compares (LESS weighs by snippet features, which tabular states lack)."""
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,10 @@
 """Behavioural cloning: the initial policy pi_0 that noise is injected into (eq. 10).
 
-A deterministic MLP regresses the demonstrator's actions (MSE, Adam, L2), with early stopping on
-held-out demonstration steps: whole episodes are held out when there are several, so validation
-measures generalisation to new states rather than to neighbours of training states.
+The loss comes from the action space: for a Box, a deterministic network regresses the demonstrator's
+actions (MSE); for a Discrete space, a classifier is fitted by cross-entropy and acts greedily (the
+D-REX Atari reference). Adam with L2, early stopping on held-out demonstration steps: whole episodes
+are held out when there are several, so validation measures generalisation to new states rather than
+to neighbours of training states. The best state is restored at the end.
 """
 
 from __future__ import annotations
@@ -14,17 +16,19 @@ import numpy as np
 import torch
 
 from lerp.config import BCConfig
+from lerp.data.trajectories import Trajectory
+from lerp.envs.base import is_discrete
 from lerp.errors import LerpError
-from lerp.nets import mlp
-from lerp.policies import BCPolicy
-from lerp.trajectories import Trajectory
+from lerp.nets import body_for
+from lerp.policies import BCPolicy, bc_outputs
 
 
-def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, low: np.ndarray, high: np.ndarray,
+def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, obs_space: Any, act_space: Any,
              seed: int) -> tuple[BCPolicy, dict[str, Any]]:
     """Fit BC to ``demos`` and return the policy with its training history."""
     if not demos:
         raise LerpError("the demonstration set is empty")
+    discrete = is_discrete(act_space)
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
     order = rng.permutation(len(demos))
@@ -41,28 +45,43 @@ def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, low: np.ndarray, high: 
         perm = rng.permutation(len(x))
         n_val = max(1, int(cfg.val_fraction * len(x)))
         x_va, y_va, x_tr, y_tr = x[perm[:n_val]], y[perm[:n_val]], x[perm[n_val:]], y[perm[n_val:]]
+    x_tr, x_va = x_tr.reshape(len(x_tr), -1).astype(np.float32), x_va.reshape(len(x_va), -1).astype(np.float32)
+    if len(x_tr) == 0 or len(x_va) == 0:
+        raise LerpError(f"bc.val_fraction={cfg.val_fraction} leaves {len(x_tr)} training and {len(x_va)} "
+                        "validation steps; both need at least one")
     mean = x_tr.mean(0).astype(np.float32)
     std = (x_tr.std(0) + 1e-6).astype(np.float32)
-    net = mlp(x_tr.shape[1], cfg.hidden, y_tr.shape[1])
+    net = body_for(obs_space, 0, cfg.hidden, bc_outputs(act_space))
     opt = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
     xt = torch.as_tensor((x_tr - mean) / std, dtype=torch.float32)
-    yt = torch.as_tensor(y_tr, dtype=torch.float32)
     xv = torch.as_tensor((x_va - mean) / std, dtype=torch.float32)
-    yv = torch.as_tensor(y_va, dtype=torch.float32)
-    best, best_state, bad, history = float("inf"), net.state_dict(), 0, []
+    if discrete:
+        yt = torch.as_tensor(y_tr - act_space.start, dtype=torch.long)
+        yv = torch.as_tensor(y_va - act_space.start, dtype=torch.long)
+
+        def loss_fn(out: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+            return torch.nn.functional.cross_entropy(out, y)
+    else:
+        yt = torch.as_tensor(y_tr.reshape(len(y_tr), -1), dtype=torch.float32)
+        yv = torch.as_tensor(y_va.reshape(len(y_va), -1), dtype=torch.float32)
+
+        def loss_fn(out: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+            return torch.mean((out - y) ** 2)
+    best, bad, history = float("inf"), 0, []
+    best_state = {k: v.clone() for k, v in net.state_dict().items()}
     for epoch in range(cfg.max_epochs):
         net.train()
         perm_t = torch.as_tensor(rng.permutation(len(xt)))
         for i in range(0, len(xt), cfg.batch_size):
             idx = perm_t[i:i + cfg.batch_size]
-            loss = torch.mean((net(xt[idx]) - yt[idx]) ** 2)
+            loss = loss_fn(net(xt[idx]), yt[idx])
             opt.zero_grad()
             loss.backward()
             opt.step()
         net.eval()
         with torch.no_grad():
-            val = float(torch.mean((net(xv) - yv) ** 2))
-        history.append({"epoch": epoch, "val_mse": val})
+            val = float(loss_fn(net(xv), yv))
+        history.append({"epoch": epoch, "val_loss": val})
         if val < best - 1e-6:
             best, bad = val, 0
             best_state = {k: v.clone() for k, v in net.state_dict().items()}
@@ -71,6 +90,6 @@ def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, low: np.ndarray, high: 
             if bad >= cfg.patience:
                 break
     net.load_state_dict(best_state)
-    info = {"best_val_mse": best, "epochs": len(history), "train_steps": len(xt), "val_steps": len(xv),
-            "history": history}
-    return BCPolicy(net, mean, std, low, high, tuple(cfg.hidden)), info
+    info = {"loss": "cross-entropy" if discrete else "mse", "best_val_loss": best, "epochs": len(history),
+            "train_steps": len(xt), "val_steps": len(xv), "history": history}
+    return BCPolicy(net, mean, std, obs_space, act_space, tuple(cfg.hidden)), info

@@ -27,57 +27,9 @@ from pathlib import Path
 from typing import Any
 
 from lerp.errors import LerpError
+from lerp.io import _json_default, read_json, write_json
 
 MARKER = "DONE"
-
-
-def write_json(path: Path, obj: Any) -> None:
-    """Write strict JSON (NaN and infinity become null) atomically (temp file + rename)."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(_finite(obj), indent=2, default=_json_default, allow_nan=False) + "\n")
-    os.replace(tmp, path)
-
-
-def save_npz(path: Path, arrays: dict[str, Any]) -> None:
-    """Write a compressed ``.npz`` atomically (temp file + rename); never pickles."""
-    import numpy as np
-
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez_compressed(tmp, allow_pickle=False, **arrays)  # type: ignore[arg-type]
-    os.replace(tmp, path)
-
-
-def _finite(obj: Any) -> Any:
-    import numpy as np
-
-    if isinstance(obj, float | np.floating):
-        return float(obj) if np.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _finite(obj.tolist())
-    return obj
-
-
-def _json_default(obj: Any) -> Any:
-    import numpy as np
-
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
-
-
-def read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text())
-    except FileNotFoundError:
-        raise LerpError(f"missing file {path}") from None
-    except json.JSONDecodeError as exc:
-        raise LerpError(f"{path} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
 
 
 def fingerprint(obj: Any) -> str:
@@ -143,18 +95,10 @@ class RunFolder:
         built on changed inputs counts as changed too.
         """
         record = self.record(name, config, inputs)
-        fp = record["fingerprint"]
         final = self.root / name
-        if (final / MARKER).exists():
-            old = read_json(final / "config.json")
-            if old.get("fingerprint") == fp:
-                yield None
-                return
-            if not overwrite:
-                changed = _diff(old, record)
-                raise LerpError(f"stage {name!r} in {self.root} was made with a different config "
-                                f"({changed}); pass --overwrite to redo it (the old one is kept in "
-                                f"{self.root / '.replaced'})")
+        if (final / MARKER).exists() and self.check_unchanged(name, config, inputs, overwrite):
+            yield None
+            return
         partial = self.root / f".{name}.partial"
         if partial.exists():
             shutil.rmtree(partial)
@@ -170,6 +114,19 @@ class RunFolder:
             os.replace(final, backup)
         os.replace(partial, final)
 
+    def check_unchanged(self, name: str, config: dict[str, Any], inputs: list[str], overwrite: bool = False) -> bool:
+        """Whether the finished stage ``name`` has this config's fingerprint; if it has not, a
+        :class:`LerpError` naming what changed (or ``False`` with ``overwrite``)."""
+        record = self.record(name, config, inputs)
+        old = read_json(self.root / name / "config.json")
+        if old.get("fingerprint") == record["fingerprint"]:
+            return True
+        if overwrite:
+            return False
+        raise LerpError(f"stage {name!r} in {self.root} was made with a different config "
+                        f"({_diff(old, record)}); pass --overwrite to redo it (the old one is kept in "
+                        f"{self.root / '.replaced'})")
+
     def seconds(self, name: str) -> float | None:
         marker = self.root / name / MARKER
         return float(read_json(marker)["seconds"]) if marker.exists() else None
@@ -182,8 +139,13 @@ def _known_stage_dirs(root: Path) -> list[str]:
 def _diff(old: dict[str, Any], new: dict[str, Any]) -> str:
     parts = []
     for key, value in new["config"].items():
-        if old.get("config", {}).get(key) != value:
-            parts.append(f"{key}: {old.get('config', {}).get(key)!r} -> {value!r}")
+        before = old.get("config", {}).get(key)
+        if before == value:
+            continue
+        if isinstance(value, dict) and isinstance(before, dict):
+            parts += [f"{key}.{k}: {before.get(k)!r} -> {v!r}" for k, v in value.items() if before.get(k) != v]
+        else:
+            parts.append(f"{key}: {before!r} -> {value!r}")
     for key, value in new["inputs"].items():
         if old.get("inputs", {}).get(key) != value:
             parts.append(f"input stage {key} changed")

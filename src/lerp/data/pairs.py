@@ -1,26 +1,7 @@
-"""Preference learning, decomposed: pair weights and loss -> fragmenter (ranked snippet pairs).
+"""The fragmenter: ranked snippet pairs with their noise labels, and the "similar" split of Figure 2.
 
-The objectives (the paper's eqs. 11 and 14 and the LERP-L variant) differ only in the weight ``w``
-that multiplies the difference of predicted snippet returns inside the Bradley-Terry likelihood::
-
-    loss(pair) = -log sigmoid(w * (R_better - R_worse))
-
-==========  ======================================================  ================================
-objective   weight w                                                source
-==========  ======================================================  ================================
-drex        1                                                       eq. (11), D-REX
-lerp        1 / sqrt(log eta_worse - log eta_better)                eq. (14), Corollary 1
-lerp-l      |eta_worse - eta_better|                                LERP-L ("linear modified")
-==========  ======================================================  ================================
-
-The "better" snippet is the one produced with *less* noise. Eq. (14) as printed assumes
-eta_i > eta_j and yet puts tau_i (the noisier one) first; the reading consistent with eq. (11),
-with the ranking assumption J(tau_i) <= J(tau_j) for eta_i >= eta_j, and with the LERP-L paragraph
-(which writes |log eta_i - log eta_j|) prefers the less noisy snippet, and that is what we do.
-
-eta = 0 is one of the paper's levels and log 0 = -inf, which would give the pair weight 0 (LERP)
-whatever the other level. Every eta is therefore raised to ``eta_floor`` (default 0.01) before the
-logarithm; the floor is part of the reward config and recorded with every run.
+Pairs are stored as indices into a list of trajectories (which trajectory, where each snippet starts,
+how long it is) plus the two noise levels, so every preference objective trains on the same pairs.
 """
 
 from __future__ import annotations
@@ -29,59 +10,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import torch
-import torch.nn.functional as F
 
+from lerp.data.trajectories import Trajectory
 from lerp.errors import LerpError
-from lerp.trajectories import Trajectory
 
-OBJECTIVES = ("drex", "lerp", "lerp-l")
 DEFAULT_ETA_FLOOR = 0.01
-
-
-def pair_weight(eta_better: torch.Tensor, eta_worse: torch.Tensor, objective: str,
-                eta_floor: float = DEFAULT_ETA_FLOOR) -> torch.Tensor:
-    """The objective's weight w for each pair (see the module docstring)."""
-    if objective not in OBJECTIVES:
-        raise LerpError(f"unknown objective {objective!r}; choose one of {', '.join(OBJECTIVES)}")
-    for name, eta in (("eta_better", eta_better), ("eta_worse", eta_worse)):
-        if torch.isnan(eta).any() or (eta < 0).any() or (eta > 1).any():
-            raise LerpError(f"{name} must lie in [0, 1]")
-    if objective == "drex":
-        return torch.ones_like(eta_better)
-    if not (eta_worse > eta_better).all():
-        raise LerpError("every pair needs eta_worse > eta_better (the better snippet is the less noisy one)")
-    if objective == "lerp-l":
-        return eta_worse - eta_better
-    if not 0.0 < eta_floor < 1.0:
-        raise LerpError(f"eta_floor must lie in (0, 1), got {eta_floor}")
-    gap = torch.log(eta_worse.clamp_min(eta_floor)) - torch.log(eta_better.clamp_min(eta_floor))
-    if not (gap > 0).all():
-        raise LerpError(f"a pair has both noise levels at or below eta_floor={eta_floor}; their LERP "
-                        "weight is undefined (lower the floor or drop such pairs)")
-    return 1.0 / torch.sqrt(gap)
-
-
-def preference_loss(return_better: torch.Tensor | np.ndarray, return_worse: torch.Tensor | np.ndarray,
-                    eta_better: torch.Tensor | np.ndarray, eta_worse: torch.Tensor | np.ndarray,
-                    objective: str = "lerp", eta_floor: float = DEFAULT_ETA_FLOOR) -> torch.Tensor | np.ndarray:
-    """Per-pair loss -log sigmoid(w * (R_better - R_worse)) of eq. (11) (drex), eq. (14) (lerp), LERP-L.
-
-    ``return_better``/``return_worse`` are the predicted (summed) rewards of the less and the more
-    noisy snippet, ``eta_*`` their noise levels. Returns a tensor (or an array, for array inputs)
-    of the same shape, differentiable in the returns. With w = 1 this is the softmax cross-entropy
-    of eq. (11); with w = 1/sqrt(log eta_worse - log eta_better) it is the negative summand of
-    eq. (14) read with the less noisy snippet preferred; eta values are floored at ``eta_floor``
-    before the log.
-    """
-    as_numpy = isinstance(return_better, np.ndarray)
-    rb, rw, eb, ew = (torch.as_tensor(v, dtype=torch.float64 if as_numpy else None)
-                      for v in (return_better, return_worse, eta_better, eta_worse))
-    if rb.shape != rw.shape:
-        raise LerpError(f"return_better has shape {tuple(rb.shape)} but return_worse {tuple(rw.shape)}")
-    w = pair_weight(eb.to(rb.dtype), ew.to(rb.dtype), objective, eta_floor)
-    loss = F.softplus(-w * (rb - rw))  # = -log sigmoid(w * (rb - rw)), numerically stable
-    return loss.numpy() if as_numpy else loss
 
 
 @dataclass(frozen=True)

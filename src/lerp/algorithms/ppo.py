@@ -1,17 +1,13 @@
-"""PPO on the ground truth (the demonstrator) and on a learned reward (the learner).
+"""PPO (Stable-Baselines3) on the ground truth (the demonstrator) and on a learned reward (the learner).
 
-:class:`RewardVecEnv` sits between the task environments and VecNormalize. With a reward model it
-replaces the environment's reward by the learned one, so PPO never sees the ground truth; the true
-reward, episode length and forward progress are recorded in ``info`` beside the learned return for
-monitoring only. Each member's output is normalised on its own (``running``: running mean/std and
-clip to +-100 as in D-REX; ``fixed``: the training data's mean/std; ``scale``: divided by that std;
-``floor``: minus its mean on the noisiest rollouts, then divided; ``sigmoid``; ``none``), the members
-are averaged, and a control penalty ``c * sum(a^2)`` is subtracted.
+The environments are ``task envs -> RewardVecEnv (lerp.rewards.vecenv) -> VecNormalize``; the policy
+class (MlpPolicy or CnnPolicy) is chosen from the observation space. :class:`Progress` shows a progress
+bar and evaluates the policy on the ground truth for the learning curve; :class:`Checkpoints` saves and
+evaluates the demonstrator's checkpoints and freezes it at a target return.
 """
 
 from __future__ import annotations
 
-import time
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -20,92 +16,17 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-from stable_baselines3.common.running_mean_std import RunningMeanStd
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
 from lerp.config import PPOConfig
+from lerp.data.rollouts import collect
+from lerp.envs import make_env
+from lerp.io import write_json
+from lerp.nets import sb3_policy_for
 from lerp.policies import PPOPolicy
 from lerp.progress import progress
-from lerp.reward import FrozenEnsemble, RewardModel
-from lerp.rollouts import collect
-from lerp.runs import write_json
-from lerp.tasks import make_env
-
-
-class RewardVecEnv(VecEnvWrapper):
-    """Swap the true reward for a learned one (or keep it, with ``model=None``) and log both."""
-
-    def __init__(self, venv: VecEnv, model: RewardModel | None = None, reward_norm: str = "scale",
-                 ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0, clip: float = 100.0) -> None:
-        super().__init__(venv)
-        self.model, self.reward_norm, self.ctrl_cost, self.clip = model, reward_norm, ctrl_cost, clip
-        self.ensemble_penalty = ensemble_penalty
-        n = venv.num_envs
-        self._true = np.zeros(n)
-        self._learned = np.zeros(n)
-        self._len = np.zeros(n, dtype=np.int64)
-        self._actions = np.zeros((n,) + venv.action_space.shape, dtype=np.float32)  # type: ignore[operator]
-        self.rms = [RunningMeanStd(shape=()) for _ in range(model.ensemble)] if model is not None else []
-        self.frozen = FrozenEnsemble(model) if model is not None else None
-        if model is not None:  # per-member output statistics as [M, 1] arrays, read once
-            self._out_mean = model.out_mean.numpy()[:, None].astype(np.float32)
-            self._out_std = model.out_std.numpy()[:, None].astype(np.float32)
-            self._out_floor = model.out_floor.numpy()[:, None].astype(np.float32)
-
-    def reset(self) -> Any:
-        self._true[:] = 0
-        self._learned[:] = 0
-        self._len[:] = 0
-        return self.venv.reset()
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions, dtype=np.float32)
-        self.venv.step_async(actions)
-
-    def learned_reward(self, next_obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        assert self.model is not None and self.frozen is not None
-        x = np.concatenate([next_obs, actions], axis=1) if self.model.use_actions else next_obs
-        members = self.frozen(x)
-        if self.reward_norm == "running":
-            for m, rms in enumerate(self.rms):
-                rms.update(members[m])
-                members[m] = np.clip((members[m] - rms.mean) / np.sqrt(rms.var + 1e-8), -self.clip, self.clip)
-        elif self.reward_norm == "fixed":
-            members = np.clip((members - self._out_mean) / self._out_std, -self.clip, self.clip)
-        elif self.reward_norm == "scale":
-            members = np.clip(members / self._out_std, -self.clip, self.clip)
-        elif self.reward_norm == "floor":
-            members = np.clip((members - self._out_floor) / self._out_std, -self.clip, self.clip)
-        elif self.reward_norm == "sigmoid":
-            members = 1.0 / (1.0 + np.exp(-members))
-        reward = members.mean(0)
-        if self.ensemble_penalty and len(members) > 1:
-            reward = reward - self.ensemble_penalty * members.std(0)
-        return reward - self.ctrl_cost * np.sum(np.square(actions), axis=1)
-
-    def step_wait(self) -> Any:
-        obs, true_rews, dones, infos = self.venv.step_wait()
-        if self.model is None:
-            rews = true_rews
-        else:
-            next_obs = np.asarray(obs, dtype=np.float32)
-            if dones.any():  # the reward is for s_{t+1}: the true last state, not the reset one
-                next_obs = next_obs.copy()
-                for k in np.flatnonzero(dones):
-                    next_obs[k] = infos[k]["terminal_observation"]
-            rews = self.learned_reward(next_obs, self._actions).astype(np.float32)
-        self._true += true_rews
-        self._learned += rews
-        self._len += 1
-        for i, done in enumerate(dones):
-            infos[i]["true_reward"] = float(true_rews[i])
-            if done:
-                infos[i]["episode"] = {"r": float(self._learned[i]), "l": int(self._len[i]),
-                                       "true_r": float(self._true[i]),
-                                       "x_progress": float(infos[i].get("x_progress", np.nan)),
-                                       "t": time.time()}
-                self._true[i] = self._learned[i] = self._len[i] = 0
-        return obs, rews, dones, infos
+from lerp.rewards.model import RewardModel
+from lerp.rewards.vecenv import RewardVecEnv
 
 
 class InfoCopyVecEnv(DummyVecEnv):
@@ -141,8 +62,9 @@ def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = 
 def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None) -> PPO:
     lr = cfg.learning_rate
     arch = list(cfg.net_arch)
-    return PPO("MlpPolicy", venv, learning_rate=lambda remaining: lr * remaining, n_steps=cfg.n_steps,
-               batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda,
+    return PPO(sb3_policy_for(venv.observation_space), venv, learning_rate=lambda remaining: lr * remaining,
+               n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma,
+               gae_lambda=cfg.gae_lambda,
                clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, seed=seed, device="cpu", verbose=0,
                policy_kwargs={"net_arch": {"pi": arch, "vf": arch}},
                tensorboard_log=str(tensorboard) if tensorboard else None)
@@ -162,11 +84,12 @@ class Progress(BaseCallback):
     evaluations for the learning curve."""
 
     def __init__(self, total: int, task: str, desc: str, seed: int, eval_every: int = 0,
-                 eval_episodes: int = 3, curve_path: Path | None = None, deterministic_eval: bool = True) -> None:
+                 eval_episodes: int = 3, curve_path: Path | None = None, deterministic_eval: bool = True,
+                 max_steps: int = 1000) -> None:
         super().__init__()
         self.total, self.task, self.desc, self.seed = total, task, desc, seed
         self.eval_every, self.eval_episodes, self.curve_path = eval_every, eval_episodes, curve_path
-        self.deterministic_eval = deterministic_eval
+        self.deterministic_eval, self.max_steps = deterministic_eval, max_steps
         self.true_returns: deque[float] = deque(maxlen=20)
         self.learned_returns: deque[float] = deque(maxlen=20)
         self.x_progress: deque[float] = deque(maxlen=20)
@@ -183,12 +106,13 @@ class Progress(BaseCallback):
         venv = self.model.get_env()
         assert isinstance(venv, VecNormalize)
         policy = current_policy(self.model, venv, self.deterministic_eval)
-        trajs = collect(self.task, policy, self.eval_episodes, seed=self.seed + 999_000 + len(self.curve))
+        trajs = collect(self.task, policy, self.eval_episodes, seed=self.seed + 999_000 + len(self.curve),
+                        max_steps=self.max_steps)
         rets = [t.ret for t in trajs]
         self.curve.append({"timesteps": int(self.num_timesteps), "mean_return": float(np.mean(rets)),
                            "std_return": float(np.std(rets)),
                            "mean_length": float(np.mean([len(t) for t in trajs])),
-                           "mean_progress": float(np.mean([t.x_progress for t in trajs])),
+                           "mean_progress": float(np.mean([t.progress for t in trajs])),
                            "train_true_return": float(np.mean(self.true_returns)) if self.true_returns
                            else float("nan")})
         self.logger.record("eval/true_return", float(np.mean(rets)))
@@ -201,7 +125,7 @@ class Progress(BaseCallback):
             if ep is not None:
                 self.true_returns.append(ep.get("true_r", ep["r"]))
                 self.learned_returns.append(ep["r"])
-                self.x_progress.append(ep.get("x_progress", np.nan))
+                self.x_progress.append(ep.get("progress", np.nan))
         if self.true_returns:
             self.logger.record("rollout/true_return", float(np.mean(self.true_returns)))
         self.bar.update(self.num_timesteps - self._last)
@@ -210,7 +134,7 @@ class Progress(BaseCallback):
             self._next_eval += self.eval_every
             self.evaluate()
         if self.true_returns:
-            post = {"true_ret": f"{np.mean(self.true_returns):.0f}", "x": f"{np.nanmean(self.x_progress):.1f}"}
+            post = {"true_ret": f"{np.mean(self.true_returns):.0f}", "progress": f"{np.nanmean(self.x_progress):.1f}"}
             if self.learned_returns and self.learned_returns[-1] != self.true_returns[-1]:
                 post["learned_ret"] = f"{np.mean(self.learned_returns):.1f}"
             if self.curve:
@@ -259,7 +183,7 @@ class Checkpoints(BaseCallback):
                         seed=self.seed + 555_000)
         ret = float(np.mean([t.ret for t in trajs]))
         self.saved.append({"checkpoint": f"checkpoints/{name}", "timesteps": step, "eval_return": ret,
-                           "eval_progress": float(np.mean([t.x_progress for t in trajs]))})
+                           "eval_progress": float(np.mean([t.progress for t in trajs]))})
         if self.frozen_at is None and ((self.target is not None and ret >= self.target) or step >= self.max_steps):
             self.frozen_at = step
         return not (self.frozen_at is not None and step >= self.frozen_at + self.unseen_steps)
@@ -268,13 +192,13 @@ class Checkpoints(BaseCallback):
 def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threads: int = 1,
               model: RewardModel | None = None, reward_norm: str = "scale", ctrl_cost: float = 0.0,
               ensemble_penalty: float = 0.0, eval_every: int = 0, eval_episodes: int = 3, desc: str = "ppo",
-              deterministic_eval: bool = True, extra_callbacks: list[BaseCallback] | None = None
-              ) -> tuple[PPO, VecNormalize, Progress]:
+              deterministic_eval: bool = True, extra_callbacks: list[BaseCallback] | None = None,
+              max_steps: int = 1000) -> tuple[PPO, VecNormalize, Progress]:
     """Train PPO for ``steps`` steps on the true reward (``model=None``) or on ``model``'s reward."""
     torch.set_num_threads(threads)
     venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost, ensemble_penalty)
     ppo = make_ppo(cfg, venv, seed, out / "tensorboard")
     cb = Progress(steps, task, desc, seed, eval_every, eval_episodes, out / "curve.json" if eval_every else None,
-                  deterministic_eval)
+                  deterministic_eval, max_steps)
     ppo.learn(steps, callback=CallbackList([cb, *(extra_callbacks or [])]), tb_log_name="ppo")
     return ppo, venv, cb

@@ -1,6 +1,9 @@
-"""Small networks and their on-disk form: ``<name>.safetensors`` (tensors) + ``<name>.json`` (the rest).
+"""Networks chosen from the observation space, and their on-disk form.
 
-No pickle anywhere: tensors go through safetensors, everything else is JSON.
+As Stable-Baselines3 picks ``MlpPolicy`` or ``CnnPolicy`` from the observation space, :func:`body_for`
+and :func:`sb3_policy_for` pick the network of BC, the reward model and PPO: an MLP for vector
+observations (a CNN for image stacks arrives with the Atari family). Saved networks are
+``<name>.safetensors`` (tensors) + ``<name>.json`` (how to rebuild them); no pickle anywhere.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import torch
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
@@ -27,6 +31,25 @@ def mlp(n_in: int, hidden: Sequence[int], n_out: int, activation: type[nn.Module
         last = h
     layers.append(nn.Linear(last, n_out))
     return nn.Sequential(*layers)
+
+
+def is_image(space: gym.Space[Any]) -> bool:
+    """Image stacks (uint8, 3-D), as SB3's ``is_image_space`` decides for CnnPolicy."""
+    return isinstance(space, gym.spaces.Box) and len(space.shape) == 3 and space.dtype == "uint8"
+
+
+def body_for(obs_space: gym.Space[Any], n_extra: int, hidden: Sequence[int], n_out: int) -> nn.Module:
+    """The network for ``obs_space`` (plus ``n_extra`` flat input features, e.g. actions) -> ``n_out``."""
+    if is_image(obs_space):
+        raise LerpError("image observations need the CNN of the Atari family, which is not implemented yet")
+    if not isinstance(obs_space, gym.spaces.Box) or len(obs_space.shape) != 1:
+        raise LerpError(f"observation space {obs_space} is not supported (a flat Box)")
+    return mlp(int(obs_space.shape[0]) + n_extra, hidden, n_out)
+
+
+def sb3_policy_for(obs_space: gym.Space[Any]) -> str:
+    """SB3's policy class name for the observation space."""
+    return "CnnPolicy" if is_image(obs_space) else "MlpPolicy"
 
 
 def save_module(folder: Path, name: str, state: dict[str, torch.Tensor], meta: dict[str, Any]) -> None:

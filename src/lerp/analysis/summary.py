@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from lerp.errors import LerpError
-from lerp.runs import read_json
+from lerp.io import read_json
 
 
 def load_reports(paths: list[str | Path]) -> list[dict[str, Any]]:
@@ -32,31 +32,49 @@ def _ms(values: list[float], digits: int = 1) -> str:
     return f"{v.mean():.{digits}f} +- {v.std():.{digits}f}" if len(v) > 1 else f"{v[0]:.{digits}f}"
 
 
+def _num(x: float) -> str:
+    """A return for a sentence: no decimals from 10 on, one below; never '-0'."""
+    text = f"{x:.0f}" if abs(x) >= 10 else f"{x:.1f}"
+    return text.lstrip("-") if float(text) == 0 else text
+
+
+def _can_win_by_surviving(task: str | None) -> bool:
+    """Whether standing still until the time limit can pass for progress: on tasks that end at a fall and
+    whose progress measure is not survival itself (HalfCheetah cannot fall; CartPole is survival)."""
+    from lerp.envs import family_of, get_task
+
+    try:
+        return get_task(task or "").terminates and not family_of(task or "").survival_counts_as_progress
+    except LerpError:  # a report of a task this version does not know: keep the check
+        return True
+
+
 def verdict(r: dict[str, Any]) -> str:
     """One honest sentence on whether a run beat its demonstrator, and how."""
     d, rl = r.get("demos"), r.get("rl")
     if not d or not rl:
         return "incomplete run"
+    vs = f"({_num(rl['mean'])} vs {_num(d['mean'])})"
     if rl["mean"] <= d["mean"]:
-        return f"does not beat the demonstrations ({rl['mean']:.0f} vs {d['mean']:.0f})"
+        return f"does not beat the demonstrations {vs}"
     prog, dprog = rl.get("mean_progress") or 0.0, d.get("mean_progress") or 0.0
-    if prog < max(1.0, 0.5 * dprog):
-        return (f"beats the demonstrations' mean ({rl['mean']:.0f} vs {d['mean']:.0f}) only by surviving: "
-                f"{prog:.1f} m forward against the demonstrations' {dprog:.1f} m")
+    unit = r.get("progress_label", "forward progress (m)")
+    if _can_win_by_surviving(r.get("task")) and prog < max(1.0, 0.5 * dprog):
+        return (f"beats the demonstrations' mean {vs} only by surviving: {unit} {prog:.1f} against the "
+                f"demonstrations' {dprog:.1f}")
     best = " and their best" if rl["mean"] > d["best"] else ""
-    return (f"beats the demonstrations' mean{best} ({rl['mean']:.0f} vs {d['mean']:.0f}), moving {prog:.1f} m "
-            f"(demonstrations {dprog:.1f} m)")
+    return f"beats the demonstrations' mean{best} {vs}, {unit} {prog:.1f} (demonstrations {dprog:.1f})"
 
 
 def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
     """Markdown and JSON: one row per (task, objective) with mean +- std over seeds, then one per run."""
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in reports:
-        groups[(r["task"], r["objective"])].append(r)
+        groups[(r["task"], r.get("method") or r["objective"])].append(r)
     modes = {(r.get("rl") or {}).get("policy_mode", "") for r in reports} - {""}
     mode = modes.pop() if len(modes) == 1 else "stated"
     other = {"stochastic": "deterministic", "deterministic": "stochastic"}.get(mode, "other mode")
-    lines = [f"| task | objective | seeds | demos mean | demos best | BC | random | learned policy ({mode}) | length | "
+    lines = [f"| task | method | seeds | demos mean | demos best | BC | random | learned policy ({mode}) | length | "
              f"progress (m) | demos progress (m) | beats demos | learned policy ({other}) | progress (m) | beats demos "
              "| wall time (min) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -87,7 +105,7 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
     lines += ["", "Per run:", "",
               f"| run | demos mean | learned policy ({mode}) | length | progress (m) | verdict | "
               f"learned policy ({other}) | verdict |", "|---|---|---|---|---|---|---|---|"]
-    for r in sorted(reports, key=lambda r: (r["task"], r["objective"], r["seed"])):
+    for r in sorted(reports, key=lambda r: (r["task"], r.get("method") or r["objective"], r["seed"])):
         if r.get("rl") and r.get("demos"):
             o = r["rl"].get("other_mode")
             alt = {**r, "rl": {**r["rl"], **o}} if o else None

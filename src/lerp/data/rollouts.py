@@ -7,11 +7,11 @@ from typing import Any
 
 import numpy as np
 
+from lerp.data.trajectories import Trajectory
+from lerp.envs import make_env, task_spaces
 from lerp.errors import LerpError
-from lerp.policies import Policy, RandomPolicy
+from lerp.policies import Policy, inject_noise
 from lerp.progress import progress
-from lerp.tasks import action_bounds, make_env
-from lerp.trajectories import Trajectory
 
 
 def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int = 1000,
@@ -20,13 +20,14 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
     """Run ``episodes`` episodes, ``batch`` environments at a time, the policy acting on all at once.
 
     ``eta`` labels the episodes (one value, or one per episode); with ``noise=True`` it is also applied:
-    each action is replaced with probability eta by a uniform one, eq. (10), so episodes of many noise
-    levels share one batch. Episode ``i`` resets its environment with seed ``seed + i`` and all
-    randomness comes from ``np.random.default_rng(seed)``: the result is a function of the arguments.
+    each action is replaced with probability eta by a uniform one (eq. 10, :func:`~lerp.policies.inject_noise`),
+    so episodes of many noise levels share one batch. Episode ``i`` resets its environment with seed
+    ``seed + i`` and all randomness comes from ``np.random.default_rng(seed)``: the result is a function of
+    the arguments.
     """
     rng = np.random.default_rng(seed)
     etas = np.broadcast_to(np.asarray(eta, dtype=np.float64), (episodes,))
-    uniform = RandomPolicy(*action_bounds(task)) if noise else None
+    act_space = task_spaces(task)[1]
     out: list[Trajectory] = []
     envs = [make_env(task) for _ in range(min(batch, episodes))]
     for start in range(0, episodes, len(envs)):
@@ -38,20 +39,19 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
         progress_x = [0.0] * n
         live = list(range(n))
         while live:
-            batch_obs = np.stack([obs[k][-1] for k in live]).astype(np.float32)
+            batch_obs = np.stack([obs[k][-1] for k in live])
+            if batch_obs.dtype != np.uint8:
+                batch_obs = batch_obs.astype(np.float32)
             batch_acts = policy.act(batch_obs, rng)
-            if uniform is not None:
-                noisy = rng.random(len(live)) < etas[start + np.asarray(live)]
-                if noisy.any():
-                    batch_acts = batch_acts.copy()
-                    batch_acts[noisy] = uniform.act(batch_obs[noisy], rng)
+            if noise:
+                batch_acts = inject_noise(batch_acts, etas[start + np.asarray(live)], act_space, rng)
             still = []
             for k, a in zip(live, batch_acts, strict=True):
-                o, r, term, trunc, info = envs[k].step(a)
+                o, r, term, trunc, info = envs[k].step(a.item() if a.ndim == 0 else a)
                 obs[k].append(o)
                 acts[k].append(a)
                 rews[k].append(float(r))
-                progress_x[k] = float(info.get("x_progress", np.nan))
+                progress_x[k] = float(info.get("progress", np.nan))
                 if term:
                     terminated[k] = True
                 if not (term or trunc or len(acts[k]) >= max_steps):
@@ -60,9 +60,10 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
                 bar.update(len(live))
             live = still
         for k in range(n):
-            out.append(Trajectory(obs=np.asarray(obs[k], np.float32), acts=np.asarray(acts[k], np.float32),
-                                  rews=np.asarray(rews[k]), terminated=terminated[k], eta=float(etas[start + k]),
-                                  x_progress=progress_x[k]))
+            o_arr = np.asarray(obs[k])
+            out.append(Trajectory(obs=o_arr if o_arr.dtype == np.uint8 else o_arr.astype(np.float32),
+                                  acts=np.asarray(acts[k]), rews=np.asarray(rews[k]), terminated=terminated[k],
+                                  eta=float(etas[start + k]), progress=progress_x[k]))
     for env in envs:
         env.close()
     return out
@@ -92,5 +93,5 @@ def noise_curve(trajs: Sequence[Trajectory]) -> list[dict[str, float]]:
         rows.append({"eta": eta, "mean_return": float(np.mean([t.ret for t in sel])),
                      "std_return": float(np.std([t.ret for t in sel])),
                      "mean_length": float(np.mean([len(t) for t in sel])),
-                     "mean_progress": float(np.mean([t.x_progress for t in sel])), "episodes": len(sel)})
+                     "mean_progress": float(np.mean([t.progress for t in sel])), "episodes": len(sel)})
     return rows

@@ -1,16 +1,16 @@
 """``report.json`` (a stable contract), ``report.md`` and PNG plots of one run.
 
-report.json keys: ``task``, ``objective``, ``seed``, ``preset``, ``demos`` {returns, mean, best, ...},
-``bc`` {mean, std, ...}, ``random`` {mean, std, ...}, ``noise_curve`` [{eta, mean_return, mean_length}],
-``reward`` {pref_acc_entire, pref_acc_similar, corr_synthetic, corr_initial, ...},
+report.json keys (schema 2): ``task``, ``method``, ``objective``, ``seed``, ``preset``, ``progress_label``,
+``demos`` {returns, mean, best, ...}, ``bc`` {mean, std, ...}, ``random`` {mean, std, ...},
+``noise_curve`` [{eta, mean_return, mean_length}], ``reward`` {pref_acc_entire, pref_acc_similar,
+corr_synthetic, corr_initial, ... of the reward PPO optimises; raw_* of the raw ensemble mean},
 ``rl`` {mean, std, mean_length, mean_progress, episodes, timesteps, policy_mode, other_mode {...}},
-``curve`` [{timesteps, mean_return}],
-``timing`` {stage: seconds}, ``notes`` [str]. A section whose stage has not run is ``null``.
+``curve`` [{timesteps, mean_return}], ``timing`` {stage: seconds}, ``notes`` [str]. A section whose
+stage has not run is ``null``.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -20,26 +20,29 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from lerp import trajectories as tj  # noqa: E402
+from lerp.analysis.summary import verdict  # noqa: E402
 from lerp.config import Config  # noqa: E402
-from lerp.runs import RunFolder, read_json, write_json  # noqa: E402
-from lerp.summary import verdict  # noqa: E402
+from lerp.data import trajectories as tj  # noqa: E402
+from lerp.envs import family_of, get_task  # noqa: E402
+from lerp.io import read_json, write_json  # noqa: E402
+from lerp.pipeline.runs import RunFolder  # noqa: E402
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 
 def _maybe(path: Path) -> Any:
     return read_json(path) if path.exists() else None
 
 
-def build_report(run: RunFolder, cfg: Config) -> dict[str, Any]:
+def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    """report.json's content, and the reward metrics (with their scatter points) it was made from."""
     root = run.root
     demos = None
     if run.is_done("demos"):
         s = tj.summary(tj.load(root / "demos" / "demos.npz"))
         demos = {k: s[k] for k in ("returns", "mean", "std", "best", "mean_length", "mean_progress")}
     ev = _maybe(root / "eval" / "eval.json") if run.is_done("eval") else None
-    metrics = _maybe(root / "reward" / "metrics.json") if run.is_done("reward") else None
+    metrics = _reward_metrics(run, cfg) if run.is_done("reward") else None
     reward = None
     if metrics:
         reward = {k: v for k, v in metrics.items() if not k.startswith("points_")}
@@ -53,27 +56,42 @@ def build_report(run: RunFolder, cfg: Config) -> dict[str, Any]:
             rl["other_mode"] = {"policy_mode": other.removeprefix("rl_"),
                                 **{k: ev[other][k] for k in ("mean", "std", "mean_length", "mean_progress")}}
     notes = []
+    spec, family = get_task(cfg.task), family_of(cfg.task)
     if demos and rl:
-        v = verdict({"demos": demos, "rl": rl})
+        v = verdict({"task": cfg.task, "demos": demos, "rl": rl})
         if v.startswith("does not beat") or "only by surviving" in v:
             notes.append(f"The learned policy {v}.")
-    if cfg.task in ("Ant-v5", "Humanoid-v5"):
-        notes.append("MuJoCo v5 observations differ from the paper's v2/v3 for this task; returns are not "
-                     "directly comparable with the paper's.")
-    timing = {s: run.seconds(s) for s in ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward",
-                                           "rl", "eval") if run.seconds(s) is not None}
+    if cfg.demos.max_steps != cfg.eval.max_steps:
+        notes.append(f"Demonstrations are capped at {cfg.demos.max_steps} steps and evaluation episodes at "
+                     f"{cfg.eval.max_steps}: their returns are not on the same footing.")
+    if spec.note:
+        notes.append(spec.note)
+    from lerp.pipeline.stages import STAGES
+
+    timing = {s: run.seconds(s) for s in STAGES if run.seconds(s) is not None}
     analysis = _maybe(root / "analysis.json")
     if reward is not None and analysis:  # written by `lerp analyze` (with unseen trajectories)
         reward.update({k: v for k, v in analysis.items() if k.startswith(("corr_", "spearman_", "pref_acc_", "n_"))})
     return {
-        "schema_version": SCHEMA_VERSION, "task": cfg.task, "objective": cfg.reward.objective,
-        "seed": cfg.seed, "preset": cfg.preset, "demos": demos,
+        "schema_version": SCHEMA_VERSION, "task": cfg.task, "method": cfg.method, "objective": cfg.reward.objective,
+        "seed": cfg.seed, "preset": cfg.preset, "progress_label": family.progress_label, "demos": demos,
         "bc": ev["bc"] if ev else None, "random": ev["random"] if ev else None,
         "noise_curve": _maybe(root / "rollouts" / "noise_curve.json") if run.is_done("rollouts") else None,
         "reward": reward, "rl": rl,
         "curve": _maybe(root / "rl" / "curve.json") if run.is_done("rl") else None,
         "timing": timing, "notes": notes,
-    }
+    }, metrics
+
+
+def _reward_metrics(run: RunFolder, cfg: Config) -> dict[str, Any] | None:
+    """The reward stage's metrics, recomputed when the run's RL settings (which define the reward PPO
+    optimises) differ from those they were computed with (e.g. a reward stage copied with --reuse)."""
+    from lerp.pipeline.stages import rl_reward_settings, run_reward_metrics
+
+    metrics = _maybe(run.root / "reward" / "metrics.json")
+    if metrics and metrics.get("rl_reward_settings") != rl_reward_settings(cfg):
+        metrics = run_reward_metrics(run, cfg)
+    return metrics
 
 
 def _fmt(x: Any, digits: int = 1) -> str:
@@ -84,11 +102,11 @@ def _fmt(x: Any, digits: int = 1) -> str:
 
 def write_markdown(report: dict[str, Any], path: Path) -> None:
     r = report
-    lines = [f"# lerp run: {r['task']}, objective {r['objective']}, seed {r['seed']}, preset {r['preset']}", ""]
-    lines += ["| policy | return (mean +- std) | episode length | forward progress (m) |",
+    lines = [f"# lerp run: {r['task']}, method {r['method']}, seed {r['seed']}, preset {r['preset']}", ""]
+    lines += [f"| policy | return (mean +- std) | episode length | {r['progress_label']} |",
               "|---|---|---|---|"]
     rows = [("demonstrations", r["demos"]), ("BC", r["bc"]), ("random", r["random"]),
-            (f"PPO on learned reward ({r['objective']})", r["rl"])]
+            (f"PPO on learned reward ({r['method']})", r["rl"])]
     if r["rl"] and r["rl"].get("other_mode"):
         o = r["rl"]["other_mode"]
         rows.append((f"  the same policy, {o['policy_mode']} actions", o))
@@ -104,10 +122,13 @@ def write_markdown(report: dict[str, Any], path: Path) -> None:
     if r["reward"]:
         rw = r["reward"]
         lines += ["", "## Reward inference", "",
-                  "| preference accuracy (entire) | (similar) | corr. synthetic | corr. initial |",
-                  "|---|---|---|---|",
-                  f"| {_fmt(rw.get('pref_acc_entire'), 3)} | {_fmt(rw.get('pref_acc_similar'), 3)} | "
-                  f"{_fmt(rw.get('corr_synthetic'), 3)} | {_fmt(rw.get('corr_initial'), 3)} |"]
+                  "| reward | preference accuracy (entire) | (similar) | corr. synthetic | corr. initial |",
+                  "|---|---|---|---|---|"]
+        for label, p in (("as PPO optimises it", ""), ("raw ensemble mean", "raw_")):
+            if rw.get(f"{p}pref_acc_entire") is not None or not p:
+                lines.append(f"| {label} | {_fmt(rw.get(p + 'pref_acc_entire'), 3)} | "
+                             f"{_fmt(rw.get(p + 'pref_acc_similar'), 3)} | {_fmt(rw.get(p + 'corr_synthetic'), 3)} | "
+                             f"{_fmt(rw.get(p + 'corr_initial'), 3)} |")
     if r["noise_curve"]:
         lines += ["", "## Return by noise level", "", "| eta | mean return | mean length |", "|---|---|---|"]
         lines += [f"| {c['eta']:.2f} | {c['mean_return']:.1f} | {c['mean_length']:.0f} |" for c in r["noise_curve"]]
@@ -119,13 +140,13 @@ def write_markdown(report: dict[str, Any], path: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def write_plots(report: dict[str, Any], root: Path) -> None:
+def write_plots(report: dict[str, Any], root: Path, points: dict[str, Any] | None = None) -> None:
     r = report
     if r["curve"]:
         fig, ax = plt.subplots(figsize=(6, 4))
         xs = [c["timesteps"] for c in r["curve"]]
         ys = [c["mean_return"] for c in r["curve"]]
-        ax.plot(xs, ys, marker="o", label=f"PPO on learned reward ({r['objective']})")
+        ax.plot(xs, ys, marker="o", label=f"PPO on learned reward ({r['method']})")
         if r["demos"]:
             ax.axhline(r["demos"]["mean"], color="k", ls="--", label="demonstrations (mean)")
             ax.axhline(r["demos"]["best"], color="gray", ls=":", label="demonstrations (best)")
@@ -146,10 +167,8 @@ def write_plots(report: dict[str, Any], root: Path) -> None:
         fig.tight_layout()
         fig.savefig(root / "noise_curve.png", dpi=100)
         plt.close(fig)
-    metrics_path = root / "reward" / "metrics.json"
-    if metrics_path.exists():
-        plot_reward_scatter(json.loads(metrics_path.read_text()), f"{r['task']}: learned reward ({r['objective']})",
-                            root / "reward_scatter.png")
+    if points:
+        plot_reward_scatter(points, f"{r['task']}: learned reward ({r['method']})", root / "reward_scatter.png")
 
 
 def plot_reward_scatter(metrics: dict[str, Any], title: str, path: Path) -> None:
@@ -171,8 +190,8 @@ def plot_reward_scatter(metrics: dict[str, Any], title: str, path: Path) -> None
 
 def write_report(run: RunFolder, cfg: Config) -> dict[str, Any]:
     """Write report.json, report.md and the plots into the run folder; return the report."""
-    report = build_report(run, cfg)
+    report, points = build_report(run, cfg)
     write_json(run.root / "report.json", report)
     write_markdown(report, run.root / "report.md")
-    write_plots(report, run.root)
+    write_plots(report, run.root, points)
     return report

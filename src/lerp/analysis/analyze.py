@@ -26,14 +26,16 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from lerp import trajectories as tj  # noqa: E402
-from lerp.analysis import reward_metrics  # noqa: E402
+from lerp.analysis.metrics import reward_metrics  # noqa: E402
+from lerp.analysis.report import plot_reward_scatter  # noqa: E402
+from lerp.config import from_dict  # noqa: E402
+from lerp.data import trajectories as tj  # noqa: E402
+from lerp.envs import get_task, task_spaces  # noqa: E402
 from lerp.errors import LerpError  # noqa: E402
-from lerp.preferences import PairSet  # noqa: E402
-from lerp.report import plot_reward_scatter  # noqa: E402
-from lerp.reward import RewardModel  # noqa: E402
-from lerp.runs import read_json, write_json  # noqa: E402
-from lerp.tasks import get_task  # noqa: E402
+from lerp.io import read_json, write_json  # noqa: E402
+from lerp.pipeline.runs import RunFolder  # noqa: E402
+from lerp.pipeline.stages import learned_reward, load_demos, load_pairs, load_rollouts  # noqa: E402
+from lerp.rewards.model import RewardModel  # noqa: E402
 
 SETS = ("synthetic", "initial", "unseen", "better")
 
@@ -43,25 +45,26 @@ def analyze_run(root: Path, unseen_files: dict[str, Path]) -> dict[str, Any]:
     cfg_path = root / "config.json"
     if not cfg_path.exists() or not (root / "reward" / "DONE").exists():
         raise LerpError(f"{root} has no finished reward stage (run `lerp run` or `lerp reward` first)")
-    cfg = read_json(cfg_path)
-    task = cfg["task"]
-    spec = get_task(task)
+    cfg = from_dict(read_json(cfg_path))
+    task = cfg.task
+    run = RunFolder(root, task, cfg.seed)
     model = RewardModel.load(root / "reward")
-    heldout = tj.load(root / "rollouts" / "heldout.npz", spec.obs_dim, spec.act_dim)
-    demos = tj.load(root / "demos" / "demos.npz", spec.obs_dim, spec.act_dim)
-    with np.load(root / "pairs" / "pairs.npz", allow_pickle=False) as data:
-        test = PairSet.from_arrays({k: data[k] for k in data.files}, "test_")
+    heldout, demos = load_rollouts(run, "heldout"), load_demos(run)
+    pairs = load_pairs(run)
+    if not heldout or "test" not in pairs:
+        raise LerpError(f"{root} has no held-out rollouts or test pairs (rollouts.heldout_per_level was 0)")
     unseen: list[tj.Trajectory] = []
     own = root / "unseen" / "unseen.npz"
-    if (root / "unseen" / "DONE").exists() and own.exists():
-        unseen += tj.load(own, spec.obs_dim, spec.act_dim)
+    if run.is_done("unseen") and own.exists():
+        unseen += tj.load(own, *task_spaces(task))
     if task in unseen_files:
-        extra = tj.load(unseen_files[task], spec.obs_dim, spec.act_dim)
+        extra = tj.load(unseen_files[task], *task_spaces(task))
         if any(np.isnan(t.ret) for t in extra):
             raise LerpError(f"{unseen_files[task]}: unseen trajectories need true rewards (rews)")
         unseen += extra
-    m = reward_metrics(model, heldout, test, demos, unseen, eta_floor=cfg["reward"]["eta_floor"])
-    m.update(task=task, objective=cfg["reward"]["objective"], seed=cfg["seed"], run=str(root),
+    m = reward_metrics(model, heldout, pairs["test"], demos, unseen, eta_floor=cfg.reward.eta_floor,
+                       rl_reward=learned_reward(model, cfg))
+    m.update(task=task, method=cfg.method, objective=cfg.reward.objective, seed=cfg.seed, run=str(root),
              demos_best=max(t.ret for t in demos), n_unseen=len(unseen),
              n_unseen_better=len(m["points_better"]["true"]))  # reward_metrics' "better" set
     write_json(root / "analysis.json", {k: v for k, v in m.items() if not k.startswith("points_")})
@@ -94,11 +97,11 @@ def analyze(runs: list[str | Path], out: Path, unseen: list[str] | None = None) 
     out.mkdir(parents=True, exist_ok=True)
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for m in per_run:
-        groups[(m["task"], m["objective"])].append(m)
+        groups[(m["task"], m["method"])].append(m)
     keys = ["pref_acc_entire", "pref_acc_similar"] + [f"{k}_{s}" for s in SETS for k in ("corr", "spearman")]
     grouped = []
     for (task, obj), ms in sorted(groups.items()):
-        row: dict[str, Any] = {"task": task, "objective": obj, "seeds": [m["seed"] for m in ms]}
+        row: dict[str, Any] = {"task": task, "method": obj, "seeds": [m["seed"] for m in ms]}
         for k in keys:
             vals = [m.get(k) for m in ms]
             finite = [v for v in vals if v is not None and np.isfinite(v)]
@@ -127,7 +130,7 @@ def _markdown(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> str:
             lines.append(f"| {t} | " + " | ".join(cells) + " |")
         lines.append("")
     lines += ["## Preference accuracy on held-out pairs (Figure 2)", "",
-              "| task | objective | seeds | similar | entire |", "|---|---|---|---|---|"]
+              "| task | method | seeds | similar | entire |", "|---|---|---|---|---|"]
     for (t, o), ms in sorted(groups.items()):
         lines.append(f"| {t} | {o} | {len(ms)} | {_ms([m['pref_acc_similar'] for m in ms])} | "
                      f"{_ms([m['pref_acc_entire'] for m in ms])} |")
@@ -160,5 +163,5 @@ def _figures(out: Path, groups: dict[tuple[str, str], list[dict[str, Any]]], per
     fig.savefig(out / "preference_accuracy.png", dpi=100)
     plt.close(fig)
     for m in per_run:
-        plot_reward_scatter(m, f"{m['task']} {m['objective']} seed {m['seed']}",
+        plot_reward_scatter(m, f"{m['task']} {m['method']} seed {m['seed']}",
                             out / f"scatter_{Path(m['run']).name}.png")

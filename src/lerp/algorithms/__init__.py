@@ -1,0 +1,1 @@
+"""Learning algorithms the pipeline uses: behavioural cloning and PPO (Stable-Baselines3)."""

@@ -1,0 +1,130 @@
+"""What every task family provides, and the action-space helpers that make the pipeline space-agnostic.
+
+A *task family* (MuJoCo, classic control, Atari, ...) is one module that registers a :class:`TaskFamily`:
+how to make its environments (with ``info["progress"]``, the family's progress measure), what its progress
+measure is called, and the per-task facts and budgets in :class:`TaskSpec`. Everything that depends on
+the action space (uniform noise, the random policy, BC's loss, the control cost) is decided here from the
+gymnasium space, so a new family adds no branches elsewhere.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from lerp.errors import LerpError
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """Per-task facts and preset budgets."""
+
+    name: str
+    family: str
+    ctrl_cost: float
+    """Control penalty c in ``r_learned - c * sum(a^2)`` during RL (D-REX: 0.1 HalfCheetah, 0.001 others);
+    only continuous (Box) actions pay it."""
+    demonstrator_target: float | None
+    """Ground-truth return at which the demonstrator is frozen (a clearly suboptimal level)."""
+    demonstrator_steps: dict[str, int]
+    """Most PPO steps on the true reward before the demonstrator is frozen, per preset."""
+    rl_steps: dict[str, int]
+    """PPO steps on the learned reward, per preset."""
+    terminates: bool = True
+    """Episodes end when the agent fails (a fall), not only at the time limit. There the progress prior is
+    off by default and pairs need noise levels at least 0.3 apart (see the README's Decisions)."""
+    max_steps: int = 1000
+    """Episode length cap of demonstrations, rollouts and evaluation."""
+    preset_overrides: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
+    """Further ``{preset: {section: {field: value}}}`` the family sets for this task."""
+    note: str = ""
+    """A sentence every report of this task carries (e.g. why returns differ from the paper's)."""
+
+
+@dataclass(frozen=True)
+class TaskFamily:
+    """A family of tasks: its specs, how to make an environment, and its progress measure."""
+
+    name: str
+    tasks: dict[str, TaskSpec]
+    make: Callable[[TaskSpec], gym.Env]
+    """Build one environment that writes ``info["progress"]`` at every step."""
+    progress_label: str
+    """What ``progress`` measures, for tables and plots (e.g. "forward progress (m)")."""
+    survival_counts_as_progress: bool = False
+    """True where staying alive is the task (CartPole): then a long episode is never flagged as
+    'beating the demonstrations only by surviving'."""
+
+
+# ---- action spaces ---------------------------------------------------------------------------------
+
+def is_discrete(space: gym.Space[Any]) -> bool:
+    return isinstance(space, spaces.Discrete)
+
+
+def check_supported(space: gym.Space[Any], what: str) -> None:
+    if not isinstance(space, spaces.Box | spaces.Discrete):
+        raise LerpError(f"{what} space {space} is not supported (Box or Discrete)")
+
+
+def uniform_actions(space: gym.Space[Any], n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` actions drawn uniformly from the space: U in eq. (10) and the random policy."""
+    if isinstance(space, spaces.Discrete):
+        return (space.start + rng.integers(int(space.n), size=n)).astype(np.int64)
+    assert isinstance(space, spaces.Box)
+    low, high = space.low.astype(np.float32), space.high.astype(np.float32)
+    return rng.uniform(low, high, size=(n, *space.shape)).astype(np.float32)
+
+
+def control_cost(space: gym.Space[Any], actions: np.ndarray, c: float) -> np.ndarray:
+    """The RL-time control penalty c * sum(a^2) per row; zero for discrete actions."""
+    if c == 0.0 or isinstance(space, spaces.Discrete):
+        return np.zeros(len(actions), dtype=np.float32)
+    return c * np.sum(np.square(actions.reshape(len(actions), -1)), axis=1)
+
+
+def action_features(space: gym.Space[Any], actions: np.ndarray) -> np.ndarray:
+    """Actions as float features [N, A] for networks: Box as is, Discrete one-hot."""
+    if isinstance(space, spaces.Discrete):
+        return np.eye(int(space.n), dtype=np.float32)[np.asarray(actions, np.int64) - space.start]
+    return np.asarray(actions, np.float32).reshape(len(actions), -1)
+
+
+def action_dim(space: gym.Space[Any]) -> int:
+    """Width of :func:`action_features`."""
+    if isinstance(space, spaces.Discrete):
+        return int(space.n)
+    return int(np.prod(space.shape or ()))
+
+
+def space_to_json(space: gym.Space[Any]) -> dict[str, Any]:
+    """A JSON description of a Box or Discrete space (for saved policies)."""
+    if isinstance(space, spaces.Discrete):
+        return {"type": "Discrete", "n": int(space.n), "start": int(space.start)}
+    if isinstance(space, spaces.Box):
+        return {"type": "Box", "shape": list(space.shape), "dtype": str(space.dtype),
+                "low": _finite(space.low),
+                "high": _finite(space.high)}
+    raise LerpError(f"space {space} is not supported (Box or Discrete)")
+
+
+def _finite(a: np.ndarray) -> list[Any]:
+    return [None if not np.isfinite(v) else float(v) for v in np.asarray(a, np.float64).ravel()]
+
+
+def space_from_json(d: dict[str, Any]) -> gym.Space[Any]:
+    if d["type"] == "Discrete":
+        return spaces.Discrete(d["n"], start=d.get("start", 0))
+    shape = tuple(d["shape"])
+
+    dtype = np.dtype(d["dtype"])
+
+    def arr(v: list[Any], inf: float) -> np.ndarray:
+        return np.array([inf if x is None else x for x in v], dtype=np.float64).reshape(shape).astype(dtype)
+
+    return spaces.Box(arr(d["low"], -np.inf), arr(d["high"], np.inf), shape=shape, dtype=dtype)

@@ -1,0 +1,68 @@
+"""Running a method's stages on a run folder.
+
+``run_all(out, cfg)`` runs the stages of ``cfg.method`` in order (skipping finished ones, refusing changed
+ones before touching anything) and writes the report; ``run_stage(name, run, cfg)`` runs one stage.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from lerp.config import Config, to_dict
+from lerp.errors import LerpError
+from lerp.io import write_json
+from lerp.methods import get_method
+from lerp.pipeline import stage as _stage
+from lerp.pipeline.runs import RunFolder
+from lerp.pipeline.stage import RunOptions, Stage, check_stages
+from lerp.pipeline.stages import STAGES, get_stage
+
+
+def method_stages(cfg: Config, options: RunOptions | None = None) -> list[Stage]:
+    """The stages ``cfg.method`` runs, without those that need a demonstrator when demos come from a file."""
+    options = options or RunOptions()
+    stages = [get_stage(name) for name in get_method(cfg.method).stages]
+    if options.demos_file is not None:
+        stages = [s for s in stages if not s.needs_demonstrator]
+    return stages
+
+
+def open_run(out: str | Path, cfg: Config) -> RunFolder:
+    return RunFolder(out, cfg.task, cfg.seed)
+
+
+def run_stage(name: str, run: RunFolder, cfg: Config, options: RunOptions | None = None) -> Path:
+    """Run one stage by name (its inputs must have finished) and return its folder."""
+    options = options or RunOptions()
+    stage = get_stage(name)
+    check_stages([stage], run, cfg, options)
+    write_json(run.root / "config.json", to_dict(cfg))
+    return _stage.run_stage(stage, run, cfg, options)
+
+
+def run_all(out: str | Path, cfg: Config, overwrite: bool = False, reuse: str | Path | None = None,
+            demos_file: str | None = None, until: str | None = None) -> dict[str, Any]:
+    """Run every stage of ``cfg.method`` (skipping finished ones) and write the report; returns ``report.json``.
+
+    With ``until`` the run stops after that stage (e.g. ``"reward"`` for a reward-inference study that
+    needs no RL); the report then holds what is there. A finished stage made with another config is
+    refused before anything runs or is saved (``overwrite=True`` redoes it)."""
+    from lerp.analysis.report import write_report
+
+    options = RunOptions(demos_file, overwrite, Path(reuse) if reuse is not None else None)
+    stages = method_stages(cfg, options)
+    names = [s.name for s in stages]
+    if until is not None and until not in names:
+        raise LerpError(f"unknown stage {until!r}; the stages of {cfg.method} are: {', '.join(names)}")
+    run = open_run(out, cfg)
+    check_stages(stages, run, cfg, options)
+    write_json(run.root / "config.json", to_dict(cfg))
+    for stage in stages:
+        _stage.run_stage(stage, run, cfg, options)
+        if stage.name == until:
+            break
+    return write_report(run, cfg)
+
+
+__all__ = ["STAGES", "RunFolder", "RunOptions", "method_stages", "open_run", "run_all", "run_stage"]

@@ -1,0 +1,122 @@
+"""The Stage type and the one runner that every stage goes through.
+
+A :class:`Stage` names the config it reads, the stages whose outputs it reads and a code version; its
+``run`` function only fills a fresh folder. :func:`run_stage` does the rest for every stage alike: the
+fingerprint (the stage's code version, the settings it reads and its inputs' fingerprints), skipping a
+finished stage, refusing a changed one (or replacing it with ``--overwrite``), copying a matching stage
+from another run (``--reuse``), the ``DONE`` marker and the timing (:class:`~lerp.pipeline.runs.RunFolder`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lerp.config import Config, to_dict
+from lerp.pipeline.runs import RunFolder, copy_finished_stage
+
+
+def stage_seed(seed: int, stage: str) -> int:
+    """A seed per stage, so stages draw independent streams from one run seed."""
+    return (seed * 1_000_003 + zlib.crc32(stage.encode())) % (2**31 - 1)
+
+
+def log(msg: str) -> None:
+    print(f"[lerp {time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How a run is carried out (not what it computes): these never enter a fingerprint."""
+
+    demos_file: str | None = None
+    """Demonstrations to import instead of training a demonstrator."""
+    overwrite: bool = False
+    reuse: Path | None = None
+    """Another run folder to copy finished stages with identical fingerprints from."""
+
+
+@dataclass(frozen=True)
+class StageContext:
+    """What a stage's ``run`` function gets: the run, its config, the folder to fill and its seed."""
+
+    run: RunFolder
+    cfg: Config
+    out: Path
+    options: RunOptions
+    stage: Stage
+
+    @property
+    def seed(self) -> int:
+        return stage_seed(self.cfg.seed, self.stage.name)
+
+    def input(self, name: str) -> Path:
+        """The folder of a finished stage this one reads."""
+        return self.run.require(name)
+
+    def log(self, msg: str) -> None:
+        log(f"{self.stage.name}: {msg}")
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One pipeline stage."""
+
+    name: str
+    help: str
+    """One line for ``lerp --help`` and the stage's subcommand."""
+    run: Callable[[StageContext], None]
+    reads: tuple[str, ...] = ()
+    """Config it depends on: sections (``"bc"``) or single fields (``"demos.deterministic"``)."""
+    inputs: tuple[str, ...] = ()
+    """Stages whose outputs it reads (their fingerprints enter this one's)."""
+    version: int = 1
+    """Code version: bump it when a change of the stage's code changes what it writes."""
+    from_file: Callable[[Config, str], tuple[dict[str, Any], tuple[str, ...]]] | None = None
+    """For a stage that can import a user's file (``--demos``): its config record and inputs then."""
+    needs_demonstrator: bool = False
+    """Skipped when the demonstrations come from a file (there is no demonstrator)."""
+
+    def record(self, cfg: Config, options: RunOptions) -> tuple[dict[str, Any], tuple[str, ...]]:
+        """The config record that enters the fingerprint, and the input stages."""
+        if options.demos_file is not None and self.from_file is not None:
+            from_file, inputs = self.from_file(cfg, options.demos_file)
+            return {"version": self.version, **from_file}, inputs
+        conf: dict[str, Any] = {"version": self.version}
+        for key in self.reads:
+            section, _, field_name = key.partition(".")
+            value = getattr(cfg, section)
+            if field_name:
+                conf[key] = to_dict(value)[field_name] if dataclasses.is_dataclass(value) else value
+            else:
+                conf[key] = to_dict(value) if dataclasses.is_dataclass(value) else value
+        return conf, self.inputs
+
+
+def run_stage(stage: Stage, run: RunFolder, cfg: Config, options: RunOptions) -> Path:
+    """Run one stage (or skip it, or copy it with ``--reuse``) and return its folder."""
+    conf, inputs = stage.record(cfg, options)
+    if options.reuse is not None and not run.is_done(stage.name) and all(run.is_done(s) for s in inputs):
+        fp = run.record(stage.name, conf, list(inputs))["fingerprint"]
+        if copy_finished_stage(Path(options.reuse), run, stage.name, fp):
+            log(f"{stage.name}: reused from {options.reuse}")
+    with run.stage(stage.name, conf, list(inputs), options.overwrite) as out:
+        if out is not None:
+            stage.run(StageContext(run, cfg, out, options, stage))
+    return run.stage_dir(stage.name)
+
+
+def check_stages(stages: list[Stage], run: RunFolder, cfg: Config, options: RunOptions) -> None:
+    """Refuse before anything is run or saved if a finished stage was made with another config (the
+    same check :meth:`RunFolder.stage` makes, done for every stage up front)."""
+    if options.overwrite:
+        return
+    for stage in stages:
+        conf, inputs = stage.record(cfg, options)
+        if run.is_done(stage.name) and all(run.is_done(s) for s in inputs):
+            run.check_unchanged(stage.name, conf, list(inputs))

@@ -1,0 +1,278 @@
+"""The stages of the preference pipeline, each a :class:`~lerp.pipeline.stage.Stage` filling its folder.
+
+demonstrator -> demos -> (unseen) -> bc -> rollouts -> pairs -> reward -> rl -> eval
+
+Each ``run`` function reads its inputs from the run folder and writes its artifacts into ``ctx.out``;
+fingerprints, skipping, reuse, markers and timing are the runner's (:func:`~lerp.pipeline.stage.run_stage`).
+A method with other stages defines them in its own module and adds them with :func:`register`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from lerp.algorithms.bc import train_bc
+from lerp.algorithms.ppo import Checkpoints, train_ppo
+from lerp.analysis.metrics import reward_metrics
+from lerp.config import Config, to_dict
+from lerp.data import trajectories as tj
+from lerp.data.pairs import PairSet, make_pairs
+from lerp.data.rollouts import collect, noise_curve, noise_rollouts
+from lerp.envs import get_task, task_spaces
+from lerp.errors import LerpError
+from lerp.io import read_json, save_npz, write_json
+from lerp.methods import get_method
+from lerp.pipeline.runs import RunFolder
+from lerp.pipeline.stage import Stage, StageContext, stage_seed
+from lerp.policies import BCPolicy, PPOPolicy, RandomPolicy
+from lerp.rewards.model import RewardModel
+from lerp.rewards.normalizers import LearnedReward
+from lerp.rewards.training import train_reward
+
+
+def ctrl_cost(cfg: Config) -> float:
+    """The control penalty of RL: ``rl.ctrl_cost``, or the task's when negative."""
+    return cfg.rl.ctrl_cost if cfg.rl.ctrl_cost >= 0 else get_task(cfg.task).ctrl_cost
+
+
+def learned_reward(model: RewardModel, cfg: Config) -> LearnedReward:
+    """The reward PPO optimises in this run (also the one the analysis correlates)."""
+    return LearnedReward(model, cfg.rl.reward_norm, ctrl_cost(cfg), task_spaces(cfg.task)[1], cfg.rl.ensemble_penalty)
+
+
+def load_demos(run: RunFolder) -> list[tj.Trajectory]:
+    return tj.load(run.require("demos") / "demos.npz", *task_spaces(run.task))
+
+
+def load_rollouts(run: RunFolder, split: str = "rollouts") -> list[tj.Trajectory]:
+    path = run.require("rollouts") / f"{split}.npz"
+    return tj.load(path, *task_spaces(run.task)) if path.exists() else []
+
+
+def load_pairs(run: RunFolder) -> dict[str, PairSet]:
+    arrays = tj.read_npz(run.require("pairs") / "pairs.npz")
+    return {split: PairSet.from_arrays(arrays, f"{split}_") for split in ("train", "val", "test")
+            if f"{split}_better" in arrays}
+
+
+def rl_reward_settings(cfg: Config) -> dict[str, Any]:
+    """The settings that turn the model's output into the reward PPO optimises."""
+    return {"reward_norm": cfg.rl.reward_norm, "ctrl_cost": ctrl_cost(cfg), "ensemble_penalty": cfg.rl.ensemble_penalty}
+
+
+def run_reward_metrics(run: RunFolder, cfg: Config, model: RewardModel | None = None,
+                       pairs: dict[str, PairSet] | None = None) -> dict[str, Any]:
+    """Reward-inference metrics of a run's model on its held-out rollouts, test pairs and demonstrations,
+    for the reward PPO optimises under ``cfg`` (``corr_*``) and the raw ensemble mean (``raw_corr_*``)."""
+    model = model if model is not None else RewardModel.load(run.require("reward"))
+    pairs = pairs if pairs is not None else load_pairs(run)
+    if "test" not in pairs:
+        return {}
+    metrics = reward_metrics(model, load_rollouts(run, "heldout"), pairs["test"], load_demos(run),
+                             eta_floor=cfg.reward.eta_floor, rl_reward=learned_reward(model, cfg))
+    return {**metrics, "rl_reward_settings": rl_reward_settings(cfg)}
+
+
+# ---- stages ----------------------------------------------------------------------------------------
+
+def _demonstrator(ctx: StageContext) -> None:
+    cfg, d = ctx.cfg, ctx.cfg.demonstrator
+    target = d.target_return
+    when = f"a checkpoint reaches {target} or at {d.steps} steps" if target is not None else f"{d.steps} steps"
+    ctx.log(f"PPO on the true reward of {cfg.task}, frozen when {when}, then {d.unseen_steps} more steps")
+    ckpt = Checkpoints(ctx.out / "checkpoints", cfg.task, ctx.seed, d.checkpoint_every, d.steps, d.unseen_steps,
+                       target, cfg.demos.deterministic, tuple(cfg.ppo.net_arch))
+    train_ppo(cfg.task, cfg.ppo, d.steps + d.unseen_steps, ctx.seed, ctx.out, cfg.threads, desc="demonstrator",
+              extra_callbacks=[ckpt])
+    frozen = next(c for c in ckpt.saved if c["timesteps"] == ckpt.frozen_at)
+    write_json(ctx.out / "demonstrator.json", {
+        "demonstrator": frozen["checkpoint"], "timesteps": frozen["timesteps"],
+        "eval_return": frozen["eval_return"], "target_return": target,
+        "reached_target": target is not None and frozen["eval_return"] >= target,
+        "checkpoints": ckpt.saved,
+        "unseen": [c["checkpoint"] for c in ckpt.saved if c["timesteps"] > frozen["timesteps"]]})
+    ctx.log(f"frozen at {frozen['timesteps']} steps, evaluation return {frozen['eval_return']:.1f}")
+
+
+def _demos(ctx: StageContext) -> None:
+    cfg = ctx.cfg
+    if ctx.options.demos_file is not None:
+        trajs = tj.load(ctx.options.demos_file, *task_spaces(cfg.task))
+        meta = {"task": cfg.task, "source": str(ctx.options.demos_file)}
+    else:
+        info = read_json(ctx.input("demonstrator") / "demonstrator.json")
+        policy = PPOPolicy.load(ctx.run.stage_dir("demonstrator") / info["demonstrator"],
+                                deterministic=cfg.demos.deterministic)
+        ctx.log(f"{cfg.demos.episodes} episodes of the demonstrator ({info['timesteps']} steps)")
+        trajs = collect(cfg.task, policy, cfg.demos.episodes, ctx.seed, cfg.demos.max_steps)
+        meta = {"task": cfg.task, "source": "demonstrator", "checkpoint": info["demonstrator"],
+                "policy_mode": "deterministic" if cfg.demos.deterministic else "stochastic"}
+    tj.save(ctx.out / "demos.npz", trajs, meta)
+    s = tj.summary(trajs)
+    ctx.log(f"mean return {s['mean']:.1f}, best {s['best']:.1f}, mean length {s['mean_length']:.0f}")
+
+
+def _demos_from_file(cfg: Config, path: str) -> tuple[dict[str, Any], tuple[str, ...]]:
+    if not Path(path).is_file():
+        raise LerpError(f"no such file: {path}")
+    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    return {"source": "file", "file": str(path), "sha256": digest}, ()
+
+
+def _unseen(ctx: StageContext) -> None:
+    cfg = ctx.cfg
+    info = read_json(ctx.input("demonstrator") / "demonstrator.json")
+    trajs: list[tj.Trajectory] = []
+    for k, ckpt in enumerate(info["unseen"]):
+        policy = PPOPolicy.load(ctx.run.stage_dir("demonstrator") / ckpt, cfg.unseen.deterministic)
+        trajs += collect(cfg.task, policy, cfg.unseen.episodes, ctx.seed + 1000 * k, cfg.eval.max_steps)
+    if trajs:
+        tj.save(ctx.out / "unseen.npz", trajs, {"task": cfg.task, "source": "demonstrator checkpoints",
+                                                "checkpoints": info["unseen"]})
+        ctx.log(f"{len(trajs)} episodes of {len(info['unseen'])} later checkpoints, returns "
+                f"{min(t.ret for t in trajs):.0f} .. {max(t.ret for t in trajs):.0f}")
+    write_json(ctx.out / "unseen.json", {"checkpoints": info["unseen"], "episodes": len(trajs)})
+
+
+def _bc(ctx: StageContext) -> None:
+    demos = load_demos(ctx.run)
+    torch.set_num_threads(ctx.cfg.threads)
+    policy, info = train_bc(demos, ctx.cfg.bc, *task_spaces(ctx.cfg.task), ctx.seed)
+    policy.save(ctx.out)
+    write_json(ctx.out / "training.json", info)
+    ctx.log(f"{info['epochs']} epochs, best validation {info['loss']} {info['best_val_loss']:.4f}")
+
+
+def _rollouts(ctx: StageContext) -> None:
+    cfg, r = ctx.cfg, ctx.cfg.rollouts
+    policy = BCPolicy.load(ctx.input("bc"))
+    ctx.log(f"{len(r.noise_levels)} noise levels x {r.episodes_per_level} (+{r.heldout_per_level} held out)")
+    train = noise_rollouts(cfg.task, policy, r.noise_levels, r.episodes_per_level, ctx.seed, r.max_steps)
+    tj.save(ctx.out / "rollouts.npz", train, {"task": cfg.task, "split": "train"})
+    if r.heldout_per_level > 0:
+        # A seed stream of their own: the episodes reset with seed + i, so the training stream's seed + 7
+        # (used before) started held-out episode i where training episode i + 7 started.
+        held = noise_rollouts(cfg.task, policy, r.noise_levels, r.heldout_per_level,
+                              stage_seed(cfg.seed, "rollouts-heldout"), r.max_steps, desc="held-out")
+        tj.save(ctx.out / "heldout.npz", held, {"task": cfg.task, "split": "heldout"})
+    curve = noise_curve(train)
+    write_json(ctx.out / "noise_curve.json", curve)
+    ctx.log("return by eta " + ", ".join(f"{c['eta']:.2f}:{c['mean_return']:.0f}" for c in curve))
+
+
+def _pairs(ctx: StageContext) -> None:
+    cfg, p = ctx.cfg, ctx.cfg.pairs
+    rng = np.random.default_rng(ctx.seed)
+    train_trajs, held = load_rollouts(ctx.run), load_rollouts(ctx.run, "heldout")
+    kw: dict[str, Any] = {"snippet_len": p.snippet_len, "min_eta_gap": p.min_eta_gap,
+                          "progress_prior": p.progress_prior, "absorbing": p.absorbing}
+    members = [make_pairs(train_trajs, p.pairs_per_member, rng=rng, member=m, **kw)
+               for m in range(cfg.reward.ensemble)]
+    train = PairSet.concat(members)
+    val = make_pairs(train_trajs, p.val_pairs, rng=rng, **kw)
+    arrays = {**train.arrays("train_"), **val.arrays("val_")}
+    if held and p.test_pairs > 0:
+        arrays.update(make_pairs(held, p.test_pairs, rng=rng, **kw).arrays("test_"))
+    save_npz(ctx.out / "pairs.npz", arrays)
+    write_json(ctx.out / "pairs.json", {"train": len(train), "val": len(val),
+                                        "test": int(len(arrays.get("test_better", []))),
+                                        "train_refers_to": "rollouts/rollouts.npz",
+                                        "test_refers_to": "rollouts/heldout.npz"})
+
+
+def _reward(ctx: StageContext) -> None:
+    cfg = ctx.cfg
+    pairs = load_pairs(ctx.run)
+    trajs = load_rollouts(ctx.run)
+    torch.set_num_threads(cfg.threads)
+    ctx.log(f"{cfg.reward.ensemble} x {cfg.reward.hidden} networks, objective {cfg.reward.objective}, "
+            f"{len(pairs['train'])} training pairs")
+    model, info = train_reward(trajs, pairs["train"], pairs["val"], cfg.reward, *task_spaces(cfg.task), ctx.seed)
+    model.save(ctx.out)
+    write_json(ctx.out / "training.json", info)
+    metrics = run_reward_metrics(ctx.run, cfg, model, pairs)
+    write_json(ctx.out / "metrics.json", metrics)
+    ctx.log(", ".join(f"{k} {v:.3f}" for k, v in metrics.items() if isinstance(v, float)))
+
+
+def _rl(ctx: StageContext) -> None:
+    cfg = ctx.cfg
+    model = RewardModel.load(ctx.input("reward"))
+    c = ctrl_cost(cfg)
+    ctx.log(f"PPO on the learned reward for {cfg.rl.steps} steps (normalisation {cfg.rl.reward_norm}, "
+            f"control penalty {c})")
+    ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.seed, ctx.out, cfg.threads, model=model,
+                              reward_norm=cfg.rl.reward_norm, ctrl_cost=c, ensemble_penalty=cfg.rl.ensemble_penalty,
+                              eval_every=cfg.rl.curve_every, eval_episodes=cfg.rl.curve_episodes,
+                              desc="rl", deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps)
+    PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
+    write_json(ctx.out / "train_episodes.json", {"true_return_last20": list(cb.true_returns),
+                                                 "learned_return_last20": list(cb.learned_returns)})
+
+
+def _eval(ctx: StageContext) -> None:
+    cfg, e = ctx.cfg, ctx.cfg.eval
+    policy_stage = get_method(cfg.method).policy_stage
+    learned = PPOPolicy.load(ctx.input(policy_stage), deterministic=e.deterministic)
+    policies: dict[str, Any] = {"rl": learned, "bc": BCPolicy.load(ctx.input("bc")),
+                                "random": RandomPolicy(task_spaces(cfg.task)[1])}
+    result: dict[str, Any] = {"episodes": e.episodes, "max_steps": e.max_steps,
+                              "policy_mode": "deterministic" if e.deterministic else "stochastic"}
+    other = "rl_deterministic" if not e.deterministic else "rl_stochastic"
+    policies[other] = learned.with_mode(not e.deterministic)
+    for name, policy in policies.items():
+        trajs = collect(cfg.task, policy, e.episodes, ctx.seed, e.max_steps)
+        result[name] = tj.summary(trajs)
+        ctx.log(f"{name} {result[name]['mean']:.1f} +- {result[name]['std']:.1f} "
+                f"(length {result[name]['mean_length']:.0f}, progress {result[name]['mean_progress']:.1f})")
+    write_json(ctx.out / "eval.json", result)
+
+
+STAGES: dict[str, Stage] = {}
+
+
+def register(stage: Stage) -> Stage:
+    """Add a stage to the registry (a method module calls this for the stages it brings)."""
+    if stage.name in STAGES and STAGES[stage.name] is not stage:
+        raise ValueError(f"stage {stage.name!r} is registered twice")
+    STAGES[stage.name] = stage
+    return stage
+
+
+for _stage in [
+    Stage("demonstrator", "train the partially trained PPO demonstrator on the true reward (keeps checkpoints)",
+          _demonstrator, reads=("ppo", "demonstrator", "demos.deterministic"), version=2,
+          needs_demonstrator=True),
+    Stage("demos", "record demonstrations with the demonstrator, or import them with --demos FILE.npz", _demos,
+          reads=("demos",), inputs=("demonstrator",), version=2, from_file=_demos_from_file),
+    Stage("unseen", "roll out the demonstrator's later checkpoints (better 'unseen' agents for lerp analyze)",
+          _unseen, reads=("unseen", "eval.max_steps"), inputs=("demonstrator",), version=2, needs_demonstrator=True),
+    Stage("bc", "behavioural cloning with early stopping (--demos FILE.npz to bring your own)", _bc,
+          reads=("bc",), inputs=("demos",), version=2),
+    Stage("rollouts", "noise-injected rollouts of BC, eq. (10), at every --noise-levels", _rollouts,
+          reads=("rollouts",), inputs=("bc",), version=2),
+    Stage("pairs", "ranked snippet pairs with their noise labels", _pairs,
+          reads=("pairs", "reward.ensemble"), inputs=("rollouts",), version=2),
+    Stage("reward", "train the reward ensemble with --objective (`lerp methods` lists them)", _reward,
+          reads=("reward",), inputs=("pairs",), version=3),
+    Stage("rl", "PPO on the learned reward (the ground truth is hidden from the learner)", _rl,
+          reads=("ppo", "rl", "eval.deterministic", "eval.max_steps"), inputs=("reward",), version=2),
+    Stage("eval", "ground-truth evaluation of the learned policy, BC and a random policy", _eval,
+          reads=("eval", "method"), inputs=("rl", "bc"), version=2),
+]:
+    register(_stage)
+
+
+def get_stage(name: str) -> Stage:
+    if name not in STAGES:
+        raise LerpError(f"unknown stage {name!r}; stages: {', '.join(STAGES)}")
+    return STAGES[name]
+
+
+__all__ = ["STAGES", "ctrl_cost", "get_stage", "learned_reward", "load_demos", "load_pairs", "load_rollouts",
+           "register", "to_dict"]

@@ -1,0 +1,171 @@
+"""The learned reward model: an ensemble of networks, and its frozen numpy copy for the RL hot path.
+
+The reward of a transition (s_t, a_t, s_{t+1}) is r_theta(s_{t+1}) (or r_theta(s_{t+1}, a_t) with
+``use_actions``; discrete actions one-hot), the state the action led to, as in D-REX. Inputs are
+standardised with the mean and std of the training rollouts (stored with the model). The ensemble's
+prediction is the mean of all members (the D-REX code, by a known bug, used only the last one).
+Training is in :mod:`lerp.rewards.training`; what PPO optimises in :mod:`lerp.rewards.normalizers`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from lerp.data.trajectories import Trajectory
+from lerp.errors import LerpError
+from lerp.nets import load_module, mlp, save_module
+
+
+class RewardModel(nn.Module):
+    """An ensemble of reward MLPs with input standardisation.
+
+    ``predict(obs, acts)`` returns the ensemble-mean per-step reward, shape [T], for ``obs`` of shape
+    [T, obs_dim] (the states reached, s_{t+1}); it is the raw output, before any RL-time normalisation.
+    """
+
+    in_mean: torch.Tensor
+    in_std: torch.Tensor
+    in_lo: torch.Tensor
+    in_hi: torch.Tensor
+    out_mean: torch.Tensor
+    out_std: torch.Tensor
+    out_floor: torch.Tensor
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int] = (256, 256), ensemble: int = 3,
+                 use_actions: bool = False, in_mean: np.ndarray | None = None,
+                 in_std: np.ndarray | None = None, discrete_actions: bool = False) -> None:
+        super().__init__()
+        self.obs_dim, self.act_dim, self.hidden = obs_dim, act_dim, tuple(hidden)
+        self.use_actions, self.discrete_actions = use_actions, discrete_actions
+        n_in = obs_dim + (act_dim if use_actions else 0)
+        self.members = nn.ModuleList([mlp(n_in, hidden, 1) for _ in range(ensemble)])
+        self.register_buffer("in_mean", torch.as_tensor(in_mean if in_mean is not None else np.zeros(n_in),
+                                                        dtype=torch.float32))
+        self.register_buffer("in_std", torch.as_tensor(in_std if in_std is not None else np.ones(n_in),
+                                                       dtype=torch.float32))
+        # Range of the standardised training inputs; with clip_inputs, inputs are clamped to it so that
+        # states unlike any in the training data cannot earn rewards by extrapolation.
+        self.register_buffer("in_lo", torch.full((n_in,), -torch.inf))
+        self.register_buffer("in_hi", torch.full((n_in,), torch.inf))
+        # Mean/std of each member's output on the training states ("fixed" normalisation in RL).
+        self.register_buffer("out_mean", torch.zeros(ensemble))
+        self.register_buffer("out_std", torch.ones(ensemble))
+        # Each member's mean output on the noisiest rollouts ("floor" normalisation in RL: near-random
+        # behaviour earns about 0, so neither dying nor flailing pays).
+        self.register_buffer("out_floor", torch.zeros(ensemble))
+        self.meta: dict[str, Any] = {}
+
+    @property
+    def ensemble(self) -> int:
+        return len(self.members)
+
+    def member_forward(self, x: torch.Tensor, m: int) -> torch.Tensor:
+        """Raw output of member ``m`` on (unstandardised) inputs [..., n_in] -> [...]."""
+        member: nn.Module = self.members[m]
+        z = (x - self.in_mean) / self.in_std
+        return member(torch.maximum(torch.minimum(z, self.in_hi), self.in_lo)).squeeze(-1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """All members on inputs [N, n_in] -> [M, N]."""
+        return torch.stack([self.member_forward(x, m) for m in range(self.ensemble)])
+
+    def _inputs(self, obs: np.ndarray, acts: np.ndarray | None) -> torch.Tensor:
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
+            raise LerpError(f"obs must have shape [T, {self.obs_dim}], got {list(obs.shape)}")
+        if self.use_actions:
+            if acts is None:
+                raise LerpError("this reward model reads (state, action): pass acts")
+            acts = np.asarray(acts)
+            if self.discrete_actions and acts.ndim == 1:
+                acts = np.eye(self.act_dim, dtype=np.float32)[acts.astype(np.int64)]
+            acts = acts.astype(np.float32)
+            if acts.shape != (len(obs), self.act_dim):
+                raise LerpError(f"acts must have shape [{len(obs)}, {self.act_dim}], got {list(acts.shape)}")
+            obs = np.concatenate([obs, acts], axis=1)
+        return torch.as_tensor(obs)
+
+    def predict_members(self, obs: np.ndarray, acts: np.ndarray | None = None) -> np.ndarray:
+        """Per-member rewards, shape [M, T]."""
+        with torch.no_grad():
+            return self(self._inputs(obs, acts)).numpy()
+
+    def predict(self, obs: np.ndarray, acts: np.ndarray | None = None) -> np.ndarray:
+        """Ensemble-mean reward per step, shape [T]."""
+        return self.predict_members(obs, acts).mean(0)
+
+    def predict_return(self, traj: Trajectory) -> float:
+        """Predicted raw return of a trajectory: sum over t of r(s_{t+1}, a_t)."""
+        return float(self.predict(traj.obs[1:], traj.acts if self.use_actions else None).sum())
+
+    def predict_members_traj(self, traj: Trajectory) -> np.ndarray:
+        """Per-member raw rewards [M, T] of a trajectory's transitions."""
+        return self.predict_members(traj.obs[1:], traj.acts if self.use_actions else None)
+
+    def save(self, folder: Path) -> None:
+        meta = {"kind": "reward", "obs_dim": self.obs_dim, "act_dim": self.act_dim, "hidden": list(self.hidden),
+                "ensemble": self.ensemble, "use_actions": self.use_actions,
+                "discrete_actions": self.discrete_actions, **self.meta}
+        save_module(Path(folder), "model", self.state_dict(), meta)
+
+    @classmethod
+    def load(cls, path: str | Path) -> RewardModel:
+        """Load a model saved by :meth:`save` (a folder, or the path of its ``model.json``)."""
+        folder = Path(path)
+        if folder.is_file() or folder.suffix in (".json", ".safetensors"):
+            folder = folder.parent
+        state, meta = load_module(folder, "model", "reward")
+        try:
+            model = cls(meta["obs_dim"], meta["act_dim"], meta["hidden"], meta["ensemble"], meta["use_actions"],
+                        discrete_actions=bool(meta.get("discrete_actions", False)))
+        except (KeyError, TypeError) as exc:
+            raise LerpError(f"{folder}: model.json does not describe a reward model ({exc})") from None
+        try:
+            missing, unexpected = model.load_state_dict(state, strict=False)
+        except RuntimeError as exc:
+            raise LerpError(f"{folder}: the saved tensors do not fit the network in model.json ({exc})") from None
+        # models saved before input clipping and the floor statistic lack these (defaults: no clip, 0)
+        if unexpected or set(missing) - {"in_lo", "in_hi", "out_floor"}:
+            raise LerpError(f"{folder}: model.safetensors does not match model.json (missing {missing}, "
+                            f"unexpected {unexpected})")
+        model.meta = {k: v for k, v in meta.items()
+                      if k not in ("kind", "obs_dim", "act_dim", "hidden", "ensemble", "use_actions",
+                                   "discrete_actions")}
+        return model.eval()
+
+
+class FrozenEnsemble:
+    """A read-only copy of a :class:`RewardModel` for the RL hot path: the members' weights stacked into
+    float32 numpy arrays so that the whole ensemble is one batched matmul per layer. On the few
+    observations of one vectorised step, numpy's per-call overhead is a fraction of torch's (about 100 us
+    against 150 us for 3 x 2x256 members on 8 observations). ``__call__(x)`` on raw inputs [N, n_in]
+    returns per-member rewards [M, N]."""
+
+    def __init__(self, model: RewardModel) -> None:
+        linears = [[mod for mod in member.modules() if isinstance(mod, nn.Linear)] for member in model.members]
+        depth = len(linears[0])
+        with torch.no_grad():
+            self.weights = [np.ascontiguousarray(torch.stack([ls[i].weight.T for ls in linears]).numpy())
+                            for i in range(depth)]
+            self.biases = [torch.stack([ls[i].bias for ls in linears])[:, None, :].numpy().copy()
+                           for i in range(depth)]
+            self.mean, self.std = model.in_mean.numpy().copy(), model.in_std.numpy().copy()
+            self.lo, self.hi = model.in_lo.numpy().copy(), model.in_hi.numpy().copy()
+        self.ensemble = model.ensemble
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        z = np.clip((np.asarray(x, dtype=np.float32) - self.mean) / self.std, self.lo, self.hi)
+        h: np.ndarray = np.broadcast_to(z, (self.ensemble, *z.shape))
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            h = h @ w + b
+            if i < len(self.weights) - 1:
+                np.maximum(h, 0.0, out=h)
+        return h[..., 0]
+
+

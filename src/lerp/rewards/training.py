@@ -1,0 +1,157 @@
+"""Training the reward ensemble on ranked snippet pairs with a preference objective.
+
+Each member trains on its own pairs (``pairs.member == m``) in minibatches of ``batch_size`` pairs, with
+early stopping on the preference accuracy of validation pairs (ties broken by the objective's own
+validation loss); the best state seen is restored. Afterwards each member's output statistics on the
+training data are stored with the model for the RL-time normalisers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch
+
+from lerp.config import RewardConfig
+from lerp.data.pairs import PairSet
+from lerp.data.trajectories import Trajectory
+from lerp.envs.base import action_dim, action_features, is_discrete
+from lerp.errors import LerpError
+from lerp.progress import progress
+from lerp.rewards.model import RewardModel
+from lerp.rewards.objectives import get_objective, preference_loss
+
+
+def reward_inputs(traj: Trajectory, use_actions: bool, act_space: Any = None) -> np.ndarray:
+    """Per-transition inputs of the reward net: s_{t+1} (and a_t), shape [T, D(+A)]."""
+    x = traj.obs[1:].reshape(len(traj), -1).astype(np.float32)
+    if not use_actions:
+        return x
+    acts = action_features(act_space, traj.acts) if act_space is not None else traj.acts.reshape(len(traj), -1)
+    return np.concatenate([x, acts], axis=1)
+
+
+class SnippetIndex:
+    """All rollouts' reward inputs in one flat tensor, and index arithmetic to gather pair snippets."""
+
+    def __init__(self, trajs: Sequence[Trajectory], use_actions: bool, act_space: Any = None) -> None:
+        xs = [reward_inputs(t, use_actions, act_space) for t in trajs]
+        self.x = torch.as_tensor(np.concatenate(xs), dtype=torch.float32)
+        self.offsets = np.concatenate([[0], np.cumsum([len(x) for x in xs])[:-1]]).astype(np.int64)
+
+    def gather(self, pairs: PairSet, rows: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+        """Inputs [B, 2, L, n_in] and mask [B, 2, L] of the better (0) and worse (1) snippets."""
+        lengths = np.stack([pairs.length_better[rows], pairs.length_worse[rows]], axis=1)  # [B, 2]
+        steps = np.arange(lengths.max())
+        mask = steps[None, None, :] < lengths[:, :, None]  # [B, 2, L]
+        idx = np.stack([self.offsets[pairs.better[rows]] + pairs.start_better[rows],
+                        self.offsets[pairs.worse[rows]] + pairs.start_worse[rows]], axis=1)
+        idx = idx[:, :, None] + np.where(mask, steps[None, None, :], 0)
+        return self.x[torch.as_tensor(idx)], torch.as_tensor(mask)
+
+
+def snippet_returns(model: RewardModel, m: int, index: SnippetIndex, pairs: PairSet,
+                    rows: np.ndarray) -> torch.Tensor:
+    """Predicted returns [B, 2] of member ``m`` on the snippets of pairs ``rows``."""
+    x, mask = index.gather(pairs, rows)
+    r = model.member_forward(x, m)
+    return (r * mask).sum(-1)
+
+
+def pair_accuracy(model: RewardModel, index: SnippetIndex, pairs: PairSet, member: int | None = None,
+                  batch: int = 512) -> np.ndarray:
+    """Per pair, whether the model (one member, or the ensemble mean) ranks the better snippet higher."""
+    members = range(model.ensemble) if member is None else [member]
+    out = []
+    with torch.no_grad():
+        for i in range(0, len(pairs), batch):
+            rows = np.arange(i, min(i + batch, len(pairs)))
+            ret = torch.stack([snippet_returns(model, m, index, pairs, rows) for m in members]).mean(0)
+            out.append((ret[:, 0] > ret[:, 1]).numpy())
+    return np.concatenate(out) if out else np.zeros(0, dtype=bool)
+
+
+def _loss(ret: torch.Tensor, pairs: PairSet, rows: np.ndarray, cfg: RewardConfig,
+          distance: np.ndarray | None) -> torch.Tensor:
+    """Mean preference loss of the objective on the returns [B, 2] of pairs ``rows``."""
+    loss = preference_loss(ret[:, 0], ret[:, 1], torch.as_tensor(pairs.eta_better[rows]).float(),
+                           torch.as_tensor(pairs.eta_worse[rows]).float(), cfg.objective, cfg.eta_floor,
+                           None if distance is None else torch.as_tensor(distance[rows]).float())
+    assert isinstance(loss, torch.Tensor)
+    return loss.mean()
+
+
+def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg: RewardConfig,
+                 obs_space: Any, act_space: Any, seed: int, show_progress: bool = True
+                 ) -> tuple[RewardModel, dict[str, Any]]:
+    """Train each ensemble member on its pairs (``train.member == m``) with ``cfg.objective``."""
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    objective = get_objective(cfg.objective)
+    distances: dict[str, np.ndarray | None] = {"train": None, "val": None}
+    if objective.pair_distances is not None:
+        distances.update(objective.pair_distances(trajs, {"train": train, "val": val}, act_space))
+    index = SnippetIndex(trajs, cfg.use_actions, act_space)
+    if cfg.standardize_obs:
+        in_mean, in_std = index.x.mean(0).numpy(), index.x.std(0).numpy() + 1e-6
+    else:
+        in_mean, in_std = None, None
+    obs_dim = int(np.prod(obs_space.shape))
+    model = RewardModel(obs_dim, action_dim(act_space), cfg.hidden, cfg.ensemble, cfg.use_actions, in_mean, in_std,
+                        discrete_actions=is_discrete(act_space))
+    if cfg.clip_inputs:
+        z = (index.x - model.in_mean) / model.in_std
+        model.in_lo.copy_(z.min(0).values)
+        model.in_hi.copy_(z.max(0).values)
+    history: list[dict[str, Any]] = []
+    summary: list[dict[str, Any]] = []
+    total = cfg.ensemble * cfg.max_updates
+    bar = progress(total, "reward", "update", disable=not show_progress)
+    vrows = np.arange(len(val))
+    for m in range(cfg.ensemble):
+        rows_m = np.flatnonzero(train.member == m)
+        if len(rows_m) == 0:
+            raise LerpError(f"no training pairs for ensemble member {m}")
+        params = list(model.members[m].parameters())
+        opt = torch.optim.Adam(params, lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
+        best_key: tuple[float, float] = (-1.0, 0.0)
+        best_state = {k: v.clone() for k, v in model.members[m].state_dict().items()}
+        bad, best_update, update = 0, 0, 0
+        for update in range(1, cfg.max_updates + 1):
+            rows = rows_m[rng.integers(len(rows_m), size=min(cfg.batch_size, len(rows_m)))]
+            loss = _loss(snippet_returns(model, m, index, train, rows), train, rows, cfg, distances["train"])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            bar.update(1)
+            if update % cfg.eval_every == 0 or update == cfg.max_updates:
+                with torch.no_grad():
+                    vret = snippet_returns(model, m, index, val, vrows)
+                    acc = float((vret[:, 0] > vret[:, 1]).float().mean())
+                    vloss = float(_loss(vret, val, vrows, cfg, distances["val"]))
+                history.append({"member": m, "update": update, "train_loss": float(loss.detach()), "val_acc": acc,
+                                "val_loss": vloss})
+                bar.set_postfix(member=m, loss=f"{float(loss.detach()):.3f}", val_acc=f"{acc:.3f}")
+                if (acc, -vloss) > best_key:
+                    best_key, bad, best_update = (acc, -vloss), 0, update
+                    best_state = {k: v.clone() for k, v in model.members[m].state_dict().items()}
+                else:
+                    bad += 1
+                    if bad >= cfg.patience:
+                        bar.update(cfg.max_updates - update)
+                        break
+        model.members[m].load_state_dict(best_state)
+        summary.append({"member": m, "best_val_acc": best_key[0], "best_update": best_update,
+                        "updates": update, "pairs": int(len(rows_m))})
+    bar.close()
+    with torch.no_grad():
+        outs = model(index.x)
+        model.out_mean.copy_(outs.mean(1))
+        model.out_std.copy_(outs.std(1) + 1e-8)
+        etas = np.array([t.eta for t in trajs])
+        noisiest = np.repeat(etas == np.nanmax(etas), [len(t) for t in trajs])
+        model.out_floor.copy_(outs[:, torch.as_tensor(noisiest)].mean(1))
+    model.meta = {"objective": cfg.objective, "eta_floor": cfg.eta_floor}
+    return model.eval(), {"members": summary, "history": history}

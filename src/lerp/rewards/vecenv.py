@@ -1,0 +1,71 @@
+"""The learner's environment: the true reward swapped for the learned one before PPO sees anything.
+
+:class:`RewardVecEnv` sits between the task environments and VecNormalize. With a reward model it
+replaces the environment's reward by :class:`~lerp.rewards.normalizers.LearnedReward` of the state each
+action led to (at an episode's end the true last state, not the reset one), so PPO never sees the
+ground truth; the true reward, episode length and progress are written into ``info`` beside the learned
+return, for monitoring only.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+from lerp.rewards.model import RewardModel
+from lerp.rewards.normalizers import LearnedReward
+
+
+class RewardVecEnv(VecEnvWrapper):
+    """Swap the true reward for a learned one (or keep it, with ``model=None``) and log both."""
+
+    def __init__(self, venv: VecEnv, model: RewardModel | None = None, reward_norm: str = "scale",
+                 ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0, clip: float = 100.0) -> None:
+        super().__init__(venv)
+        self.model = model
+        n = venv.num_envs
+        self._true = np.zeros(n)
+        self._learned = np.zeros(n)
+        self._len = np.zeros(n, dtype=np.int64)
+        self._actions = np.zeros((n,) + venv.action_space.shape)  # type: ignore[operator]
+        self.reward = (LearnedReward(model, reward_norm, ctrl_cost, venv.action_space, ensemble_penalty, clip)
+                       if model is not None else None)
+
+    def reset(self) -> Any:
+        self._true[:] = 0
+        self._learned[:] = 0
+        self._len[:] = 0
+        return self.venv.reset()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+        self.venv.step_async(actions)
+
+    def step_wait(self) -> Any:
+        obs, true_rews, dones, infos = self.venv.step_wait()
+        if self.reward is None:
+            rews = true_rews
+        else:
+            next_obs = np.asarray(obs, dtype=np.float32)
+            if dones.any():  # the reward is for s_{t+1}: the true last state, not the reset one
+                next_obs = next_obs.copy()
+                for k in np.flatnonzero(dones):
+                    next_obs[k] = infos[k]["terminal_observation"]
+            rews = self.reward(next_obs, self._actions).astype(np.float32)
+        self._true += true_rews
+        self._learned += rews
+        self._len += 1
+        for i, done in enumerate(dones):
+            infos[i]["true_reward"] = float(true_rews[i])
+            if done:
+                infos[i]["episode"] = {"r": float(self._learned[i]), "l": int(self._len[i]),
+                                       "true_r": float(self._true[i]),
+                                       "progress": float(infos[i].get("progress", np.nan)),
+                                       "t": time.time()}
+                self._true[i] = self._learned[i] = self._len[i] = 0
+        return obs, rews, dones, infos
+
+

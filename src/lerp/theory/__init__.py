@@ -1,0 +1,1 @@
+"""The theory lab: the paper's lemmas checked exactly on small tabular MDPs (``lerp theory``)."""
