@@ -45,10 +45,10 @@ def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, obs_space: Any, act_spa
         perm = rng.permutation(len(x))
         n_val = max(1, int(cfg.val_fraction * len(x)))
         x_va, y_va, x_tr, y_tr = x[perm[:n_val]], y[perm[:n_val]], x[perm[n_val:]], y[perm[n_val:]]
-    x_tr, x_va = x_tr.reshape(len(x_tr), -1).astype(np.float32), x_va.reshape(len(x_va), -1).astype(np.float32)
     if len(x_tr) == 0 or len(x_va) == 0:
         raise LerpError(f"bc.val_fraction={cfg.val_fraction} leaves {len(x_tr)} training and {len(x_va)} "
                         "validation steps; both need at least one")
+    x_tr, x_va = x_tr.reshape(len(x_tr), -1).astype(np.float32), x_va.reshape(len(x_va), -1).astype(np.float32)
     mean = x_tr.mean(0).astype(np.float32)
     std = (x_tr.std(0) + 1e-6).astype(np.float32)
     net = body_for(obs_space, 0, cfg.hidden, bc_outputs(act_space))

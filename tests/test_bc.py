@@ -1,0 +1,76 @@
+"""Behavioural cloning: the loss follows the action space, early stopping keeps the best validation state."""
+
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+
+from lerp import LerpError
+from lerp.algorithms.bc import train_bc
+from lerp.config import BCConfig
+from lerp.data.trajectories import Trajectory
+
+OBS = spaces.Box(-np.inf, np.inf, (3,))
+
+
+def demos(act_space, episodes=5, length=80, seed=0):
+    """Actions are a fixed function of the state: a = clip(W s) (Box) or [s_0 > 0] (Discrete)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(episodes):
+        obs = rng.normal(size=(length + 1, 3)).astype(np.float32)
+        if isinstance(act_space, spaces.Discrete):
+            acts = (obs[:-1, 0] > 0).astype(np.int64)
+        else:
+            acts = np.clip(obs[:-1] @ np.array([[0.5, -0.2], [0.1, 0.4], [-0.3, 0.2]]), -1, 1).astype(np.float32)
+        out.append(Trajectory(obs=obs, acts=acts, rews=np.zeros(length)))
+    return out
+
+
+def test_bc_regresses_continuous_actions():
+    act = spaces.Box(-1, 1, (2,))
+    policy, info = train_bc(demos(act), BCConfig(hidden=(32,), max_epochs=60, patience=60), OBS, act, seed=0)
+    held = demos(act, episodes=2, seed=1)
+    x = np.concatenate([t.obs[:-1] for t in held])
+    y = np.concatenate([t.acts for t in held])
+    pred = policy.act(x, np.random.default_rng(0))
+    assert info["loss"] == "mse" and np.mean((pred - y) ** 2) < 0.01
+    assert (pred >= -1).all() and (pred <= 1).all()
+
+
+def test_bc_classifies_discrete_actions():
+    act = spaces.Discrete(2)
+    policy, info = train_bc(demos(act), BCConfig(hidden=(32,), max_epochs=60, patience=60), OBS, act, seed=0)
+    held = demos(act, episodes=2, seed=1)
+    x = np.concatenate([t.obs[:-1] for t in held])
+    pred = policy.act(x, np.random.default_rng(0))
+    assert info["loss"] == "cross-entropy" and pred.dtype == np.int64
+    assert (pred == np.concatenate([t.acts for t in held])).mean() > 0.9
+
+
+def test_early_stopping_returns_the_best_validation_epoch():
+    """With a learning rate that overfits, training stops `patience` epochs after the best one, and the
+    policy returned has the best epoch's validation loss, not the last one's."""
+    act = spaces.Box(-1, 1, (2,))
+    few = demos(act, episodes=3, length=30)
+    cfg = BCConfig(hidden=(256, 256), learning_rate=3e-2, weight_decay=0.0, max_epochs=200, patience=5,
+                   val_fraction=0.34)
+    policy, info = train_bc(few, cfg, OBS, act, seed=0)
+    losses = [h["val_loss"] for h in info["history"]]
+    best = int(np.argmin(losses))
+    assert info["epochs"] == best + 1 + cfg.patience < cfg.max_epochs
+    assert info["best_val_loss"] == pytest.approx(losses[best])
+    rng = np.random.default_rng(0)
+    order = rng.permutation(len(few))  # the split train_bc draws first: episode order[0] is held out
+    val = few[int(order[0])]
+    x = torch.as_tensor((val.obs[:-1] - policy.obs_mean) / policy.obs_std)
+    with torch.no_grad():
+        mse = float(torch.mean((policy.net(x) - torch.as_tensor(val.acts)) ** 2))
+    assert mse == pytest.approx(losses[best], rel=1e-5)
+    assert mse < losses[-1]
+
+
+def test_bc_refuses_a_split_that_leaves_nothing_to_train_on():
+    act = spaces.Box(-1, 1, (2,))
+    with pytest.raises(LerpError, match="val_fraction"):
+        train_bc(demos(act, episodes=1, length=1), BCConfig(val_fraction=0.5), OBS, act, seed=0)

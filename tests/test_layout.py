@@ -1,0 +1,59 @@
+"""The registries: a new objective (and with it a method) is one module plus a registry entry, and runs
+end to end with no change to the pipeline, CLI or report code; tasks come from their families."""
+
+import importlib
+import json
+import math
+
+import numpy as np
+import pytest
+
+from lerp import preference_loss, resolve
+from lerp.envs import families, get_task, task_spaces
+from lerp.methods import methods
+
+objectives_module = importlib.import_module("lerp.rewards.objectives")
+
+PLUGIN = '''
+import torch
+from lerp.rewards.objectives import Objective
+
+OBJECTIVE = Objective("half", "a test objective: every pair weight 0.5",
+                      lambda ctx: torch.full_like(ctx.eta_better, 0.5), needs_eta_order=False)
+'''
+
+
+@pytest.fixture
+def half_objective(tmp_path, monkeypatch):
+    (tmp_path / "half_objective.py").write_text(PLUGIN)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(objectives_module, "_PLUGINS", (*objectives_module._PLUGINS, "half_objective"))
+    objectives_module.objectives.cache_clear()
+    methods.cache_clear()
+    yield
+    objectives_module.objectives.cache_clear()
+    methods.cache_clear()
+
+
+def test_a_plugin_objective_is_a_method_that_runs_end_to_end(half_objective, tmp_path):
+    from lerp.pipeline import run_all
+
+    assert "half" in methods() and methods()["half"].objective == "half"
+    got = preference_loss(np.array([2.0]), np.array([1.0]), np.array([0.1]), np.array([0.2]), "half")
+    assert got[0] == pytest.approx(math.log1p(math.exp(-0.5)))
+    cfg = resolve("CartPole-v1", "smoke", method="half")
+    assert cfg.reward.objective == "half"
+    report = run_all(tmp_path / "run", cfg)
+    assert report["method"] == "half" and report["rl"] is not None
+    model = json.loads((tmp_path / "run" / "reward" / "model.json").read_text())
+    assert model["objective"] == "half"
+
+
+def test_every_task_comes_from_a_family_with_supported_spaces():
+    for fam in families().values():
+        for name, spec in fam.tasks.items():
+            assert spec.family == fam.name and get_task(name) is spec
+    obs, act = task_spaces("CartPole-v1")
+    assert act.n == 2 and obs.shape == (4,)
+    with pytest.raises(Exception, match="Atari"):
+        get_task("ALE/Pong-v5")
