@@ -18,7 +18,9 @@ def test_interrupted_stage_is_redone_and_finished_stage_skipped(tmp_path):
         (out / "half.txt").write_text("half")
         raise Boom()
     assert not run.is_done("bc")
-    assert (tmp_path / "r" / ".bc.partial" / "half.txt").exists()
+    assert not (tmp_path / "r" / ".bc.partial").exists()  # a failed stage leaves nothing half-made
+    (tmp_path / "r" / ".bc.partial").mkdir()  # as a kill -9 would leave it
+    (tmp_path / "r" / ".bc.partial" / "half.txt").write_text("half")
     calls = []
     with run.stage("bc", {"lr": 1}, []) as out:
         assert out is not None and not (out / "half.txt").exists()  # redone from its start
@@ -105,10 +107,13 @@ def test_refused_command_leaves_the_folder_untouched(tmp_path):
     out = tmp_path / "cp"
     cmd = [sys.executable, "-m", "lerp.cli", "run", "--task", "CartPole-v1", "--preset", "smoke", "--out", str(out)]
     assert subprocess.run(cmd, capture_output=True, timeout=600).returncode == 0
-    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    def files():  # all but the lock and its owner note, which any command touches
+        return {p: p.read_bytes() for p in out.rglob("*") if p.is_file() and not p.name.startswith(".lock")}
+
+    before = files()
     res = subprocess.run([*cmd[:3], "run", "--out", str(out), "--rl-steps", "4096"], capture_output=True, text=True,
                          timeout=600)
     assert res.returncode == 2 and "different config" in res.stderr
-    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    assert files() == before
     res = subprocess.run([*cmd[:3], "run", "--out", str(out)], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import errno
 import os
 import sys
 import typing
@@ -88,7 +89,10 @@ def _add_common(p: argparse.ArgumentParser, stage: str | None) -> None:
     g.add_argument("--out", default=None, help="run folder (default: runs/<task>-<objective>-<seed>)")
     g.add_argument("--threads", type=int, default=None, help="torch threads (default: 1)")
     g.add_argument("--overwrite", action="store_true",
-                   help="redo a finished stage whose config changed (the old one is kept in .replaced/)")
+                   help="redo a finished stage whose config changed or whose files are damaged, and what depends "
+                   "on it (the old one is kept in .replaced/)")
+    g.add_argument("--wait", action="store_true",
+                   help="wait for another lerp process working on the same run folder instead of refusing")
     g.add_argument("--demos", default=None, metavar="FILE.npz",
                    help="bring your own demonstrations instead of training a demonstrator (default: none)")
     if stage is None:
@@ -97,6 +101,9 @@ def _add_common(p: argparse.ArgumentParser, stage: str | None) -> None:
                             "(e.g. the same seed with another objective; default: none)")
         g.add_argument("--until", default=None, metavar="STAGE",
                        help="stop after this stage, e.g. reward for a reward-inference study (default: all)")
+        g.add_argument("--redo", default=None, metavar="STAGE[,STAGE]",
+                       help="rebuild these finished stages (e.g. a damaged one) and every stage that depends on "
+                       "them (default: none)")
     groups: dict[str, argparse._ArgumentGroup] = {}
     for section, name, typ, opt in _fields():
         if section not in groups:
@@ -143,6 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("methods", help="list the methods `lerp run --method` runs, one line each")
     p = sub.add_parser("report", help="(re)write report.json, report.md and plots of a run folder")
     p.add_argument("--out", required=True, help="run folder")
+    p.add_argument("--wait", action="store_true", help="wait for another lerp process working on the folder")
     p = sub.add_parser("analyze", help="reward-inference analysis (Table 2, Figure 2) of several run folders")
     p.add_argument("runs", nargs="+", help="run folders")
     p.add_argument("--out", required=True, help="output folder")
@@ -213,6 +221,11 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `lerp summarize ... | head`: the reader left; no traceback
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as exc:  # the machine's, not lerp's: a full disk, a read-only or missing folder
+        where = f" ({exc.filename})" if exc.filename else ""
+        hint = "; finished stages are kept: free some space and rerun" if exc.errno == errno.ENOSPC else ""
+        print(f"lerp: error: {exc.strerror or exc}{where}{hint}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("lerp: interrupted; finished stages are kept, the interrupted one will be redone", file=sys.stderr)
         return 130
@@ -253,14 +266,17 @@ def _dispatch(args: argparse.Namespace) -> int:
             raise LerpError(f"{out} is not a lerp run folder (no config.json)")
         cfg, _ = config_from_args(argparse.Namespace(out=str(out), task=None, preset=None, seed=None,
                                                      threads=None, method=None))
-        write_report(RunFolder(out, cfg.task, cfg.seed), cfg)
+        run = RunFolder(out, cfg.task, cfg.seed)
+        with run.lock(args.wait):
+            write_report(run, cfg)
         print(out / "report.md")
         return 0
     cfg, out = config_from_args(args)
     if args.demos is not None and not Path(args.demos).is_file():
         raise LerpError(f"no such file: {args.demos}")
     if args.command == "run":
-        report = pipeline.run_all(out, cfg, args.overwrite, args.reuse, args.demos, args.until)
+        redo = tuple(s.strip() for s in (args.redo or "").split(",") if s.strip())
+        report = pipeline.run_all(out, cfg, args.overwrite, args.reuse, args.demos, args.until, redo, args.wait)
         print((out / "report.md").read_text())
         rl = report.get("rl")
         if rl and report.get("demos"):
@@ -268,10 +284,11 @@ def _dispatch(args: argparse.Namespace) -> int:
         return 0
     run = RunFolder(out, cfg.task, cfg.seed)
     options = RunOptions(args.demos, args.overwrite)
-    if args.demos is not None and args.command != "demos":
-        pipeline.run_stage("demos", run, cfg, options)
-    pipeline.run_stage(args.command, run, cfg, options)
-    write_report(run, cfg)
+    with run.lock(args.wait):
+        if args.demos is not None and args.command != "demos":
+            pipeline.run_stage("demos", run, cfg, options)
+        pipeline.run_stage(args.command, run, cfg, options)
+        write_report(run, cfg)
     print(f"{args.command}: done ({run.stage_dir(args.command)})")
     return 0
 

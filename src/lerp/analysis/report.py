@@ -36,7 +36,12 @@ def _maybe(path: Path) -> Any:
 
 def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """report.json's content, and the reward metrics (with their scatter points) it was made from."""
+    from lerp.pipeline.stages import STAGES
+
     root = run.root
+    for name in STAGES:  # every finished stage the report reads is checked against its checksums first
+        if run.is_done(name):
+            run.require(name)
     demos = None
     if run.is_done("demos"):
         s = tj.summary(tj.load(root / "demos" / "demos.npz"))
@@ -66,8 +71,6 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
                      f"{cfg.eval.max_steps}: their returns are not on the same footing.")
     if spec.note:
         notes.append(spec.note)
-    from lerp.pipeline.stages import STAGES
-
     timing = {s: run.seconds(s) for s in STAGES if run.seconds(s) is not None}
     analysis = _maybe(root / "analysis.json")
     if reward is not None and analysis:  # written by `lerp analyze` (with unseen trajectories)

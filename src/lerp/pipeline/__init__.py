@@ -15,7 +15,7 @@ from lerp.io import write_json
 from lerp.methods import get_method
 from lerp.pipeline import stage as _stage
 from lerp.pipeline.runs import RunFolder
-from lerp.pipeline.stage import RunOptions, Stage, check_stages
+from lerp.pipeline.stage import RunOptions, Stage, check_stages, downstream
 from lerp.pipeline.stages import STAGES, get_stage
 
 
@@ -32,37 +32,51 @@ def open_run(out: str | Path, cfg: Config) -> RunFolder:
     return RunFolder(out, cfg.task, cfg.seed)
 
 
-def run_stage(name: str, run: RunFolder, cfg: Config, options: RunOptions | None = None) -> Path:
+def run_stage(name: str, run: RunFolder, cfg: Config, options: RunOptions | None = None,
+              wait: bool = False) -> Path:
     """Run one stage by name (its inputs must have finished) and return its folder."""
     options = options or RunOptions()
     stage = get_stage(name)
-    check_stages([stage], run, cfg, options)
-    write_json(run.root / "config.json", to_dict(cfg))
-    return _stage.run_stage(stage, run, cfg, options)
+    with run.lock(wait):
+        check_stages([stage], run, cfg, options)
+        write_json(run.root / "config.json", to_dict(cfg))
+        _stage.run_stage(stage, run, cfg, options)
+        return run.stage_dir(name)
 
 
 def run_all(out: str | Path, cfg: Config, overwrite: bool = False, reuse: str | Path | None = None,
-            demos_file: str | None = None, until: str | None = None) -> dict[str, Any]:
+            demos_file: str | None = None, until: str | None = None, redo: tuple[str, ...] = (),
+            wait: bool = False) -> dict[str, Any]:
     """Run every stage of ``cfg.method`` (skipping finished ones) and write the report; returns ``report.json``.
 
     With ``until`` the run stops after that stage (e.g. ``"reward"`` for a reward-inference study that
     needs no RL); the report then holds what is there. A finished stage made with another config is
-    refused before anything runs or is saved (``overwrite=True`` redoes it)."""
+    refused before anything runs or is saved (``overwrite=True`` redoes it). ``redo`` names stages to
+    rebuild (a damaged one), with every stage that depends on them. ``wait`` waits for another process
+    working on the folder instead of refusing."""
     from lerp.analysis.report import write_report
 
     options = RunOptions(demos_file, overwrite, Path(reuse) if reuse is not None else None)
     stages = method_stages(cfg, options)
     names = [s.name for s in stages]
-    if until is not None and until not in names:
-        raise LerpError(f"unknown stage {until!r}; the stages of {cfg.method} are: {', '.join(names)}")
+    for name in (until, *redo):
+        if name is not None and name not in names:
+            raise LerpError(f"unknown stage {name!r}; the stages of {cfg.method} are: {', '.join(names)}")
+    options = RunOptions(options.demos_file, overwrite, options.reuse, downstream(stages, set(redo)))
     run = open_run(out, cfg)
-    check_stages(stages, run, cfg, options)
-    write_json(run.root / "config.json", to_dict(cfg))
-    for stage in stages:
-        _stage.run_stage(stage, run, cfg, options)
-        if stage.name == until:
-            break
-    return write_report(run, cfg)
+    with run.lock(wait):
+        check_stages(stages, run, cfg, options)
+        write_json(run.root / "config.json", to_dict(cfg))
+        rebuilt: set[str] = set()
+        for stage in stages:
+            if set(stage.inputs) & rebuilt and run.is_done(stage.name):  # made from what has just been rebuilt
+                options = RunOptions(options.demos_file, options.overwrite, options.reuse,
+                                     options.redo | {stage.name})
+            if _stage.run_stage(stage, run, cfg, options):
+                rebuilt.add(stage.name)
+            if stage.name == until:
+                break
+        return write_report(run, cfg)
 
 
 __all__ = ["STAGES", "RunFolder", "RunOptions", "method_stages", "open_run", "run_all", "run_stage"]

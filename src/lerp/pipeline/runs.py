@@ -5,11 +5,17 @@ Layout::
     RUN/run.json                  task and seed the folder belongs to
     RUN/<stage>/config.json       the stage's resolved config and fingerprint
     RUN/<stage>/...               artifacts (npz, safetensors + json, png)
-    RUN/<stage>/DONE              written last: the stage finished
+    RUN/<stage>/DONE              written last: the stage finished, with the sha256 of every file it wrote
+    RUN/.lock, RUN/.lock.json     the lock of the process working on the folder, and who holds it
 
 A stage is built in ``RUN/.<stage>.partial`` and renamed into place only once ``DONE`` is written,
 so a stage killed half-way leaves only a partial folder, which the next attempt discards and redoes
-from the start. A finished stage is skipped when its fingerprint (its config plus the fingerprints of
+from the start (a stage that fails with an error removes its partial folder at once). Every read of a
+finished stage checks the checksums in its ``DONE``, so a truncated or altered artifact is named in one
+line instead of being trusted; ``redo`` (``--redo STAGE``) or ``overwrite`` rebuilds it. One process at a
+time works on a folder (:meth:`RunFolder.lock`, an OS file lock that dies with its process).
+
+A finished stage is skipped when its fingerprint (its config plus the fingerprints of
 the stages it reads) matches, refused with a clear message when it does not, and, with
 ``overwrite=True``, moved aside to ``RUN/.replaced/`` rather than deleted.
 """
@@ -20,16 +26,64 @@ import hashlib
 import json
 import os
 import shutil
+import socket
+import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import filelock
+
 from lerp.errors import LerpError
 from lerp.io import _json_default, read_json, write_json
 
 MARKER = "DONE"
+
+
+def file_checksums(folder: Path) -> dict[str, str]:
+    """sha256 of every file below ``folder`` (but the marker), by POSIX path relative to it."""
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        if p.is_file() and p.name != MARKER:
+            h = hashlib.sha256()
+            with open(p, "rb") as f:
+                for block in iter(lambda: f.read(1 << 20), b""):
+                    h.update(block)
+            out[p.relative_to(folder).as_posix()] = h.hexdigest()
+    return out
+
+
+def stage_damage(root: Path, name: str) -> str | None:
+    """What is wrong with the files of the finished stage ``root/name`` (missing, truncated, altered, added)
+    against the checksums of its marker, or ``None``; a marker from before checksums is trusted."""
+    folder = root / name
+    try:
+        marker = json.loads((folder / MARKER).read_text())
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError):
+        return f"{name}/{MARKER} is corrupt"
+    expected = marker.get("files") if isinstance(marker, dict) else None
+    if not isinstance(marker, dict) or (expected is None and marker.get("format", 1) >= 2):
+        return f"{name}/{MARKER} is corrupt"
+    if expected is None:
+        return None
+    actual = file_checksums(folder)
+    for rel, digest in expected.items():
+        if rel not in actual:
+            return f"{name}/{rel} is missing"
+        if actual[rel] != digest:
+            return f"{name}/{rel} is corrupt (its checksum differs from the one recorded when it was made)"
+    extra = sorted(set(actual) - set(expected))
+    return f"{name}/{extra[0]} was not written by the stage" if extra else None
+
+
+def inside(base: Path, relative: str) -> Path:
+    """``base / relative``, refusing a path (read from a run folder's JSON) that leaves ``base``."""
+    path = (base / relative).resolve()
+    if not path.is_relative_to(base.resolve()):
+        raise LerpError(f"{base}: the path {relative!r} read from the run folder leaves it; refusing it")
+    return path
 
 
 def fingerprint(obj: Any) -> str:
@@ -45,6 +99,8 @@ class RunFolder:
         self.root = Path(root)
         self.task = task
         self.seed = seed
+        self._verified: set[str] = set()
+        self._lock: filelock.BaseFileLock | None = None
         meta = self.root / "run.json"
         if meta.exists():
             info = read_json(meta)
@@ -70,11 +126,49 @@ class RunFolder:
         return (self.root / name / MARKER).exists()
 
     def require(self, name: str) -> Path:
-        """The folder of a finished stage, or a clear error telling which command makes it."""
+        """The folder of a finished, intact stage, or a clear error telling which command makes or mends it."""
         if not self.is_done(name):
             raise LerpError(f"stage {name!r} has not finished in {self.root}; run `lerp {name}` "
                             f"(or `lerp run`) first")
+        problem = self.damage(name)
+        if problem:
+            raise LerpError(f"{problem}; rerun with --redo {name}")
         return self.root / name
+
+    def damage(self, name: str) -> str | None:
+        """What is wrong with a finished stage's files, or ``None`` (checked once per process and stage)."""
+        if name in self._verified:
+            return None
+        problem = stage_damage(self.root, name)
+        if problem is None:
+            self._verified.add(name)
+        return problem
+
+    @contextmanager
+    def lock(self, wait: bool = False) -> Iterator[None]:
+        """Hold the folder's lock; another process holding it is an error naming it (or, with ``wait``, is
+        waited for). The lock is an OS file lock, released when its process ends however it ends, so the
+        lock of a killed process is simply taken over; re-entrant within a process."""
+        if self._lock is None:
+            self._lock = filelock.FileLock(self.root / ".lock")
+        owner = self.root / ".lock.json"
+        try:
+            self._lock.acquire(timeout=-1 if wait else 0)
+        except filelock.Timeout:
+            try:
+                who = json.loads(owner.read_text())
+                holder = f"pid {who.get('pid')} on {who.get('host')}, since {who.get('since')}"
+            except (OSError, json.JSONDecodeError):
+                holder = "another process"
+            raise LerpError(f"run folder {self.root} is in use by another lerp process ({holder}); wait for "
+                            "it to finish or pass --wait") from None
+        try:
+            if self._lock.lock_counter == 1:
+                write_json(owner, {"pid": os.getpid(), "host": socket.gethostname(),
+                                   "since": time.strftime("%Y-%m-%dT%H:%M:%S"), "command": sys.argv[1:]})
+            yield
+        finally:
+            self._lock.release()
 
     def stage_fingerprint(self, name: str) -> str:
         return str(read_json(self.require(name) / "config.json")["fingerprint"])
@@ -88,26 +182,37 @@ class RunFolder:
 
     @contextmanager
     def stage(self, name: str, config: dict[str, Any], inputs: list[str],
-              overwrite: bool = False) -> Iterator[Path | None]:
+              overwrite: bool = False, redo: bool = False) -> Iterator[Path | None]:
         """Run a stage: yields a fresh partial folder to fill, or ``None`` if the stage is already done.
 
         ``inputs`` names the stages read; their fingerprints enter this stage's fingerprint, so a stage
-        built on changed inputs counts as changed too.
+        built on changed inputs counts as changed too. A finished stage whose files are damaged is an
+        error unless ``redo`` or ``overwrite``; ``redo`` rebuilds a finished stage whatever its state.
         """
-        record = self.record(name, config, inputs)
+        record = self.record(name, config, inputs)  # requires the inputs finished and intact
         final = self.root / name
-        if (final / MARKER).exists() and self.check_unchanged(name, config, inputs, overwrite):
-            yield None
-            return
+        if (final / MARKER).exists() and not redo:
+            problem = self.damage(name)
+            if problem and not overwrite:
+                raise LerpError(f"{problem}; rerun with --redo {name}")
+            if not problem and self.check_unchanged(name, config, inputs, overwrite):
+                yield None
+                return
         partial = self.root / f".{name}.partial"
         if partial.exists():
             shutil.rmtree(partial)
         partial.mkdir(parents=True)
         write_json(partial / "config.json", record)
         start = time.time()
-        yield partial
-        write_json(partial / MARKER, {"seconds": round(time.time() - start, 2),
-                                      "finished": time.strftime("%Y-%m-%dT%H:%M:%S")})
+        try:
+            yield partial
+        except BaseException:
+            shutil.rmtree(partial, ignore_errors=True)  # nothing half-made is left behind (or counted on)
+            raise
+        write_json(partial / MARKER, {"format": 2, "seconds": round(time.time() - start, 2),
+                                      "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
+                                      "files": file_checksums(partial)})
+        self._verified.add(name)
         if final.exists():
             backup = self.root / ".replaced" / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
             backup.parent.mkdir(exist_ok=True)
@@ -159,6 +264,9 @@ def copy_finished_stage(src_root: Path, dst: RunFolder, name: str, expected_fing
         return False
     if read_json(src / "config.json").get("fingerprint") != expected_fingerprint:
         return False
+    damage = stage_damage(Path(src_root), name)
+    if damage:
+        raise LerpError(f"--reuse {src_root}: {damage}; not copying it")
     partial = dst.root / f".{name}.partial"
     if partial.exists():
         shutil.rmtree(partial)

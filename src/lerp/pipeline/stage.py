@@ -39,6 +39,8 @@ class RunOptions:
     overwrite: bool = False
     reuse: Path | None = None
     """Another run folder to copy finished stages with identical fingerprints from."""
+    redo: frozenset[str] = frozenset()
+    """Stages to rebuild even though they finished (``--redo``: a damaged stage and what depends on it)."""
 
 
 @dataclass(frozen=True)
@@ -98,17 +100,20 @@ class Stage:
         return conf, self.inputs
 
 
-def run_stage(stage: Stage, run: RunFolder, cfg: Config, options: RunOptions) -> Path:
-    """Run one stage (or skip it, or copy it with ``--reuse``) and return its folder."""
+def run_stage(stage: Stage, run: RunFolder, cfg: Config, options: RunOptions) -> bool:
+    """Run one stage (or skip it, or copy it with ``--reuse``); whether it was built now."""
     conf, inputs = stage.record(cfg, options)
-    if options.reuse is not None and not run.is_done(stage.name) and all(run.is_done(s) for s in inputs):
+    if (options.reuse is not None and not run.is_done(stage.name) and stage.name not in options.redo
+            and all(run.is_done(s) for s in inputs)):
         fp = run.record(stage.name, conf, list(inputs))["fingerprint"]
         if copy_finished_stage(Path(options.reuse), run, stage.name, fp):
             log(f"{stage.name}: reused from {options.reuse}")
-    with run.stage(stage.name, conf, list(inputs), options.overwrite) as out:
+    built = False
+    with run.stage(stage.name, conf, list(inputs), options.overwrite, stage.name in options.redo) as out:
         if out is not None:
             stage.run(StageContext(run, cfg, out, options, stage))
-    return run.stage_dir(stage.name)
+            built = True
+    return built
 
 
 def check_stages(stages: list[Stage], run: RunFolder, cfg: Config, options: RunOptions) -> None:
@@ -118,5 +123,15 @@ def check_stages(stages: list[Stage], run: RunFolder, cfg: Config, options: RunO
         return
     for stage in stages:
         conf, inputs = stage.record(cfg, options)
-        if run.is_done(stage.name) and all(run.is_done(s) for s in inputs):
+        if (stage.name not in options.redo and not (set(inputs) & options.redo) and run.is_done(stage.name)
+                and all(run.is_done(s) and not run.damage(s) for s in inputs) and not run.damage(stage.name)):
             run.check_unchanged(stage.name, conf, list(inputs))
+
+
+def downstream(stages: list[Stage], names: set[str]) -> frozenset[str]:
+    """``names`` and every stage of ``stages`` that reads one of them, directly or not."""
+    out = set(names)
+    for stage in stages:  # in pipeline order, so one pass suffices
+        if set(stage.inputs) & out:
+            out.add(stage.name)
+    return frozenset(out)

@@ -27,7 +27,7 @@ from lerp.envs import get_task, task_spaces
 from lerp.errors import LerpError
 from lerp.io import read_json, save_npz, write_json
 from lerp.methods import get_method
-from lerp.pipeline.runs import RunFolder
+from lerp.pipeline.runs import RunFolder, inside
 from lerp.pipeline.stage import Stage, StageContext, stage_seed
 from lerp.policies import BCPolicy, PPOPolicy, RandomPolicy
 from lerp.rewards.model import RewardModel
@@ -106,7 +106,7 @@ def _demos(ctx: StageContext) -> None:
         meta = {"task": cfg.task, "source": str(ctx.options.demos_file)}
     else:
         info = read_json(ctx.input("demonstrator") / "demonstrator.json")
-        policy = PPOPolicy.load(ctx.run.stage_dir("demonstrator") / info["demonstrator"],
+        policy = PPOPolicy.load(inside(ctx.run.stage_dir("demonstrator"), info["demonstrator"]),
                                 deterministic=cfg.demos.deterministic)
         ctx.log(f"{cfg.demos.episodes} episodes of the demonstrator ({info['timesteps']} steps)")
         trajs = collect(cfg.task, policy, cfg.demos.episodes, ctx.seed, cfg.demos.max_steps)
@@ -129,7 +129,7 @@ def _unseen(ctx: StageContext) -> None:
     info = read_json(ctx.input("demonstrator") / "demonstrator.json")
     trajs: list[tj.Trajectory] = []
     for k, ckpt in enumerate(info["unseen"]):
-        policy = PPOPolicy.load(ctx.run.stage_dir("demonstrator") / ckpt, cfg.unseen.deterministic)
+        policy = PPOPolicy.load(inside(ctx.run.stage_dir("demonstrator"), ckpt), cfg.unseen.deterministic)
         trajs += collect(cfg.task, policy, cfg.unseen.episodes, ctx.seed + 1000 * k, cfg.eval.max_steps)
     if trajs:
         tj.save(ctx.out / "unseen.npz", trajs, {"task": cfg.task, "source": "demonstrator checkpoints",
