@@ -134,7 +134,7 @@ def _metavar(typ: Any) -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="lerp", description="Learn rewards from suboptimal demonstrations (LERP, LERP-L, D-REX) and "
+        prog="lerp", description="Learn rewards from suboptimal demonstrations (LERP, LERP-L, D-REX, LESS) and "
         "train policies that beat the demonstrator. Defaults shown are those of HalfCheetah-v5 with the quick "
         "preset; --task and --preset change the budgets.")
     sub = parser.add_subparsers(dest="command")
