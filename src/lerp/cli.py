@@ -160,6 +160,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="theory", help="output folder (default: theory)")
     p.add_argument("--mdps", type=int, default=20, help="random MDPs for the whole-method experiment (default: 20)")
     p.add_argument("--seed", type=int, default=0, help="seed (default: 0)")
+    p = sub.add_parser("sweep", help="a grid of runs (tasks x methods x seeds) on Ray, resumable",
+                       description="Run every (task, method, seed) of the grid as a Ray task (the stages "
+                       "shared by the methods of a task and seed made once); rerun to resume.")
+    p.add_argument("--tasks", required=True, help="comma-separated tasks")
+    p.add_argument("--methods", required=True, help="comma-separated methods (`lerp methods`)")
+    p.add_argument("--seeds", required=True, help="seeds: 0-8, 0,3,5 or 0-2,7")
+    p.add_argument("--preset", default="quick", choices=PRESETS, help="budget preset (default: quick)")
+    p.add_argument("--out", required=True, help="sweep folder")
+    p.add_argument("--address", default=None,
+                   help="a running Ray cluster (e.g. auto); default: a local Ray sized to this machine")
+    p.add_argument("--cpus-per-run", type=int, default=1, help="CPUs (and torch threads) per run (default: 1)")
+    p.add_argument("--retry-failed", action="store_true", help="run failed runs again (default: list them)")
+    p.add_argument("--set", action="append", default=[], metavar="OPTION=VALUE",
+                   help="a `lerp run` option for every run, e.g. --set rl-steps=1e6 (repeatable)")
+    p = sub.add_parser("table", help="Table 1, Figure 1 and aggregates (IQM, intervals) of a sweep or runs")
+    p.add_argument("runs", nargs="+", help="sweep folders or run folders")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default: 0)")
     p = sub.add_parser("summarize", help="a returns table (mean +- std over seeds) of several run folders")
     p.add_argument("runs", nargs="+", help="run folders")
     p.add_argument("--out", required=True, help="markdown file to write (a .json beside it)")
@@ -254,6 +272,29 @@ def _dispatch(args: argparse.Namespace) -> int:
             raise LerpError(f"--mdps must be at least 2, got {args.mdps}")
         run_theory(Path(args.out), seeds=args.mdps, seed=args.seed)
         print((Path(args.out) / "report.md").read_text())
+        return 0
+    if args.command == "sweep":
+        from lerp.sweep import SweepSpec, parse_seeds, run_sweep
+
+        if args.cpus_per_run < 1:
+            raise LerpError(f"--cpus-per-run must be at least 1, got {args.cpus_per_run}")
+        extra: list[str] = []
+        for item in args.set:
+            key, eq, value = item.partition("=")
+            if not eq or not key:
+                raise LerpError(f"--set {item!r}: give OPTION=VALUE, e.g. rl-steps=1e6")
+            extra += [f"--{key.lstrip('-')}", value]
+        spec = SweepSpec(tuple(t.strip() for t in args.tasks.split(",") if t.strip()),
+                         tuple(m.strip() for m in args.methods.split(",") if m.strip()), parse_seeds(args.seeds),
+                         args.preset, tuple(extra))
+        status = run_sweep(Path(args.out), spec, args.address, args.cpus_per_run, args.retry_failed)
+        failed = [k for k, v in status.items() if v.get("status") == "failed"]
+        return 1 if failed else 0
+    if args.command == "table":
+        from lerp.analysis.table import write_table
+
+        write_table(args.runs, Path(args.out), args.seed)
+        print((Path(args.out) / "table1.md").read_text())
         return 0
     if args.command == "summarize":
         from lerp.analysis.summary import write_summary

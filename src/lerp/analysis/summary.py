@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from collections import defaultdict
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +14,7 @@ from lerp.errors import LerpError
 from lerp.io import read_json
 
 
-def load_reports(paths: list[str | Path]) -> list[dict[str, Any]]:
+def load_reports(paths: Sequence[str | Path]) -> list[dict[str, Any]]:
     reports = []
     for p in paths:
         f = Path(p) / "report.json"

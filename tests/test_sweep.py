@@ -1,0 +1,108 @@
+"""`lerp sweep` on a local Ray and `lerp table`: a smoke grid run, stopped part-way and resumed; the
+statistics on known numbers."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from lerp.analysis import stats
+from lerp.analysis.table import build
+from lerp.cli import main
+from lerp.sweep import parse_seeds
+
+
+def test_iqm_normalisation_and_improvement_on_known_numbers():
+    assert stats.iqm(np.arange(1, 9)) == pytest.approx(4.5)  # the middle half: 3, 4, 5, 6
+    assert stats.normalized(150.0, 50.0, 100.0) == pytest.approx(2.0)
+    assert stats.normalized(50.0, 50.0, 100.0) == 0.0
+    # task A: X = (1, 3) vs Y = (2, 2): pairs (1>2, 1>2, 3>2, 3>2) -> 0.5; task B: (5) vs (5) -> tie 0.5
+    assert stats.probability_of_improvement([np.array([1, 3]), np.array([5])],
+                                            [np.array([2, 2]), np.array([5])]) == pytest.approx(0.5)
+    assert stats.probability_of_improvement([np.array([3, 4])], [np.array([1, 2])]) == 1.0
+
+
+def test_stratified_bootstrap_interval_contains_the_truth():
+    rng = np.random.default_rng(0)
+    hits = 0
+    for _ in range(40):
+        tasks = [rng.normal(1.0, 0.5, size=9) for _ in range(3)]
+        lo, hi = stats.stratified_bootstrap(tasks, np.mean, rng, reps=300)
+        hits += lo <= 1.0 <= hi
+    assert hits >= 33  # a 95% interval: about 38 of 40
+
+
+def report(task, method, seed, ret, demos=100.0, random=0.0):
+    return {"task": task, "method": method, "objective": method, "seed": seed,
+            "demos": {"mean": demos, "best": demos + 20}, "bc": {"mean": 50.0}, "random": {"mean": random},
+            "rl": {"mean": ret, "std": 1.0, "mean_progress": 1.0, "policy_mode": "stochastic"},
+            "curve": [{"timesteps": 0, "mean_return": 0.0}, {"timesteps": 10, "mean_return": ret}]}
+
+
+def test_table_on_known_reports():
+    reps = [report("A", "lerp", 0, 150), report("A", "lerp", 1, 250), report("A", "drex", 0, 50),
+            report("A", "drex", 1, 90), report("B", "lerp", 0, 300, demos=200), report("B", "drex", 0, 100, demos=200)]
+    t = build(reps, reps=200)
+    a = next(r for r in t["rows"] if r["task"] == "A")
+    assert a["methods"]["lerp"]["avg"] == 200 and a["methods"]["lerp"]["stdev"] == 50
+    assert a["methods"]["lerp"]["beats_demos"] == 2 and a["methods"]["drex"]["beats_demos"] == 0
+    assert a["methods"]["lerp"]["normalized"] == [1.5, 2.5]
+    # average increase over the demos' mean: A (200 - 100) / 100 = 1.0, B (300 - 200) / 200 = 0.5
+    assert t["aggregates"]["lerp"]["increase_over_demos_mean"] == pytest.approx(0.75)
+    assert t["improvement"]["lerp>drex"]["p"] == 1.0
+
+
+def test_seed_ranges():
+    assert parse_seeds("0-2,7") == (0, 1, 2, 7)
+    assert parse_seeds("3") == (3,)
+
+
+def status(out):
+    return json.loads((out / "sweep.json").read_text())["status"]
+
+
+
+def test_smoke_grid_on_local_ray_stopped_and_resumed(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "lerp.cli", "sweep", "--tasks", "CartPole-v1,Hopper-v5", "--methods", "lerp,drex",
+           "--seeds", "0-1", "--preset", "smoke", "--out", str(out)]
+    driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 600
+    while time.time() < deadline and not any((out / "runs").glob("*/.*.partial")):
+        time.sleep(0.2)
+    os.killpg(driver.pid, signal.SIGINT)  # stopped part-way, with runs under way
+    driver.wait(timeout=120)
+    started = {p.parent.name for p in (out / "runs").glob("*/*/DONE")} if (out / "runs").exists() else set()
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    st = status(out)
+    runs = {k: v for k, v in st.items() if "shared" not in k}
+    assert len(runs) == 8 and all(v["status"] == "done" for v in runs.values()), st
+    assert started <= {p.name for p in (out / "runs").iterdir()}
+    assert "sweep: 8/8 done" in res.stdout
+    # a second rerun has nothing to do
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0 and "8/8 done" in again.stdout
+    assert main(["table", str(out), "--out", str(tmp_path / "table")]) == 0
+    table = json.loads((tmp_path / "table" / "table1.json").read_text())
+    assert table["tasks"] == ["CartPole-v1", "Hopper-v5"] and table["methods"] == ["drex", "lerp"]
+    assert all(r["methods"][m]["trials"] == 2 for r in table["rows"] for m in ("drex", "lerp"))
+    for png in ("figure1.png", "aggregates.png"):
+        assert (tmp_path / "table" / png).stat().st_size > 1000
+
+
+def test_failed_runs_are_listed_with_their_error(tmp_path):
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "lerp.cli", "sweep", "--tasks", "CartPole-v1", "--methods", "drex", "--seeds", "0",
+           "--preset", "smoke", "--out", str(out), "--set", f"demos={tmp_path / 'gone.npz'}"]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 1
+    assert "failed: CartPole-v1-drex-0: the shared stages failed: lerp: error: no such file" in res.stdout, \
+        res.stdout[-3000:]
+    bad = subprocess.run([*cmd[:-2], "--set", "episodes-per-level=0"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "rollouts.episodes_per_level must be at least 1" in bad.stderr
