@@ -19,7 +19,7 @@ import torch
 from lerp.algorithms.bc import train_bc
 from lerp.algorithms.ppo import Checkpoints, train_ppo
 from lerp.analysis.metrics import reward_metrics
-from lerp.config import Config, to_dict
+from lerp.config import Config
 from lerp.data import trajectories as tj
 from lerp.data.pairs import PairSet, make_pairs
 from lerp.data.rollouts import collect, noise_curve, noise_rollouts
@@ -275,4 +275,4 @@ def get_stage(name: str) -> Stage:
 
 
 __all__ = ["STAGES", "ctrl_cost", "get_stage", "learned_reward", "load_demos", "load_pairs", "load_rollouts",
-           "register", "to_dict"]
+           "register", "run_reward_metrics"]
