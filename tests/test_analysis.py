@@ -74,3 +74,35 @@ def test_reward_metrics_better_set_is_the_unseen_above_the_demos_best():
     m = reward_metrics(RewardModel(3, 1, (8,), 1), held, pairs, demos, unseen)
     assert m["points_better"]["true"] == pytest.approx([8.0, 9.0, 12.0])
     assert len(m["points_unseen"]["true"]) == 5
+
+
+def test_correlations_are_those_of_the_reward_ppo_optimises():
+    """With the RL-time reward (members scaled by different stds, minus a control penalty) the headline
+    correlation is of that reward's returns; the raw ensemble mean's is beside it as raw_*."""
+    import torch
+    from gymnasium import spaces
+
+    from lerp import RewardModel
+    from lerp.analysis.metrics import correlation, reward_metrics
+    from lerp.data.pairs import PairSet
+    from lerp.data.trajectories import Trajectory
+    from lerp.rewards.normalizers import LearnedReward
+
+    rng = np.random.default_rng(1)
+    trajs = [Trajectory(obs=rng.normal(size=(21, 3)).astype(np.float32),
+                        acts=rng.uniform(-1, 1, size=(20, 2)).astype(np.float32), rews=rng.normal(size=20), eta=e)
+             for e in (0.0, 0.3, 0.6, 0.9) for _ in range(3)]
+    torch.manual_seed(0)
+    model = RewardModel(3, 2, (8,), 2)
+    model.out_std.copy_(torch.tensor([0.1, 10.0]))
+    rl = LearnedReward(model, "scale", ctrl_cost=2.0, act_space=spaces.Box(-1, 1, (2,)))
+    pairs = PairSet(better=np.array([0]), worse=np.array([9]), start_better=np.array([0]), start_worse=np.array([0]),
+                    length_better=np.array([5]), length_worse=np.array([5]), eta_better=np.array([0.0]),
+                    eta_worse=np.array([0.9]), member=np.array([-1]))
+    m = reward_metrics(model, trajs, pairs, trajs[:3], rl_reward=rl)
+    by_hand = [(model.predict_members(t.obs[1:]) / np.array([[0.1], [10.0]])).mean(0).sum()
+               - 2.0 * np.sum(t.acts ** 2) for t in trajs]
+    assert m["corr_synthetic"] == pytest.approx(correlation(by_hand, [t.ret for t in trajs])["pearson"], rel=1e-4)
+    raw = [model.predict_return(t) for t in trajs]
+    assert m["raw_corr_synthetic"] == pytest.approx(correlation(raw, [t.ret for t in trajs])["pearson"], rel=1e-4)
+    assert m["reward_for_metrics"] == "rl" and abs(m["corr_synthetic"] - m["raw_corr_synthetic"]) > 1e-3

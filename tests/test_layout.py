@@ -57,3 +57,23 @@ def test_every_task_comes_from_a_family_with_supported_spaces():
     assert act.n == 2 and obs.shape == (4,)
     with pytest.raises(Exception, match="Atari"):
         get_task("ALE/Pong-v5")
+
+
+def test_mujoco_writes_no_log_file_into_the_working_folder(tmp_path):
+    """MuJoCo's default warning handler appends to MUJOCO_LOG.TXT in the working folder; once lerp has made a
+    MuJoCo environment, warnings go to stderr instead (and the 'settotalmass' notice is dropped)."""
+    import subprocess
+    import sys
+
+    warn = ("import mujoco\n"
+            "mujoco.MjModel.from_xml_string('<mujoco><compiler settotalmass=\"1\"/><worldbody><body>"
+            "<geom size=\"1\"/><joint type=\"free\"/></body></worldbody></mujoco>')\n")
+    (tmp_path / "bare").mkdir()
+    (tmp_path / "lerp").mkdir()
+    bare = subprocess.run([sys.executable, "-c", warn], cwd=tmp_path / "bare", capture_output=True, timeout=120)
+    assert bare.returncode == 0 and (tmp_path / "bare" / "MUJOCO_LOG.TXT").exists()  # the default, for contrast
+    code = "from lerp.envs import make_env\nmake_env('Hopper-v5').reset(seed=0)\n" + warn
+    res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path / "lerp", capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert not (tmp_path / "lerp" / "MUJOCO_LOG.TXT").exists()

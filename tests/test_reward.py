@@ -172,3 +172,25 @@ def test_output_statistics_for_rl_normalisation():
     np.testing.assert_allclose(model.out_mean.numpy(), everything.mean(1), rtol=1e-4, atol=1e-5)
     np.testing.assert_allclose(model.out_floor.numpy(), noisiest.mean(1), rtol=1e-4, atol=1e-5)
     assert (model.out_floor < model.out_mean).all()
+
+
+def test_validation_loss_is_the_objectives_own():
+    """The early-stopping tie-break reads the objective's loss on validation pairs, not D-REX's."""
+    from lerp.rewards.objectives import preference_loss
+
+    levels = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+    train = synthetic(4, levels, seed=1)
+    rng = np.random.default_rng(0)
+    tr = PairSet.concat([make_pairs(train, 300, 20, rng, member=m) for m in range(2)])
+    val = make_pairs(train, 100, 20, rng)
+    cfg = RewardConfig(**{**CFG.__dict__, "objective": "lerp", "max_updates": 100, "eval_every": 100})
+    model, info = train_reward(train, tr, val, cfg, OBS, ACT, seed=0, show_progress=False)
+    index = SnippetIndex(train, False)
+    from lerp.rewards.training import snippet_returns
+
+    with torch.no_grad():
+        ret = snippet_returns(model, 0, index, val, np.arange(len(val))).double().numpy()
+    lerp_loss = preference_loss(ret[:, 0], ret[:, 1], val.eta_better, val.eta_worse, "lerp").mean()
+    drex_loss = preference_loss(ret[:, 0], ret[:, 1], val.eta_better, val.eta_worse, "drex").mean()
+    recorded = next(h["val_loss"] for h in info["history"] if h["member"] == 0)
+    assert recorded == pytest.approx(lerp_loss, rel=1e-4) and abs(lerp_loss - drex_loss) > 1e-3
