@@ -136,7 +136,10 @@ def _markdown(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> str:
                      f"{_ms([m['pref_acc_entire'] for m in ms])} |")
     n_unseen = {t: sum(m["n_unseen"] for (tt, _), ms in groups.items() if tt == t for m in ms) for t in tasks}
     missing = [t for t, n in n_unseen.items() if n == 0]
-    lines += ["", "Synthetic: held-out noise rollouts (not used in training). Initial: the demonstrations. "
+    lines += ["", "Correlations and accuracies are those of the reward PPO optimises (each member normalised as the "
+              "run's `--reward-norm` says, averaged, minus the control penalty); the raw ensemble mean's are in "
+              "report.json as `raw_*`.",
+              "", "Synthetic: held-out noise rollouts (not used in training). Initial: the demonstrations. "
               "Unseen: trajectories of agents trained past the demonstrator (the run's `unseen` stage or "
               "`--unseen FILE.npz`); better: those of them whose true return exceeds the demonstrations' best. "
               "Similar pairs: the sixth of test pairs with the smallest |log eta_i - log eta_j|."]
