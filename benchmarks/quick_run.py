@@ -18,9 +18,12 @@ import tempfile
 import time
 from pathlib import Path
 
-BASELINE_COMMIT = "see results/benchmarks.md"
-BASELINE: dict[str, float] = {}
-"""Seconds per stage of the starting point (filled in from results/benchmarks.md when measured)."""
+BASELINE_COMMIT = "99f1223"
+BASELINE: dict[str, float] = {"demonstrator": 31.9, "demos": 0.6, "unseen": 0.0, "bc": 5.1, "rollouts": 11.5,
+                              "pairs": 0.2, "reward": 104.9, "rl": 166.7, "eval": 3.3}
+"""Seconds per stage of the starting point: commit 99f1223 (session 3, after the layout change, before any
+change of the speed-up issue), HalfCheetah-v5 quick seed 0, the other core busy with one single-threaded job
+(as in a sweep running two runs at a time); total 324.3 s, learned policy 428.1 (results/benchmarks.md)."""
 
 
 def main() -> None:

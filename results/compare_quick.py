@@ -5,8 +5,9 @@
 
 import json
 import sys
+from pathlib import Path
 
-old, new = (json.load(open(p)) for p in sys.argv[1:3])
+old, new = (json.loads(Path(p).read_text()) for p in sys.argv[1:3])
 
 
 def runs(d):

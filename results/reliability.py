@@ -51,7 +51,7 @@ def kills(clean: Path, work: Path, n: int, rng: np.random.Generator, span: float
             os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
         done_before = sorted(p.parent.name for p in out.glob("*/DONE"))
-        res = lerp("run", "--out", str(out))
+        res = lerp("run", *SMOKE, "--out", str(out))  # the same command again (killed early, nothing was saved)
         good = res.returncode == 0 and report(out) == report(clean) and not list(out.glob(".*.partial"))
         ok += good
         moments.append({"delay_s": round(delay, 2), "killed": killed, "stages_done_at_kill": done_before,
@@ -130,7 +130,7 @@ def full_disk(clean: Path, work: Path) -> dict[str, Any]:
         done = sorted(p.parent.name for p in out.glob("*/DONE"))
         one_line = res.returncode == 2 and "No space left on device" in res.stderr and "Traceback" not in res.stderr
         kept = lerp("report", "--out", str(out)).returncode == 0  # every finished stage still intact
-        again = lerp("run", "--out", str(out))
+        again = lerp("run", *SMOKE, "--out", str(out))
         rows.append({"stage": name, "one_error_line": one_line, "finished_before": done,
                      "finished_intact": kept, "no_partial_left": not list(out.glob(".*.partial")),
                      "rerun_equal_to_clean": again.returncode == 0 and report(out) == report(clean)})

@@ -77,13 +77,13 @@ def test_smoke_grid_on_local_ray_stopped_and_resumed(tmp_path, capsys):
         time.sleep(0.2)
     os.killpg(driver.pid, signal.SIGINT)  # stopped part-way, with runs under way
     driver.wait(timeout=120)
-    started = {p.parent.name for p in (out / "runs").glob("*/*/DONE")} if (out / "runs").exists() else set()
+    finished = {p: p.stat().st_mtime_ns for p in out.glob("*/*/*/DONE")}  # stages finished at the stop
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
     st = status(out)
     runs = {k: v for k, v in st.items() if "shared" not in k}
     assert len(runs) == 8 and all(v["status"] == "done" for v in runs.values()), st
-    assert started <= {p.name for p in (out / "runs").iterdir()}
+    assert finished and all(p.stat().st_mtime_ns == t for p, t in finished.items())  # kept, not redone
     assert "sweep: 8/8 done" in res.stdout
     # a second rerun has nothing to do
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
