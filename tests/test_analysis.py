@@ -106,3 +106,20 @@ def test_correlations_are_those_of_the_reward_ppo_optimises():
     raw = [model.predict_return(t) for t in trajs]
     assert m["raw_corr_synthetic"] == pytest.approx(correlation(raw, [t.ret for t in trajs])["pearson"], rel=1e-4)
     assert m["reward_for_metrics"] == "rl" and abs(m["corr_synthetic"] - m["raw_corr_synthetic"]) > 1e-3
+
+
+def test_verdicts_know_which_tasks_can_be_won_by_surviving():
+    """HalfCheetah cannot fall, and on CartPole surviving is the task: neither is 'only by surviving'."""
+    cheetah = {**report(0, 100, 150, 0.2), "task": "HalfCheetah-v5"}
+    assert "only by surviving" not in verdict(cheetah) and verdict(cheetah).startswith("beats")
+    pole = {**report(0, 100, 150, 0.2), "task": "CartPole-v1", "progress_label": "steps balanced"}
+    assert "only by surviving" not in verdict(pole)
+    assert "only by surviving" in verdict(report(0, 100, 150, 0.2))  # Hopper-v5: it can
+
+
+def test_verdict_numbers_never_read_minus_zero():
+    r = report(0, -0.3, 0.2, 5.0)
+    r["task"] = "HalfCheetah-v5"
+    assert "(0.2 vs -0.3)" in verdict(r)
+    r = report(0, -0.04, -0.2, 5.0)
+    assert "(-0.2 vs 0.0)" in verdict(r)

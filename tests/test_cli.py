@@ -105,6 +105,9 @@ def test_smoke_run_end_to_end(smoke_run):
     assert report["schema_version"] == 2 and report["method"] == "lerp"
     assert report["progress_label"] == "forward progress (m)"
     assert report["reward"]["reward_for_metrics"] == "rl" and "raw_corr_synthetic" in report["reward"]
+    # evaluation episodes are capped like the demonstrations (100 steps at smoke scale), and said so
+    assert report["rl"]["mean_length"] <= 100 and not any("same footing" in n for n in report["notes"])
+    assert "reaches None" not in res.stdout
     # (that PPO learns from the learned reward only is tested on its rollout buffer in test_rl.py)
 
 

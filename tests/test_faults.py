@@ -62,7 +62,8 @@ def check_detected_and_mended(clean, tmp_path, capsys, rel, how):
     line = one_error_line(capsys)
     assert rel in line and f"--redo {stage}" in line, line
     assert main(["run", "--out", str(run)]) == 2  # still refused, not trusted
-    capsys.readouterr()
+    assert rel in one_error_line(capsys)
+    assert not list(run.glob(".*.partial"))  # refused before any stage started
     assert main(["run", "--out", str(run), "--redo", stage]) == 0
     assert report_of(run) == report_of(clean)
 

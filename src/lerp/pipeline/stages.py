@@ -143,6 +143,9 @@ def _bc(ctx: StageContext) -> None:
     demos = load_demos(ctx.run)
     torch.set_num_threads(ctx.cfg.threads)
     policy, info = train_bc(demos, ctx.cfg.bc, *task_spaces(ctx.cfg.task), ctx.seed)
+    if not np.isfinite(info["best_val_loss"]) or not all(torch.isfinite(p).all() for p in policy.net.parameters()):
+        raise LerpError(f"bc: training diverged (best validation loss {info['best_val_loss']}); not storing it "
+                        "(try a lower --bc-learning-rate)")
     policy.save(ctx.out)
     write_json(ctx.out / "training.json", info)
     ctx.log(f"{info['epochs']} epochs, best validation {info['loss']} {info['best_val_loss']:.4f}")
@@ -193,6 +196,9 @@ def _reward(ctx: StageContext) -> None:
     ctx.log(f"{cfg.reward.ensemble} x {cfg.reward.hidden} networks, objective {cfg.reward.objective}, "
             f"{len(pairs['train'])} training pairs")
     model, info = train_reward(trajs, pairs["train"], pairs["val"], cfg.reward, *task_spaces(cfg.task), ctx.seed)
+    if not all(torch.isfinite(p).all() for p in model.parameters()):
+        raise LerpError("reward: training diverged (non-finite weights); not storing it (try a lower "
+                        "--reward-learning-rate)")
     model.save(ctx.out)
     write_json(ctx.out / "training.json", info)
     metrics = run_reward_metrics(ctx.run, cfg, model, pairs)
