@@ -89,18 +89,25 @@ def corruptions(clean: Path, work: Path) -> dict[str, Any]:
 
 
 def concurrency(work: Path, attempts: int) -> dict[str, Any]:
-    refused = 0
+    """A folder held by another process (this script, through the same lock lerp takes): every start is
+    refused naming the holder's pid; a start with --wait waits and then runs once the lock is released."""
+    from lerp.pipeline.runs import RunFolder
+
     out = work / "busy"
-    first = subprocess.Popen([*CLI, "run", *SMOKE, "--out", str(out)], stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)
-    while not (out / ".lock.json").exists():
-        time.sleep(0.05)
-    for _ in range(attempts):
-        res = lerp("run", *SMOKE, "--out", str(out))
-        refused += res.returncode == 2 and "in use by another lerp process" in res.stderr
-    waited = lerp("run", *SMOKE, "--out", str(out), "--wait")
-    return {"attempts": attempts, "refused": refused, "first_finished": first.wait() == 0,
-            "wait_succeeded": waited.returncode == 0}
+    folder = RunFolder(out, "CartPole-v1", 0)
+    refused = named = 0
+    with folder.lock():
+        for _ in range(attempts):
+            res = lerp("run", *SMOKE, "--out", str(out))
+            refused += res.returncode == 2 and "in use by another lerp process" in res.stderr
+            named += f"pid {os.getpid()}" in res.stderr
+        waiter = subprocess.Popen([*CLI, "run", *SMOKE, "--out", str(out), "--wait"], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)
+        time.sleep(3.0)
+        still_waiting = waiter.poll() is None and not (out / "demonstrator" / "DONE").exists()
+    waited = waiter.wait() == 0 and (out / "report.json").exists()
+    return {"attempts": attempts, "refused": refused, "named": named, "waited_while_held": still_waiting,
+            "wait_succeeded": waited}
 
 
 FULL_DISK = """
@@ -144,7 +151,10 @@ def main() -> None:
     ap.add_argument("--kills", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="results/reliability.md")
+    ap.add_argument("--only", default=None, help="comma-separated phases to redo (kill, corrupt, concurrent, "
+                    "full_disk), keeping the others from the existing .json")
     args = ap.parse_args()
+    only = set(args.only.split(",")) if args.only else None
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -152,9 +162,13 @@ def main() -> None:
         start = time.time()
         assert lerp("run", *SMOKE, "--out", str(clean)).returncode == 0
         span = time.time() - start
-        result = {"clean_run_s": round(span, 1), "kill": kills(clean, work, args.kills, rng, span),
-                  "corrupt": corruptions(clean, work), "concurrent": concurrency(work, 3),
-                  "full_disk": full_disk(clean, work)}
+        phases = {"kill": lambda: kills(clean, work, args.kills, rng, span),
+                  "corrupt": lambda: corruptions(clean, work), "concurrent": lambda: concurrency(work, 3),
+                  "full_disk": lambda: full_disk(clean, work)}
+        old = json.loads(Path(args.out).with_suffix(".json").read_text()) if only else {}
+        result = {"clean_run_s": round(span, 1)}
+        for name, phase in phases.items():
+            result[name] = phase() if only is None or name in only else old[name]
     k, c, q, d = result["kill"], result["corrupt"], result["concurrent"], result["full_disk"]
     md = ["# Reliability: fault injection on run folders", "",
           f"Made by `python {' '.join(sys.argv)}` on {time.strftime('%Y-%m-%d')}: a CartPole-v1 smoke run "
@@ -166,9 +180,9 @@ def main() -> None:
           f"| an artifact truncated or a byte flipped (every file of every stage, both ways) | {c['cases']} | "
           f"{c['detected']} detected, {c['named']} named, {c['mended']} mended | the next command (`lerp report`) "
           "exits 2 with one line naming the file; `lerp run --redo STAGE` then gives the clean report |",
-          f"| a second `lerp run` on a busy folder | {q['attempts']} | {q['refused']} refused | exit 2 naming the "
-          f"holder's pid; the first run finished: {q['first_finished']}; `--wait` then succeeded: "
-          f"{q['wait_succeeded']} |",
+          f"| `lerp run` on a folder another process holds | {q['attempts']} | {q['refused']} refused, {q['named']} "
+          f"naming the holder | exit 2 naming the holder's pid; with `--wait` it waited while the folder was held: "
+          f"{q['waited_while_held']}, then ran to the end: {q['wait_succeeded']} |",
           f"| a full disk (ENOSPC) inside each stage in turn | {d['stages']} | {d['ok']} | one error line, the "
           "stages finished before intact, no partial folder, the rerun gives the clean report |", "",
           "## Kill moments", "", "| delay (s) | killed | stages finished at the kill | rerun = clean |",
