@@ -16,10 +16,11 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
+from gymnasium import spaces
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 
 from lerp.data.trajectories import Trajectory
-from lerp.envs.base import action_features, control_cost
+from lerp.envs.base import action_features
 from lerp.errors import LerpError
 from lerp.rewards.model import FrozenEnsemble, RewardModel
 
@@ -101,9 +102,12 @@ class LearnedReward:
         self.act_space, self.ensemble_penalty = act_space, ensemble_penalty
         self.frozen = FrozenEnsemble(model)
         self.normalizer = get_normalizer(reward_norm, model, clip)
+        # the control penalty applies to continuous actions only (decided once: this is the RL hot path)
+        self._penalised = ctrl_cost != 0.0 and (act_space is None or isinstance(act_space, spaces.Box))
 
     def __call__(self, next_obs: np.ndarray, actions: np.ndarray, learning: bool = True) -> np.ndarray:
-        x = np.asarray(next_obs, dtype=np.float32).reshape(len(next_obs), -1)
+        x = next_obs if next_obs.dtype == np.float32 and next_obs.ndim == 2 else \
+            np.asarray(next_obs, dtype=np.float32).reshape(len(next_obs), -1)
         if self.model.use_actions:
             feats = action_features(self.act_space, actions) if self.act_space is not None else actions
             x = np.concatenate([x, np.asarray(feats, np.float32).reshape(len(x), -1)], axis=1)
@@ -111,10 +115,9 @@ class LearnedReward:
         reward = members.mean(0)
         if self.ensemble_penalty and len(members) > 1:
             reward = reward - self.ensemble_penalty * members.std(0)
-        if self.act_space is not None:
-            reward = reward - control_cost(self.act_space, actions, self.ctrl_cost)
-        elif self.ctrl_cost:
-            reward = reward - self.ctrl_cost * np.sum(np.square(actions), axis=1)
+        if self._penalised:
+            acts = actions.reshape(len(actions), -1)
+            reward = reward - self.ctrl_cost * np.sum(np.square(acts), axis=1)
         return reward
 
     def trajectory_return(self, traj: Trajectory) -> float:
