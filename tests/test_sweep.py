@@ -75,7 +75,8 @@ def test_smoke_grid_on_local_ray_stopped_and_resumed(tmp_path, capsys):
     deadline = time.time() + 600
     while time.time() < deadline and not any((out / "runs").glob("*/.*.partial")):
         time.sleep(0.2)
-    os.killpg(driver.pid, signal.SIGINT)  # stopped part-way, with runs under way
+    if driver.poll() is None:
+        os.killpg(driver.pid, signal.SIGINT)  # stopped part-way, with runs under way
     driver.wait(timeout=120)
     finished = {p: p.stat().st_mtime_ns for p in out.glob("*/*/*/DONE")}  # stages finished at the stop
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
