@@ -232,7 +232,7 @@ def _print_status(cells: list[Cell], status: dict[str, dict[str, Any]], root: Pa
     runs = [c for c in cells]
     done = sum(status.get(c.name, {}).get("status") == "done" for c in runs)
     failed = [c for c in runs if status.get(c.name, {}).get("status") == "failed"]
-    running = [(c, running_stage(paths(root, c)[0])) for c in pending if c.method is not None]
+    running = [(c, running_stage(paths(root, c)[0])) for c in pending]  # shared stages too
     running = [(c, s) for c, s in running if s]
     line = f"sweep: {done}/{len(runs)} done, {len(running)} running, {len(failed)} failed"
     if running:
