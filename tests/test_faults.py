@@ -12,16 +12,11 @@ import time
 
 import numpy as np
 import pytest
+from reports import report_without_timing
 
 from lerp.cli import main
 
 SMOKE = ["--task", "CartPole-v1", "--preset", "smoke"]
-
-
-def report_of(out):
-    rep = json.loads((out / "report.json").read_text())
-    rep.pop("timing")
-    return rep
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +60,7 @@ def check_detected_and_mended(clean, tmp_path, capsys, rel, how):
     assert rel in one_error_line(capsys)
     assert not list(run.glob(".*.partial"))  # refused before any stage started
     assert main(["run", "--out", str(run), "--redo", stage]) == 0
-    assert report_of(run) == report_of(clean)
+    assert report_without_timing(run) == report_without_timing(clean)
 
 
 @pytest.mark.parametrize("rel,how", [("reward/model.safetensors", "truncate"), ("pairs/pairs.npz", "flip"),
@@ -98,7 +93,7 @@ def test_overwrite_also_rebuilds_a_damaged_stage_and_what_depends_on_it(clean, t
     before = (run / "eval" / "eval.json").stat().st_mtime_ns
     assert main(["run", "--out", str(run), "--overwrite"]) == 0
     assert (run / "eval" / "eval.json").stat().st_mtime_ns != before  # rebuilt from the new BC
-    assert report_of(run) == report_of(clean)
+    assert report_without_timing(run) == report_without_timing(clean)
 
 
 def test_a_second_process_on_a_busy_folder_is_refused_then_waits(tmp_path):
@@ -146,7 +141,7 @@ def test_full_disk_during_a_stage_loses_nothing_finished(clean, tmp_path, capsys
     assert done == ["bc", "demonstrator", "demos", "rollouts", "unseen"]
     monkeypatch.undo()
     assert main(["run", "--out", str(out)]) == 0
-    assert report_of(out) == report_of(clean)
+    assert report_without_timing(out) == report_without_timing(clean)
 
 
 def test_unwritable_output_folder_is_one_error_line(tmp_path, capsys):

@@ -1,6 +1,5 @@
 """A run killed with SIGKILL at any moment, then run again, ends with the report of a run never killed."""
 
-import json
 import os
 import signal
 import subprocess
@@ -8,14 +7,9 @@ import sys
 import time
 
 import pytest
+from reports import report_without_timing
 
 CMD = [sys.executable, "-m", "lerp.cli", "run", "--task", "CartPole-v1", "--preset", "smoke"]
-
-
-def report_without_timing(out):
-    rep = json.loads((out / "report.json").read_text())
-    rep.pop("timing")
-    return rep
 
 
 @pytest.fixture(scope="module")

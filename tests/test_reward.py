@@ -33,7 +33,8 @@ CFG = RewardConfig(objective="lerp", ensemble=2, hidden=(32, 32), learning_rate=
                    batch_size=32, max_updates=300, eval_every=50, patience=3)
 
 
-def fit(objective="lerp", seed=0, flip_member=None, **cfg_kw):
+def data(flip_member=None):
+    """Training rollouts, 300 training pairs per member (two members) and 100 validation pairs."""
     levels = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
     train = synthetic(4, levels, seed=1)
     rng = np.random.default_rng(0)
@@ -42,8 +43,11 @@ def fit(objective="lerp", seed=0, flip_member=None, **cfg_kw):
         p = pairs[flip_member]
         pairs[flip_member] = PairSet(p.worse, p.better, p.start_worse, p.start_better, p.length_worse,
                                      p.length_better, p.eta_better, p.eta_worse, p.member)
-    tr = PairSet.concat(pairs)
-    val = make_pairs(train, 100, 20, rng)
+    return train, PairSet.concat(pairs), make_pairs(train, 100, 20, rng)
+
+
+def fit(objective="lerp", seed=0, flip_member=None, **cfg_kw):
+    train, tr, val = data(flip_member)
     cfg = RewardConfig(**{**CFG.__dict__, "objective": objective, **cfg_kw})
     return train_reward(train, tr, val, cfg, OBS, ACT, seed=seed, show_progress=False)
 
@@ -107,11 +111,7 @@ def test_each_member_trains_on_its_own_pairs():
 
 def test_early_stopping_restores_the_best_validation_state():
     """The model returned is each member's best validation state, not its last one."""
-    levels = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
-    train = synthetic(4, levels, seed=1)
-    rng = np.random.default_rng(0)
-    tr = PairSet.concat([make_pairs(train, 300, 20, rng, member=m) for m in range(2)])
-    val = make_pairs(train, 100, 20, rng)
+    train, tr, val = data()
     cfg = RewardConfig(**{**CFG.__dict__, "learning_rate": 3e-2, "max_updates": 600, "eval_every": 10,
                           "patience": 4})
     model, info = train_reward(train, tr, val, cfg, OBS, ACT, seed=0, show_progress=False)
@@ -178,11 +178,7 @@ def test_validation_loss_is_the_objectives_own():
     """The early-stopping tie-break reads the objective's loss on validation pairs, not D-REX's."""
     from lerp.rewards.objectives import preference_loss
 
-    levels = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
-    train = synthetic(4, levels, seed=1)
-    rng = np.random.default_rng(0)
-    tr = PairSet.concat([make_pairs(train, 300, 20, rng, member=m) for m in range(2)])
-    val = make_pairs(train, 100, 20, rng)
+    train, tr, val = data()
     cfg = RewardConfig(**{**CFG.__dict__, "objective": "lerp", "max_updates": 100, "eval_every": 100})
     model, info = train_reward(train, tr, val, cfg, OBS, ACT, seed=0, show_progress=False)
     index = SnippetIndex(train, False)

@@ -214,10 +214,11 @@ def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
         if "." in key and value is not None:
             section, name = key.split(".", 1)
             overrides.setdefault(section, {})[name] = value
+    explicit_objective = vars(args).get("reward.objective")
     method = getattr(args, "method", None)
-    if method is None and "objective" not in overrides.get("reward", {}) and vars(args).get("reward.objective") is None:
-        method = saved.get("method") if saved and task == saved.get("task") else None
-    if method is not None and vars(args).get("reward.objective") is None:
+    if method is None and explicit_objective is None and saved.get("task") == task:
+        method = saved.get("method")  # the folder's method, unless --objective names another
+    if method is not None and explicit_objective is None:
         overrides.get("reward", {}).pop("objective", None)  # the method decides it
     cfg = resolve(task, preset, seed, overrides, threads, method)
     if out is None:

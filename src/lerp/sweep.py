@@ -99,13 +99,17 @@ def paths(root: Path, cell: Cell) -> tuple[Path, Path]:
     return folder, root / "logs" / f"{cell.name}.log"
 
 
+SHARED_UNTIL = "pairs"
+"""The last stage every method of a (task, seed) shares: the shared folder is made up to it."""
+
+
 def command(root: Path, spec: SweepSpec, cell: Cell, threads: int) -> list[str]:
     out, _ = paths(root, cell)
     base = [sys.executable, "-m", "lerp.cli", "run", "--task", cell.task, "--preset", spec.preset,
             "--seed", str(cell.seed), "--out", str(out), "--threads", str(threads), *spec.options]
     if cell.method is None:
         # the stages before the reward are the same for every preference method: make them once
-        return [*base, "--method", spec.methods[0], "--until", "pairs"]
+        return [*base, "--method", spec.methods[0], "--until", SHARED_UNTIL]
     return [*base, "--method", cell.method, "--reuse", str(paths(root, Cell(cell.task, None, cell.seed))[0])]
 
 
@@ -147,12 +151,14 @@ def execute(cmd: list[str], log: str, after: Any = None) -> dict[str, Any]:
     return {"ok": rc == 0, "error": None if rc == 0 else _error_line(Path(log)), "seconds": time.time() - start}
 
 
-def is_finished(folder: Path, method: str | None) -> bool:
-    """All stages of the method (up to the pairs for shared folders) finished and intact, report written."""
+def is_finished(folder: Path, method: str, shared: bool = False) -> bool:
+    """All stages of the method (up to SHARED_UNTIL for a shared folder) have their marker and the report is
+    written. Their files' checksums are checked when a run reads them, not here."""
     from lerp.methods import get_method
 
-    stages = ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs") if method is None else \
-        get_method(method).stages
+    stages = get_method(method).stages
+    if shared:
+        stages = stages[:stages.index(SHARED_UNTIL) + 1]
     return (folder / "report.json").exists() and all((folder / s / "DONE").exists() for s in stages)
 
 
@@ -175,7 +181,7 @@ def run_sweep(root: Path, spec: SweepSpec, address: str | None = None, cpus_per_
     write_json(state_path, state)
 
     cells = spec.cells()
-    todo = [c for c in cells if not is_finished(paths(root, c)[0], c.method)]
+    todo = [c for c in cells if c.method is not None and not is_finished(paths(root, c)[0], c.method)]
     for c in cells:
         if c not in todo:
             status[c.name] = {"status": "done"}
@@ -200,7 +206,7 @@ def run_sweep(root: Path, spec: SweepSpec, address: str | None = None, cpus_per_
             key = (c.task, c.seed)
             if key not in shared:
                 s = Cell(c.task, None, c.seed)
-                if is_finished(paths(root, s)[0], None):
+                if is_finished(paths(root, s)[0], spec.methods[0], shared=True):
                     shared[key] = None
                 else:
                     shared[key] = remote.remote(command(root, spec, s, cpus_per_run), str(paths(root, s)[1]))
@@ -229,12 +235,11 @@ def run_sweep(root: Path, spec: SweepSpec, address: str | None = None, cpus_per_
 
 def _print_status(cells: list[Cell], status: dict[str, dict[str, Any]], root: Path, pending: dict[Cell, None]
                   ) -> None:
-    runs = [c for c in cells]
-    done = sum(status.get(c.name, {}).get("status") == "done" for c in runs)
-    failed = [c for c in runs if status.get(c.name, {}).get("status") == "failed"]
+    done = sum(status.get(c.name, {}).get("status") == "done" for c in cells)
+    failed = [c for c in cells if status.get(c.name, {}).get("status") == "failed"]
     running = [(c, running_stage(paths(root, c)[0])) for c in pending]  # shared stages too
     running = [(c, s) for c, s in running if s]
-    line = f"sweep: {done}/{len(runs)} done, {len(running)} running, {len(failed)} failed"
+    line = f"sweep: {done}/{len(cells)} done, {len(running)} running, {len(failed)} failed"
     if running:
         line += "; " + ", ".join(f"{c.name} ({s})" for c, s in running)
     print(f"[lerp {time.strftime('%H:%M:%S')}] {line}", flush=True)

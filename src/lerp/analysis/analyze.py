@@ -26,7 +26,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from lerp.analysis.metrics import reward_metrics  # noqa: E402
 from lerp.analysis.report import plot_reward_scatter  # noqa: E402
 from lerp.config import from_dict  # noqa: E402
 from lerp.data import trajectories as tj  # noqa: E402
@@ -34,8 +33,7 @@ from lerp.envs import get_task, task_spaces  # noqa: E402
 from lerp.errors import LerpError  # noqa: E402
 from lerp.io import read_json, write_json  # noqa: E402
 from lerp.pipeline.runs import RunFolder  # noqa: E402
-from lerp.pipeline.stages import learned_reward, load_demos, load_pairs, load_rollouts  # noqa: E402
-from lerp.rewards.model import RewardModel  # noqa: E402
+from lerp.pipeline.stages import run_reward_metrics  # noqa: E402
 
 SETS = ("synthetic", "initial", "unseen", "better")
 
@@ -48,11 +46,6 @@ def analyze_run(root: Path, unseen_files: dict[str, Path]) -> dict[str, Any]:
     cfg = from_dict(read_json(cfg_path))
     task = cfg.task
     run = RunFolder(root, task, cfg.seed)
-    model = RewardModel.load(root / "reward")
-    heldout, demos = load_rollouts(run, "heldout"), load_demos(run)
-    pairs = load_pairs(run)
-    if not heldout or "test" not in pairs:
-        raise LerpError(f"{root} has no held-out rollouts or test pairs (rollouts.heldout_per_level was 0)")
     unseen: list[tj.Trajectory] = []
     own = root / "unseen" / "unseen.npz"
     if run.is_done("unseen") and own.exists():
@@ -62,10 +55,12 @@ def analyze_run(root: Path, unseen_files: dict[str, Path]) -> dict[str, Any]:
         if any(np.isnan(t.ret) for t in extra):
             raise LerpError(f"{unseen_files[task]}: unseen trajectories need true rewards (rews)")
         unseen += extra
-    m = reward_metrics(model, heldout, pairs["test"], demos, unseen, eta_floor=cfg.reward.eta_floor,
-                       rl_reward=learned_reward(model, cfg))
+    m = run_reward_metrics(run, cfg, unseen=unseen)
+    if not m:
+        raise LerpError(f"{root} has no held-out rollouts or test pairs (rollouts.heldout_per_level was 0)")
+    m.pop("rl_reward_settings")
     m.update(task=task, method=cfg.method, objective=cfg.reward.objective, seed=cfg.seed, run=str(root),
-             demos_best=max(t.ret for t in demos), n_unseen=len(unseen),
+             demos_best=max(m["points_initial"]["true"]), n_unseen=len(unseen),
              n_unseen_better=len(m["points_better"]["true"]))  # reward_metrics' "better" set
     write_json(root / "analysis.json", {k: v for k, v in m.items() if not k.startswith("points_")})
     return m

@@ -81,11 +81,9 @@ def uniform_actions(space: gym.Space[Any], n: int, rng: np.random.Generator) -> 
     return rng.uniform(low, high, size=(n, *space.shape)).astype(np.float32)
 
 
-def control_cost(space: gym.Space[Any], actions: np.ndarray, c: float) -> np.ndarray:
-    """The RL-time control penalty c * sum(a^2) per row; zero for discrete actions."""
-    if c == 0.0 or isinstance(space, spaces.Discrete):
-        return np.zeros(len(actions), dtype=np.float32)
-    return c * np.sum(np.square(actions.reshape(len(actions), -1)), axis=1)
+def pays_control_cost(space: gym.Space[Any]) -> bool:
+    """Whether the RL-time control penalty c * sum(a^2) applies: continuous (Box) actions only."""
+    return not isinstance(space, spaces.Discrete)
 
 
 def action_features(space: gym.Space[Any], actions: np.ndarray) -> np.ndarray:

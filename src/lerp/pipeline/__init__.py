@@ -6,6 +6,7 @@ ones before touching anything) and writes the report; ``run_stage(name, run, cfg
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +16,7 @@ from lerp.io import write_json
 from lerp.methods import get_method
 from lerp.pipeline import stage as _stage
 from lerp.pipeline.runs import RunFolder
-from lerp.pipeline.stage import RunOptions, Stage, check_stages, downstream
+from lerp.pipeline.stage import RunOptions, Stage, check_stages
 from lerp.pipeline.stages import STAGES, get_stage
 
 
@@ -52,17 +53,16 @@ def run_all(out: str | Path, cfg: Config, overwrite: bool = False, reuse: str | 
     With ``until`` the run stops after that stage (e.g. ``"reward"`` for a reward-inference study that
     needs no RL); the report then holds what is there. A finished stage made with another config is
     refused before anything runs or is saved (``overwrite=True`` redoes it). ``redo`` names stages to
-    rebuild (a damaged one), with every stage that depends on them. ``wait`` waits for another process
-    working on the folder instead of refusing."""
+    rebuild (a damaged one); every stage built in this run (redone, overwritten) has the stages that read it
+    rebuilt after it. ``wait`` waits for another process working on the folder instead of refusing."""
     from lerp.analysis.report import write_report
 
-    options = RunOptions(demos_file, overwrite, Path(reuse) if reuse is not None else None)
+    options = RunOptions(demos_file, overwrite, Path(reuse) if reuse is not None else None, frozenset(redo))
     stages = method_stages(cfg, options)
     names = [s.name for s in stages]
     for name in (until, *redo):
         if name is not None and name not in names:
             raise LerpError(f"unknown stage {name!r}; the stages of {cfg.method} are: {', '.join(names)}")
-    options = RunOptions(options.demos_file, overwrite, options.reuse, downstream(stages, set(redo)))
     run = open_run(out, cfg)
     with run.lock(wait):
         check_stages(stages, run, cfg, options)
@@ -70,8 +70,7 @@ def run_all(out: str | Path, cfg: Config, overwrite: bool = False, reuse: str | 
         rebuilt: set[str] = set()
         for stage in stages:
             if set(stage.inputs) & rebuilt and run.is_done(stage.name):  # made from what has just been rebuilt
-                options = RunOptions(options.demos_file, options.overwrite, options.reuse,
-                                     options.redo | {stage.name})
+                options = dataclasses.replace(options, redo=options.redo | {stage.name})
             if _stage.run_stage(stage, run, cfg, options):
                 rebuilt.add(stage.name)
             if stage.name == until:

@@ -195,7 +195,7 @@ class RunFolder:
             problem = self.damage(name)
             if problem and not overwrite:
                 raise LerpError(f"{problem}; rerun with --redo {name}")
-            if not problem and self.check_unchanged(name, config, inputs, overwrite):
+            if not problem and self._unchanged(name, record, overwrite):
                 yield None
                 return
         partial = self.root / f".{name}.partial"
@@ -222,7 +222,9 @@ class RunFolder:
     def check_unchanged(self, name: str, config: dict[str, Any], inputs: list[str], overwrite: bool = False) -> bool:
         """Whether the finished stage ``name`` has this config's fingerprint; if it has not, a
         :class:`LerpError` naming what changed (or ``False`` with ``overwrite``)."""
-        record = self.record(name, config, inputs)
+        return self._unchanged(name, self.record(name, config, inputs), overwrite)
+
+    def _unchanged(self, name: str, record: dict[str, Any], overwrite: bool) -> bool:
         old = read_json(self.root / name / "config.json")
         if old.get("fingerprint") == record["fingerprint"]:
             return True

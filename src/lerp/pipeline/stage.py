@@ -127,11 +127,3 @@ def check_stages(stages: list[Stage], run: RunFolder, cfg: Config, options: RunO
                 and all(run.is_done(s) and not run.damage(s) for s in inputs) and not run.damage(stage.name)):
             run.check_unchanged(stage.name, conf, list(inputs))
 
-
-def downstream(stages: list[Stage], names: set[str]) -> frozenset[str]:
-    """``names`` and every stage of ``stages`` that reads one of them, directly or not."""
-    out = set(names)
-    for stage in stages:  # in pipeline order, so one pass suffices
-        if set(stage.inputs) & out:
-            out.add(stage.name)
-    return frozenset(out)

@@ -10,6 +10,7 @@ A method with other stages defines them in its own module and adds them with :fu
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -66,14 +67,16 @@ def rl_reward_settings(cfg: Config) -> dict[str, Any]:
 
 
 def run_reward_metrics(run: RunFolder, cfg: Config, model: RewardModel | None = None,
-                       pairs: dict[str, PairSet] | None = None) -> dict[str, Any]:
-    """Reward-inference metrics of a run's model on its held-out rollouts, test pairs and demonstrations,
-    for the reward PPO optimises under ``cfg`` (``corr_*``) and the raw ensemble mean (``raw_corr_*``)."""
+                       pairs: dict[str, PairSet] | None = None,
+                       unseen: Sequence[tj.Trajectory] = ()) -> dict[str, Any]:
+    """Reward-inference metrics of a run's model on its held-out rollouts, test pairs, demonstrations (and
+    ``unseen`` trajectories), for the reward PPO optimises under ``cfg`` (``corr_*``) and the raw ensemble
+    mean (``raw_corr_*``); empty when the run kept no test pairs."""
     model = model if model is not None else RewardModel.load(run.require("reward"))
     pairs = pairs if pairs is not None else load_pairs(run)
     if "test" not in pairs:
         return {}
-    metrics = reward_metrics(model, load_rollouts(run, "heldout"), pairs["test"], load_demos(run),
+    metrics = reward_metrics(model, load_rollouts(run, "heldout"), pairs["test"], load_demos(run), unseen,
                              eta_floor=cfg.reward.eta_floor, rl_reward=learned_reward(model, cfg))
     return {**metrics, "rl_reward_settings": rl_reward_settings(cfg)}
 

@@ -16,11 +16,10 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
-from gymnasium import spaces
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 
 from lerp.data.trajectories import Trajectory
-from lerp.envs.base import action_features
+from lerp.envs.base import action_features, pays_control_cost
 from lerp.errors import LerpError
 from lerp.rewards.model import FrozenEnsemble, RewardModel
 
@@ -103,7 +102,7 @@ class LearnedReward:
         self.frozen = FrozenEnsemble(model)
         self.normalizer = get_normalizer(reward_norm, model, clip)
         # the control penalty applies to continuous actions only (decided once: this is the RL hot path)
-        self._penalised = ctrl_cost != 0.0 and (act_space is None or isinstance(act_space, spaces.Box))
+        self._penalised = ctrl_cost != 0.0 and (act_space is None or pays_control_cost(act_space))
 
     def __call__(self, next_obs: np.ndarray, actions: np.ndarray, learning: bool = True) -> np.ndarray:
         x = next_obs if next_obs.dtype == np.float32 and next_obs.ndim == 2 else \
