@@ -190,3 +190,24 @@ def test_validation_loss_is_the_objectives_own():
     drex_loss = preference_loss(ret[:, 0], ret[:, 1], val.eta_better, val.eta_worse, "drex").mean()
     recorded = next(h["val_loss"] for h in info["history"] if h["member"] == 0)
     assert recorded == pytest.approx(lerp_loss, rel=1e-4) and abs(lerp_loss - drex_loss) > 1e-3
+
+
+def test_bfloat16_training_ranks_as_well_and_is_not_float32():
+    """reward.precision=bfloat16 really changes the arithmetic (other weights than float32's) and the reward
+    still ranks held-out pairs and correlates with the truth."""
+    held = synthetic(3, [0.0, 0.2, 0.4, 0.6, 0.8, 1.0], seed=99)
+    test = make_pairs(held, 300, 20, np.random.default_rng(5))
+    full, _ = fit("lerp")
+    half, info = fit("lerp", precision="bfloat16")
+    assert not torch.equal(full.members[0][0].weight, half.members[0][0].weight)
+    for model in (full, half):
+        assert pair_accuracy(model, SnippetIndex(held, False), test).mean() > 0.8
+        assert np.corrcoef([model.predict_return(t) for t in held], [t.ret for t in held])[0, 1] > 0.8
+    assert info["members"][0]["best_val_acc"] > 0.8
+
+
+def test_unknown_precision_is_refused():
+    from lerp.config import resolve
+
+    with pytest.raises(LerpError, match="precision"):
+        resolve("HalfCheetah-v5", "smoke", overrides={"reward": {"precision": "float16"}})

@@ -1,6 +1,8 @@
 """The learned reward replaces the ground truth in RL: the learner never sees it, but it is logged.
 Also: the RL-time normalisers, the demonstrator's checkpoint freezing, PPO policies saved and loaded."""
 
+import contextlib
+
 import numpy as np
 import pytest
 import torch
@@ -154,3 +156,51 @@ def test_ppo_policy_save_load_acts_the_same(tmp_path, task):
     np.testing.assert_allclose(live.with_mode(True).act(obs, np.random.default_rng(0)),
                                loaded.with_mode(True).act(obs, np.random.default_rng(0)), rtol=1e-6)
     assert b.shape[0] == 16 and (b.dtype == np.int64) == (task == "CartPole-v1")
+
+
+def _act_through_distribution(policy: PPOPolicy, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """What ``PPOPolicy.act`` computed before its direct forward: SB3's distribution object."""
+    x = torch.as_tensor(policy.normalize(obs), dtype=torch.float32)
+    with torch.no_grad():
+        dist = policy.policy.get_distribution(x).distribution
+    space = policy.act_space
+    if hasattr(dist, "probs") and not hasattr(dist, "loc"):
+        probs = dist.probs.numpy()
+        idx = probs.argmax(1) if policy.deterministic else (rng.random((len(probs), 1)) < probs.cumsum(1)).argmax(1)
+        return (idx + space.start).astype(np.int64)
+    mean, std = dist.mean.numpy(), dist.stddev.numpy()
+    acts = mean if policy.deterministic else mean + std * rng.standard_normal(mean.shape)
+    return np.clip(acts, space.low, space.high).astype(np.float32)
+
+
+@pytest.mark.parametrize("task", ["Hopper-v5", "CartPole-v1"])
+def test_direct_actor_forward_equals_sb3_distribution(tmp_path, task):
+    ppo, venv, _ = train_ppo(task, SMALL, 128, seed=0, out=tmp_path)
+    from lerp.algorithms.ppo import current_policy
+
+    obs = np.clip(np.stack([venv.venv.venv.envs[0].observation_space.sample() for _ in range(32)]), -5, 5)
+    for deterministic in (False, True):
+        policy = current_policy(ppo, venv, deterministic)
+        np.testing.assert_array_equal(policy.act(obs.astype(np.float32), np.random.default_rng(4)),
+                                      _act_through_distribution(policy, obs.astype(np.float32),
+                                                                np.random.default_rng(4)))
+
+
+def test_distribution_checks_do_not_change_ppo(tmp_path):
+    """PPO trains with torch.distributions' argument checks off (for speed): the same weights as with them,
+    and the global setting is restored afterwards."""
+    from torch.distributions import Distribution
+
+    from lerp.algorithms import ppo as ppo_mod
+
+    before = Distribution._validate_args
+    fast, _, _ = train_ppo("Hopper-v5", SMALL, 256, seed=3, out=tmp_path / "a")
+    assert Distribution._validate_args == before
+    original = ppo_mod.no_distribution_checks
+    try:
+        ppo_mod.no_distribution_checks = contextlib.nullcontext  # type: ignore[assignment]
+        checked, _, _ = train_ppo("Hopper-v5", SMALL, 256, seed=3, out=tmp_path / "b")
+    finally:
+        ppo_mod.no_distribution_checks = original
+    for a, b in zip(fast.policy.parameters(), checked.policy.parameters(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)

@@ -119,6 +119,8 @@ class RewardConfig:
     learning_rate: float = _f(1e-4, "Adam learning rate (reference: 1e-4)")
     weight_decay: float = _f(1e-2, "L2 penalty (reference: 1e-2)")
     batch_size: int = _f(64, "pairs per optimiser step (reference: 64)")
+    precision: str = _f("float32", "arithmetic of the training matmuls: float32, or bfloat16 (autocast; about 3x "
+                        "faster on CPUs with AMX/AVX512-BF16, slower on others)")
     max_updates: int = _f(3000, "optimiser steps per member (reference: 3000)")
     eval_every: int = _f(100, "optimiser steps between validation checks")
     patience: int = _f(8, "validation checks without improvement before stopping")
@@ -272,6 +274,8 @@ def validate(cfg: Config) -> None:
         raise LerpError("at least two distinct noise levels are needed to rank rollouts")
     if cfg.rl.reward_norm not in NORMALIZERS:
         raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose one of {', '.join(NORMALIZERS)}")
+    if cfg.reward.precision not in ("float32", "bfloat16"):
+        raise LerpError(f"unknown reward.precision {cfg.reward.precision!r}; choose float32 or bfloat16")
     if not 0.0 < cfg.reward.eta_floor < 1.0:
         raise LerpError(f"eta_floor must lie in (0, 1), got {cfg.reward.eta_floor}")
     if not 0.0 < cfg.bc.val_fraction < 1.0:

@@ -118,15 +118,23 @@ class PPOPolicy:
 
     def act(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         x = torch.as_tensor(self.normalize(obs), dtype=torch.float32)
+        p = self.policy
+        # the actor's head directly, without building a torch.distributions object (whose argument checks
+        # cost more than the 64x64 network): the same mean/std or probabilities as get_distribution's
         with torch.no_grad():
-            dist = self.policy.get_distribution(x).distribution
+            features = p.extract_features(x, p.pi_features_extractor)
+            out = p.action_net(p.mlp_extractor.forward_actor(features))
         if is_discrete(self.act_space):
-            probs = dist.probs.numpy()
+            probs = torch.softmax(out - out.logsumexp(-1, keepdim=True), dim=-1).numpy()  # as Categorical does
             # deterministic: the most likely action; else inverse-CDF sampling with the caller's generator
             idx = probs.argmax(1) if self.deterministic else (rng.random((len(probs), 1)) < probs.cumsum(1)).argmax(1)
             return (idx + self.act_space.start).astype(np.int64)
-        mean, std = dist.mean.numpy(), dist.stddev.numpy()
-        acts = mean if self.deterministic else mean + std * rng.standard_normal(mean.shape)
+        mean = out.numpy()
+        if self.deterministic:
+            acts = mean
+        else:
+            std = torch.ones_like(out).mul_(p.log_std.detach().exp()).numpy()
+            acts = mean + std * rng.standard_normal(mean.shape)
         return np.clip(acts, self.act_space.low, self.act_space.high).astype(np.float32)
 
     def with_mode(self, deterministic: bool) -> PPOPolicy:

@@ -9,6 +9,8 @@ evaluates the demonstrator's checkpoints and freezes it at a target return.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -120,20 +122,23 @@ class Progress(BaseCallback):
             write_json(self.curve_path, self.curve)
 
     def _on_step(self) -> bool:
+        ended = False
         for info in self.locals.get("infos", []):
             ep = info.get("episode")
             if ep is not None:
                 self.true_returns.append(ep.get("true_r", ep["r"]))
                 self.learned_returns.append(ep["r"])
                 self.x_progress.append(ep.get("progress", np.nan))
-        if self.true_returns:
+                ended = True
+        if ended:
             self.logger.record("rollout/true_return", float(np.mean(self.true_returns)))
         self.bar.update(self.num_timesteps - self._last)
         self._last = self.num_timesteps
         if self.eval_every and self.num_timesteps >= self._next_eval:
             self._next_eval += self.eval_every
             self.evaluate()
-        if self.true_returns:
+            ended = True
+        if ended and self.true_returns:  # the bar's numbers change only when an episode ends
             post = {"true_ret": f"{np.mean(self.true_returns):.0f}", "progress": f"{np.nanmean(self.x_progress):.1f}"}
             if self.learned_returns and self.learned_returns[-1] != self.true_returns[-1]:
                 post["learned_ret"] = f"{np.mean(self.learned_returns):.1f}"
@@ -189,6 +194,23 @@ class Checkpoints(BaseCallback):
         return not (self.frozen_at is not None and step >= self.frozen_at + self.unseen_steps)
 
 
+@contextmanager
+def no_distribution_checks() -> Iterator[None]:
+    """Turn off torch.distributions' argument validation while PPO runs, and restore it afterwards.
+
+    SB3 builds a new Normal/Categorical for every forward pass, and validating its arguments (finite
+    means, positive scales) costs a large share of a small policy's step; the numbers computed are the
+    same either way (``test_distribution_checks_do_not_change_ppo``)."""
+    from torch.distributions import Distribution
+
+    before = Distribution._validate_args
+    Distribution.set_default_validate_args(False)
+    try:
+        yield
+    finally:
+        Distribution.set_default_validate_args(before)
+
+
 def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threads: int = 1,
               model: RewardModel | None = None, reward_norm: str = "scale", ctrl_cost: float = 0.0,
               ensemble_penalty: float = 0.0, eval_every: int = 0, eval_episodes: int = 3, desc: str = "ppo",
@@ -200,5 +222,6 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threa
     ppo = make_ppo(cfg, venv, seed, out / "tensorboard")
     cb = Progress(steps, task, desc, seed, eval_every, eval_episodes, out / "curve.json" if eval_every else None,
                   deterministic_eval, max_steps)
-    ppo.learn(steps, callback=CallbackList([cb, *(extra_callbacks or [])]), tb_log_name="ppo")
+    with no_distribution_checks():
+        ppo.learn(steps, callback=CallbackList([cb, *(extra_callbacks or [])]), tb_log_name="ppo")
     return ppo, venv, cb

@@ -12,10 +12,14 @@ from __future__ import annotations
 import dataclasses
 import time
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import torch
+from threadpoolctl import threadpool_limits
 
 from lerp.config import Config, to_dict
 from lerp.pipeline.runs import RunFolder, copy_finished_stage
@@ -100,6 +104,22 @@ class Stage:
         return conf, self.inputs
 
 
+@contextmanager
+def limited_threads(threads: int) -> Iterator[None]:
+    """At most ``threads`` threads for torch and for numpy's BLAS while a stage runs.
+
+    Without the BLAS limit, OpenBLAS starts a thread per core for the reward ensemble's matmuls once a
+    batch passes 8 rows or so, and two runs side by side (a sweep on two cores) then fight over the cores:
+    PPO on 16 environments ran at 2.1k instead of 4.5k steps/s here."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        with threadpool_limits(limits=threads):
+            yield
+    finally:
+        torch.set_num_threads(before)
+
+
 def run_stage(stage: Stage, run: RunFolder, cfg: Config, options: RunOptions) -> bool:
     """Run one stage (or skip it, or copy it with ``--reuse``); whether it was built now."""
     conf, inputs = stage.record(cfg, options)
@@ -111,7 +131,8 @@ def run_stage(stage: Stage, run: RunFolder, cfg: Config, options: RunOptions) ->
     built = False
     with run.stage(stage.name, conf, list(inputs), options.overwrite, stage.name in options.redo) as out:
         if out is not None:
-            stage.run(StageContext(run, cfg, out, options, stage))
+            with limited_threads(cfg.threads):
+                stage.run(StageContext(run, cfg, out, options, stage))
             built = True
     return built
 

@@ -144,7 +144,6 @@ def _unseen(ctx: StageContext) -> None:
 
 def _bc(ctx: StageContext) -> None:
     demos = load_demos(ctx.run)
-    torch.set_num_threads(ctx.cfg.threads)
     policy, info = train_bc(demos, ctx.cfg.bc, *task_spaces(ctx.cfg.task), ctx.seed)
     if not np.isfinite(info["best_val_loss"]) or not all(torch.isfinite(p).all() for p in policy.net.parameters()):
         raise LerpError(f"bc: training diverged (best validation loss {info['best_val_loss']}); not storing it "
@@ -195,7 +194,6 @@ def _reward(ctx: StageContext) -> None:
     cfg = ctx.cfg
     pairs = load_pairs(ctx.run)
     trajs = load_rollouts(ctx.run)
-    torch.set_num_threads(cfg.threads)
     ctx.log(f"{cfg.reward.ensemble} x {cfg.reward.hidden} networks, objective {cfg.reward.objective}, "
             f"{len(pairs['train'])} training pairs")
     model, info = train_reward(trajs, pairs["train"], pairs["val"], cfg.reward, *task_spaces(cfg.task), ctx.seed)

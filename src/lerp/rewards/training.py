@@ -2,8 +2,9 @@
 
 Each member trains on its own pairs (``pairs.member == m``) in minibatches of ``batch_size`` pairs, with
 early stopping on the preference accuracy of validation pairs (ties broken by the objective's own
-validation loss); the best state seen is restored. Afterwards each member's output statistics on the
-training data are stored with the model for the RL-time normalisers.
+validation loss, both computed in float32, as the model is used); the best state seen is restored.
+Afterwards each member's output statistics on the training data are stored with the model for the
+RL-time normalisers.
 """
 
 from __future__ import annotations
@@ -52,12 +53,20 @@ class SnippetIndex:
         return self.x[torch.as_tensor(idx)], torch.as_tensor(mask)
 
 
+PRECISIONS = ("float32", "bfloat16")
+
+
 def snippet_returns(model: RewardModel, m: int, index: SnippetIndex, pairs: PairSet,
-                    rows: np.ndarray) -> torch.Tensor:
-    """Predicted returns [B, 2] of member ``m`` on the snippets of pairs ``rows``."""
+                    rows: np.ndarray, precision: str = "float32") -> torch.Tensor:
+    """Predicted returns [B, 2] of member ``m`` on the snippets of pairs ``rows``.
+
+    ``precision="bfloat16"`` runs the network's matmuls in bfloat16 (torch autocast; weights, inputs'
+    standardisation and the sums stay float32), which CPUs with AMX or AVX512-BF16 do about 3 times faster
+    (``benchmarks/reward_training.py``)."""
     x, mask = index.gather(pairs, rows)
-    r = model.member_forward(x, m)
-    return (r * mask).sum(-1)
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bfloat16"):
+        r = model.member_forward(x, m)
+    return (r.float() * mask).sum(-1)
 
 
 def pair_accuracy(model: RewardModel, index: SnippetIndex, pairs: PairSet, member: int | None = None,
@@ -121,7 +130,8 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
         bad, best_update, update = 0, 0, 0
         for update in range(1, cfg.max_updates + 1):
             rows = rows_m[rng.integers(len(rows_m), size=min(cfg.batch_size, len(rows_m)))]
-            loss = _loss(snippet_returns(model, m, index, train, rows), train, rows, cfg, distances["train"])
+            loss = _loss(snippet_returns(model, m, index, train, rows, cfg.precision), train, rows, cfg,
+                         distances["train"])
             opt.zero_grad()
             loss.backward()
             opt.step()
