@@ -1,17 +1,21 @@
 """Wall time of a whole quick-preset run, stage by stage, against the starting point of the speed-up work.
 
-Runs ``lerp run --task HalfCheetah-v5 --preset quick --seed 0`` into a temporary folder, prints each
-stage's seconds and, last, ``ratio: X``: the recorded starting total (BASELINE, measured on an idle
-machine at commit BASELINE_COMMIT, before any change of the speed-up issue) divided by this run's total.
-Goal: ratio >= 2.
+Runs ``lerp run --task HalfCheetah-v5 --preset quick --seed 0`` twice, one after the other on the same
+machine: the code of the starting point (commit BASELINE_COMMIT, checked out into a temporary git
+worktree and run with its own sources first on ``PYTHONPATH``) and the current code. Prints each stage's
+seconds for both, the learned policy's return of both and, last, ``ratio: X``: the starting total divided
+by the current total. Goal: ratio >= 2. ``--png`` draws both as stacked bars.
 
-    python benchmarks/quick_run.py [--task HalfCheetah-v5] [--seed 0] [--keep DIR]
+``--recorded`` skips the starting point's run and divides by BASELINE, the stage times recorded for it.
+
+    python benchmarks/quick_run.py [--task HalfCheetah-v5] [--seed 0] [--recorded] [--png FILE] [--json FILE]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -25,33 +29,86 @@ BASELINE: dict[str, float] = {"demonstrator": 31.9, "demos": 0.6, "unseen": 0.0,
 change of the speed-up issue), HalfCheetah-v5 quick seed 0, the other core busy with one single-threaded job
 (as in a sweep running two runs at a time); total 324.3 s, learned policy 428.1 (results/benchmarks.md)."""
 
+REPO = Path(__file__).resolve().parents[1]
+
+
+def run(task: str, seed: int, out: Path, src: Path | None) -> tuple[dict[str, float], dict, float]:
+    """One ``lerp run``; ``src`` puts another checkout's sources first on the path."""
+    env = dict(os.environ)
+    if src is not None:
+        env["PYTHONPATH"] = f"{src}{os.pathsep}{env.get('PYTHONPATH', '')}"
+    start = time.time()
+    res = subprocess.run([sys.executable, "-m", "lerp.cli", "run", "--task", task, "--preset", "quick",
+                          "--seed", str(seed), "--out", str(out)], capture_output=True, text=True, env=env)
+    wall = time.time() - start
+    if res.returncode != 0:
+        raise SystemExit(res.stderr[-3000:])
+    report = json.loads((out / "report.json").read_text())
+    return {k: float(v) for k, v in report["timing"].items()}, report, wall
+
+
+def baseline_run(task: str, seed: int, tmp: Path) -> tuple[dict[str, float], dict, float]:
+    tree = tmp / "baseline-src"
+    subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", "-f", str(tree), BASELINE_COMMIT],
+                   check=True, capture_output=True)
+    try:
+        return run(task, seed, tmp / "baseline-run", tree / "src")
+    finally:
+        subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(tree)], capture_output=True)
+
+
+def draw(path: Path, sides: dict[str, dict[str, float]]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    stages = [s for s in next(iter(sides.values())) if any(t.get(s, 0) > 0.5 for t in sides.values())]
+    fig, ax = plt.subplots(figsize=(7, 2.2 + 0.4 * len(sides)))
+    for i, (_label, timing) in enumerate(sides.items()):
+        left = 0.0
+        for k, stage in enumerate(stages):
+            ax.barh(i, timing.get(stage, 0.0), left=left, color=f"C{k}", label=stage if i == 0 else None)
+            left += timing.get(stage, 0.0)
+        ax.text(left + 2, i, f"{left:.0f} s", va="center")
+    ax.set_yticks(range(len(sides)), list(sides))
+    ax.set_xlabel("seconds (sum of stages)")
+    ax.legend(ncol=4, fontsize=8, loc="upper right")
+    ax.set_title("lerp run --preset quick, HalfCheetah-v5, seed 0")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--task", default="HalfCheetah-v5")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--keep", default=None, help="run folder to keep (default: a temporary one)")
+    ap.add_argument("--recorded", action="store_true", help="divide by the recorded BASELINE instead of running it")
+    ap.add_argument("--png", default=None, help="draw the stage times of both as stacked bars")
+    ap.add_argument("--json", default=None, help="write both sides' stage times and returns")
     args = ap.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(args.keep) if args.keep else Path(tmp) / "run"
-        start = time.time()
-        res = subprocess.run([sys.executable, "-m", "lerp.cli", "run", "--task", args.task, "--preset", "quick",
-                              "--seed", str(args.seed), "--out", str(out)], capture_output=True, text=True)
-        wall = time.time() - start
-        if res.returncode != 0:
-            raise SystemExit(res.stderr[-3000:])
-        report = json.loads((out / "report.json").read_text())
-    timing = report["timing"]
-    total = sum(timing.values())
+    with tempfile.TemporaryDirectory() as name:
+        tmp = Path(name)
+        if args.recorded:
+            base, base_ret = dict(BASELINE), float("nan")
+        else:
+            base, report, _ = baseline_run(args.task, args.seed, tmp)
+            base_ret = float(report["rl"]["mean"])
+        timing, report, wall = run(args.task, args.seed, tmp / "run", None)
+    total, base_total = sum(timing.values()), sum(base.values())
+    print(f"{'stage':<13} {'now':>8}   {BASELINE_COMMIT:>8}")
     for stage, seconds in timing.items():
-        base = BASELINE.get(stage)
-        print(f"{stage:<13} {seconds:8.1f} s" + (f"   (starting point {base:.1f} s)" if base else ""))
-    print(f"{'total':<13} {total:8.1f} s   (wall {wall:.1f} s; learned policy {report['rl']['mean']:.1f}, "
-          f"demonstrations {report['demos']['mean']:.1f})")
-    if BASELINE:
-        print(f"ratio: {sum(BASELINE.values()) / total:.3f}")
-    else:
-        print("ratio: 1.000 (no starting point recorded yet: this run is it)")
+        print(f"{stage:<13} {seconds:8.1f} s {base.get(stage, float('nan')):8.1f} s")
+    print(f"{'total':<13} {total:8.1f} s {base_total:8.1f} s   (wall now {wall:.1f} s)")
+    print(f"learned policy: now {report['rl']['mean']:.1f}, {BASELINE_COMMIT} {base_ret:.1f} "
+          f"(demonstrations {report['demos']['mean']:.1f})")
+    if args.png:
+        draw(Path(args.png), {f"{BASELINE_COMMIT} (start)": base, "now": timing})
+    if args.json:
+        Path(args.json).write_text(json.dumps({"baseline_commit": BASELINE_COMMIT, "recorded": args.recorded,
+                                               "baseline": base, "now": timing, "baseline_return": base_ret,
+                                               "return": report["rl"]["mean"]}, indent=1))
+    print(f"ratio: {base_total / total:.3f}")
 
 
 if __name__ == "__main__":

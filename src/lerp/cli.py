@@ -23,19 +23,29 @@ from lerp.methods import methods
 from lerp.rewards.objectives import objectives
 
 
-def _fields() -> list[tuple[str, str, Any, str]]:
-    """(section, field, type, option name) for every config field."""
-    base = Config()
-    out = []
+def _sections(shown: Config) -> list[tuple[str, Any]]:
+    """(section name, the section's settings with HalfCheetah-v5 quick values) of the core sections and of
+    every method that brings its own (``Method.options``)."""
+    out: list[tuple[str, Any]] = [(section, getattr(shown, section)) for section in SECTIONS]
+    for m in methods().values():
+        if m.options is not None:
+            out.append((m.section, resolve("HalfCheetah-v5", "quick", method=m.name).method_options))
+    return out
+
+
+def _fields(shown: Config) -> list[tuple[str, str, Any, str]]:
+    """(section, field, type, option name) for every config field. Core fields are named plainly unless two
+    sections share a name; a method's own are prefixed with the method (``--gail-disc-updates``)."""
+    sections = _sections(shown)
     counts: dict[str, int] = {}
-    for section in SECTIONS:
-        for f in dataclasses.fields(getattr(base, section)):
+    for _section, sub in sections[:len(SECTIONS)]:
+        for f in dataclasses.fields(sub):
             counts[f.name] = counts.get(f.name, 0) + 1
-    for section in SECTIONS:
-        sub = getattr(base, section)
+    out = []
+    for section, sub in sections:
         hints = typing.get_type_hints(type(sub))
         for f in dataclasses.fields(sub):
-            name = f.name if counts[f.name] == 1 else f"{section}_{f.name}"
+            name = f.name if section in SECTIONS and counts[f.name] == 1 else f"{section}_{f.name}"
             out.append((section, f.name, hints[f.name], "--" + name.replace("_", "-")))
     return out
 
@@ -105,12 +115,13 @@ def _add_common(p: argparse.ArgumentParser, stage: str | None) -> None:
                        help="rebuild these finished stages (e.g. a damaged one) and every stage that depends on "
                        "them (default: none)")
     groups: dict[str, argparse._ArgumentGroup] = {}
-    for section, name, typ, opt in _fields():
+    subs = dict(_sections(shown))
+    for section, name, typ, opt in _fields(shown):
         if section not in groups:
-            doc = (type(getattr(shown, section)).__doc__ or "").strip().splitlines()[0]
+            doc = (type(subs[section]).__doc__ or "").strip().splitlines()[0]
             groups[section] = p.add_argument_group(section, doc)
-        meta = next(f for f in dataclasses.fields(getattr(shown, section)) if f.name == name).metadata
-        default = getattr(getattr(shown, section), name)
+        meta = next(f for f in dataclasses.fields(subs[section]) if f.name == name).metadata
+        default = getattr(subs[section], name)
         extra = f" (choices: {', '.join(objectives())})" if name == "objective" else ""
         groups[section].add_argument(opt, dest=f"{section}.{name}", default=None, metavar=_metavar(typ),
                                      type=_parser_for(typ),
@@ -203,10 +214,16 @@ def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
     threads = args.threads or int(saved.get("threads", 1))
     overrides: dict[str, dict[str, Any]] = {}
     if saved and task == saved.get("task") and preset == saved.get("preset"):
-        base = resolve(task, preset, seed)
-        for section in SECTIONS:
-            for key, value in saved.get(section, {}).items():
-                default = getattr(getattr(base, section), key, None)
+        base = resolve(task, preset, seed, method=saved.get("method"))
+        saved_sections = [(section, saved.get(section) or {}, getattr(base, section)) for section in SECTIONS]
+        if base.method_options is not None:
+            from lerp.methods import get_method
+
+            saved_sections.append((get_method(base.method).section, saved.get("method_options") or {},
+                                   base.method_options))
+        for section, values, defaults in saved_sections:
+            for key, value in values.items():
+                default = getattr(defaults, key, None)
                 value = tuple(value) if isinstance(value, list) else value
                 if default is not None and value != default:
                     overrides.setdefault(section, {})[key] = value

@@ -170,6 +170,8 @@ class Config:
     reward: RewardConfig = RewardConfig()
     rl: RLConfig = RLConfig()
     eval: EvalConfig = EvalConfig()
+    method_options: Any = None
+    """The method's own settings (its ``Method.options`` dataclass), None for the preference methods."""
 
 
 SECTIONS = ("ppo", "demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward", "rl", "eval")
@@ -222,24 +224,31 @@ def resolve(task: str = "HalfCheetah-v5", preset: str = "quick", seed: int = 0,
     For a preference method (``lerp``, ``drex``, ...) the method is its objective: ``method="drex"`` and
     ``overrides={"reward": {"objective": "drex"}}`` are the same run; naming both differently is an error.
     """
-    from lerp.methods import get_method
+    from lerp.methods import get_method, methods
 
     if preset not in PRESETS:
         raise LerpError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
     spec = get_task(task)
     overrides = {k: dict(v) for k, v in (overrides or {}).items()}
-    unknown_sections = set(overrides) - set(SECTIONS)
+    method_sections = {mm.section: mm for mm in methods().values() if mm.options is not None}
+    unknown_sections = set(overrides) - set(SECTIONS) - set(method_sections)
     if unknown_sections:
         raise LerpError(f"unknown config section(s) {', '.join(sorted(unknown_sections))}; "
-                        f"sections: {', '.join(SECTIONS)}")
+                        f"sections: {', '.join((*SECTIONS, *method_sections))}")
     objective = overrides.get("reward", {}).get("objective")
     m = get_method(method if method is not None else (objective or "lerp"))
+    for section in set(overrides) & set(method_sections):
+        if section != m.section and overrides[section]:
+            raise LerpError(f"--{section.replace('_', '-')}-... options belong to method "
+                            f"{method_sections[section].name!r}, not to this run's method {m.name!r}")
     if m.objective is not None:
         if objective is not None and objective != m.objective:
             raise LerpError(f"method {m.name!r} trains with objective {m.objective!r}, not {objective!r}; "
                             "give one of --method and --objective")
         overrides.setdefault("reward", {})["objective"] = m.objective
     merged = _preset_overrides(preset, task)
+    for section, name, value in m.defaults:
+        merged.setdefault(section, {})[name] = value
     for section, values in overrides.items():
         merged.setdefault(section, {}).update(values)
     base = Config()
@@ -252,7 +261,19 @@ def resolve(task: str = "HalfCheetah-v5", preset: str = "quick", seed: int = 0,
         if unknown:
             raise LerpError(f"unknown option(s) for {section}: {', '.join(sorted(unknown))}")
         parts[section] = dataclasses.replace(sub, **values)
-    cfg = Config(task=spec.name, seed=seed, preset=preset, threads=threads, method=m.name, **parts)
+    options = None
+    if m.options is not None:
+        values = {**(m.preset_options(preset, spec) if m.preset_options else {}), **overrides.get(m.section, {})}
+        known = {f.name for f in fields(m.options)}
+        unknown = set(values) - known
+        if unknown:
+            raise LerpError(f"unknown option(s) for {m.section}: {', '.join(sorted(unknown))}")
+        options = m.options(**values)
+        check = getattr(options, "check", None)
+        if check is not None:
+            check()
+    cfg = Config(task=spec.name, seed=seed, preset=preset, threads=threads, method=m.name, **parts,
+                 method_options=options)
     validate(cfg)
     return cfg
 
@@ -322,6 +343,11 @@ def from_dict(d: dict[str, Any]) -> Config:
     try:
         overrides = {s: {k: tuple(v) if isinstance(v, list) else v for k, v in d.get(s, {}).items()}
                      for s in SECTIONS if s in d}
+        if d.get("method_options"):
+            from lerp.methods import get_method
+
+            overrides[get_method(d["method"]).section] = {k: tuple(v) if isinstance(v, list) else v
+                                                          for k, v in d["method_options"].items()}
         return resolve(d["task"], d.get("preset", "quick"), int(d.get("seed", 0)), overrides,
                        int(d.get("threads", 1)), d.get("method"))
     except (KeyError, TypeError, AttributeError) as exc:

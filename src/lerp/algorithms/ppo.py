@@ -53,11 +53,12 @@ class InfoCopyVecEnv(DummyVecEnv):
 
 
 def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = None,
-              reward_norm: str = "scale", ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0) -> VecNormalize:
+              reward_norm: str = "scale", ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0,
+              reward_fn: Any = None, record: bool = False) -> VecNormalize:
     """Task envs -> :class:`RewardVecEnv` -> VecNormalize."""
     venv = InfoCopyVecEnv([lambda: make_env(task) for _ in range(cfg.n_envs)])
     venv.seed(seed)
-    wrapped = RewardVecEnv(venv, model, reward_norm, ctrl_cost, ensemble_penalty)
+    wrapped = RewardVecEnv(venv, model, reward_norm, ctrl_cost, ensemble_penalty, reward_fn=reward_fn, record=record)
     return VecNormalize(wrapped, norm_obs=cfg.norm_obs, norm_reward=cfg.norm_reward, gamma=cfg.gamma)
 
 
@@ -215,10 +216,12 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threa
               model: RewardModel | None = None, reward_norm: str = "scale", ctrl_cost: float = 0.0,
               ensemble_penalty: float = 0.0, eval_every: int = 0, eval_episodes: int = 3, desc: str = "ppo",
               deterministic_eval: bool = True, extra_callbacks: list[BaseCallback] | None = None,
-              max_steps: int = 1000) -> tuple[PPO, VecNormalize, Progress]:
-    """Train PPO for ``steps`` steps on the true reward (``model=None``) or on ``model``'s reward."""
+              max_steps: int = 1000, reward_fn: Any = None, record: bool = False
+              ) -> tuple[PPO, VecNormalize, Progress]:
+    """Train PPO for ``steps`` steps on the true reward (``model=None``), on ``model``'s reward, or on
+    ``reward_fn``'s (see :class:`~lerp.rewards.vecenv.RewardVecEnv`; ``record`` keeps the raw transitions)."""
     torch.set_num_threads(threads)
-    venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost, ensemble_penalty)
+    venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost, ensemble_penalty, reward_fn, record)
     ppo = make_ppo(cfg, venv, seed, out / "tensorboard")
     cb = Progress(steps, task, desc, seed, eval_every, eval_episodes, out / "curve.json" if eval_every else None,
                   deterministic_eval, max_steps)

@@ -32,6 +32,7 @@ from lerp.data import trajectories as tj  # noqa: E402
 from lerp.envs import get_task, task_spaces  # noqa: E402
 from lerp.errors import LerpError  # noqa: E402
 from lerp.io import read_json, write_json  # noqa: E402
+from lerp.methods import get_method  # noqa: E402
 from lerp.pipeline.runs import RunFolder  # noqa: E402
 from lerp.pipeline.stages import run_reward_metrics  # noqa: E402
 
@@ -41,9 +42,13 @@ SETS = ("synthetic", "initial", "unseen", "better")
 def analyze_run(root: Path, unseen_files: dict[str, Path]) -> dict[str, Any]:
     """All reward-inference numbers of one run folder."""
     cfg_path = root / "config.json"
-    if not cfg_path.exists() or not (root / "reward" / "DONE").exists():
-        raise LerpError(f"{root} has no finished reward stage (run `lerp run` or `lerp reward` first)")
+    if not cfg_path.exists():
+        raise LerpError(f"{root} is not a run folder (no config.json)")
     cfg = from_dict(read_json(cfg_path))
+    stage = get_method(cfg.method).reward_stage
+    if stage is None or not (root / stage / "DONE").exists():
+        raise LerpError(f"{root} has no finished reward stage{f' ({stage})' if stage else ''} (run `lerp run` "
+                        "first)")
     task = cfg.task
     run = RunFolder(root, task, cfg.seed)
     unseen: list[tj.Trajectory] = []

@@ -25,6 +25,7 @@ from lerp.config import Config  # noqa: E402
 from lerp.data import trajectories as tj  # noqa: E402
 from lerp.envs import family_of, get_task  # noqa: E402
 from lerp.io import read_json, write_json  # noqa: E402
+from lerp.methods import get_method  # noqa: E402
 from lerp.pipeline.runs import RunFolder  # noqa: E402
 
 SCHEMA_VERSION = 2
@@ -46,14 +47,16 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
     if run.is_done("demos"):
         s = tj.summary(tj.load(root / "demos" / "demos.npz"))
         demos = {k: s[k] for k in ("returns", "mean", "std", "best", "mean_length", "mean_progress")}
+    method = get_method(cfg.method)
+    reward_stage, policy_stage = method.reward_stage, method.policy_stage
     ev = _maybe(root / "eval" / "eval.json") if run.is_done("eval") else None
-    metrics = _reward_metrics(run, cfg) if run.is_done("reward") else None
+    metrics = _reward_metrics(run, cfg, reward_stage) if reward_stage and run.is_done(reward_stage) else None
     reward = None
     if metrics:
         reward = {k: v for k, v in metrics.items() if not k.startswith("points_")}
     rl = None
     if ev is not None:
-        pol = _maybe(root / "rl" / "policy.json") or {}
+        pol = _maybe(root / policy_stage / "policy.json") or {}
         rl = {k: ev["rl"][k] for k in ("mean", "std", "mean_length", "mean_progress", "episodes")}
         rl.update(timesteps=pol.get("timesteps"), policy_mode=ev["policy_mode"])
         other = "rl_deterministic" if ev["policy_mode"] == "stochastic" else "rl_stochastic"
@@ -71,27 +74,28 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
                      f"{cfg.eval.max_steps}: their returns are not on the same footing.")
     if spec.note:
         notes.append(spec.note)
-    timing = {s: run.seconds(s) for s in STAGES if run.seconds(s) is not None}
+    timing = {s: run.seconds(s) for s in method.stages if run.seconds(s) is not None}
     analysis = _maybe(root / "analysis.json")
     if reward is not None and analysis:  # written by `lerp analyze` (with unseen trajectories)
         reward.update({k: v for k, v in analysis.items() if k.startswith(("corr_", "spearman_", "pref_acc_", "n_"))})
     return {
-        "schema_version": SCHEMA_VERSION, "task": cfg.task, "method": cfg.method, "objective": cfg.reward.objective,
+        "schema_version": SCHEMA_VERSION, "task": cfg.task, "method": cfg.method,
+        "objective": cfg.reward.objective if method.objective is not None else None,
         "seed": cfg.seed, "preset": cfg.preset, "progress_label": family.progress_label, "demos": demos,
         "bc": ev["bc"] if ev else None, "random": ev["random"] if ev else None,
         "noise_curve": _maybe(root / "rollouts" / "noise_curve.json") if run.is_done("rollouts") else None,
         "reward": reward, "rl": rl,
-        "curve": _maybe(root / "rl" / "curve.json") if run.is_done("rl") else None,
+        "curve": _maybe(root / policy_stage / "curve.json") if run.is_done(policy_stage) else None,
         "timing": timing, "notes": notes,
     }, metrics
 
 
-def _reward_metrics(run: RunFolder, cfg: Config) -> dict[str, Any] | None:
+def _reward_metrics(run: RunFolder, cfg: Config, stage: str) -> dict[str, Any] | None:
     """The reward stage's metrics, recomputed when the run's RL settings (which define the reward PPO
     optimises) differ from those they were computed with (e.g. a reward stage copied with --reuse)."""
     from lerp.pipeline.stages import rl_reward_settings, run_reward_metrics
 
-    metrics = _maybe(run.root / "reward" / "metrics.json")
+    metrics = _maybe(run.root / stage / "metrics.json")
     if metrics and metrics.get("rl_reward_settings") != rl_reward_settings(cfg):
         metrics = run_reward_metrics(run, cfg)
     return metrics

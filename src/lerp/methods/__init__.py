@@ -4,20 +4,27 @@ Every preference objective (:mod:`lerp.rewards.objectives`: drex, lerp, lerp-l, 
 of the same stage list, differing only in the reward stage's objective. A method of another shape
 (GAIL trains its reward with the policy, SSRR fits a curve to noise levels) is one module defining
 ``METHOD`` (and the stages it adds, :mod:`lerp.pipeline.stage`), listed in ``_PLUGINS``.
+
+A method may bring its own settings: a frozen dataclass (``Method.options``, fields documented like the
+core sections') that becomes the config section named after the method (``--gail-...`` options,
+``cfg.method_options`` in a run of that method, ``"method_options"`` in a stage's ``reads``), with
+per-preset values from ``Method.preset_options``.
 """
 
 from __future__ import annotations
 
 import functools
 import importlib
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from lerp.errors import LerpError
 
 PREFERENCE_STAGES = ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward", "rl", "eval")
 """demonstrator -> demos -> (unseen) -> bc -> noise rollouts -> ranked pairs -> reward -> PPO -> evaluation."""
 
-_PLUGINS: tuple[str, ...] = ()
+_PLUGINS: tuple[str, ...] = ("lerp.methods.gail", "lerp.methods.airl")
 
 
 @dataclass(frozen=True)
@@ -31,6 +38,20 @@ class Method:
     """The preference objective of the reward stage, for methods built on the preference stages."""
     policy_stage: str = "rl"
     """The stage whose ``policy.{safetensors,json}`` the eval stage evaluates."""
+    reward_stage: str | None = "reward"
+    """The stage whose ``model.{safetensors,json}`` is the method's learned reward (for ``lerp analyze``)."""
+    options: type | None = None
+    """The method's own settings: a frozen dataclass, the config section named after the method."""
+    preset_options: Callable[[str, Any], dict[str, Any]] | None = None
+    """(preset, task spec) -> values of ``options`` fields for that preset."""
+    defaults: tuple[tuple[str, str, Any], ...] = ()
+    """(section, field, value): the method's values of core settings, above the preset's and below the
+    user's (GAIL's learner is rewarded with the softplus of the discriminator's logit)."""
+
+    @property
+    def section(self) -> str:
+        """The name of the method's config section (and the prefix of its options)."""
+        return self.name.replace("-", "_")
 
 
 @functools.cache

@@ -69,7 +69,7 @@ def run_all(out: str | Path, cfg: Config, overwrite: bool = False, reuse: str | 
         write_json(run.root / "config.json", to_dict(cfg))
         rebuilt: set[str] = set()
         for stage in stages:
-            if set(stage.inputs) & rebuilt and run.is_done(stage.name):  # made from what has just been rebuilt
+            if set(stage.inputs_of(cfg)) & rebuilt and run.is_done(stage.name):  # made from what was just rebuilt
                 options = dataclasses.replace(options, redo=options.redo | {stage.name})
             if _stage.run_stage(stage, run, cfg, options):
                 rebuilt.add(stage.name)

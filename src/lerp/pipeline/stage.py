@@ -80,7 +80,8 @@ class Stage:
     reads: tuple[str, ...] = ()
     """Config it depends on: sections (``"bc"``) or single fields (``"demos.deterministic"``)."""
     inputs: tuple[str, ...] = ()
-    """Stages whose outputs it reads (their fingerprints enter this one's)."""
+    """Stages whose outputs it reads (their fingerprints enter this one's); ``"@reward"`` and ``"@policy"``
+    stand for the run's method's reward and policy stages (``Method.reward_stage``, ``.policy_stage``)."""
     version: int = 1
     """Code version: bump it when a change of the stage's code changes what it writes."""
     from_file: Callable[[Config, str], tuple[dict[str, Any], tuple[str, ...]]] | None = None
@@ -101,7 +102,15 @@ class Stage:
                 conf[key] = to_dict(value)[field_name] if dataclasses.is_dataclass(value) else value
             else:
                 conf[key] = to_dict(value) if dataclasses.is_dataclass(value) else value
-        return conf, self.inputs
+        return conf, self.inputs_of(cfg)
+
+    def inputs_of(self, cfg: Config) -> tuple[str, ...]:
+        """The input stages of this stage in a run of ``cfg``'s method."""
+        from lerp.methods import get_method
+
+        m = get_method(cfg.method)
+        names = {"@reward": m.reward_stage, "@policy": m.policy_stage}
+        return tuple(n for n in (names.get(s, s) for s in self.inputs) if n)
 
 
 @contextmanager

@@ -72,7 +72,11 @@ def run_reward_metrics(run: RunFolder, cfg: Config, model: RewardModel | None = 
     """Reward-inference metrics of a run's model on its held-out rollouts, test pairs, demonstrations (and
     ``unseen`` trajectories), for the reward PPO optimises under ``cfg`` (``corr_*``) and the raw ensemble
     mean (``raw_corr_*``); empty when the run kept no test pairs."""
-    model = model if model is not None else RewardModel.load(run.require("reward"))
+    if model is None:
+        stage = get_method(cfg.method).reward_stage
+        if stage is None:
+            return {}
+        model = RewardModel.load(run.require(stage))
     pairs = pairs if pairs is not None else load_pairs(run)
     if "test" not in pairs:
         return {}
@@ -209,7 +213,7 @@ def _reward(ctx: StageContext) -> None:
 
 def _rl(ctx: StageContext) -> None:
     cfg = ctx.cfg
-    model = RewardModel.load(ctx.input("reward"))
+    model = RewardModel.load(ctx.input(ctx.stage.inputs_of(cfg)[0]))
     c = ctrl_cost(cfg)
     ctx.log(f"PPO on the learned reward for {cfg.rl.steps} steps (normalisation {cfg.rl.reward_norm}, "
             f"control penalty {c})")
@@ -224,8 +228,7 @@ def _rl(ctx: StageContext) -> None:
 
 def _eval(ctx: StageContext) -> None:
     cfg, e = ctx.cfg, ctx.cfg.eval
-    policy_stage = get_method(cfg.method).policy_stage
-    learned = PPOPolicy.load(ctx.input(policy_stage), deterministic=e.deterministic)
+    learned = PPOPolicy.load(ctx.input(ctx.stage.inputs_of(cfg)[0]), deterministic=e.deterministic)
     policies: dict[str, Any] = {"rl": learned, "bc": BCPolicy.load(ctx.input("bc")),
                                 "random": RandomPolicy(task_spaces(cfg.task)[1])}
     result: dict[str, Any] = {"episodes": e.episodes, "max_steps": e.max_steps,
@@ -268,9 +271,9 @@ for _stage in [
     Stage("reward", "train the reward ensemble with --objective (`lerp methods` lists them)", _reward,
           reads=("reward",), inputs=("pairs",), version=3),
     Stage("rl", "PPO on the learned reward (the ground truth is hidden from the learner)", _rl,
-          reads=("ppo", "rl", "eval.deterministic", "eval.max_steps"), inputs=("reward",), version=2),
+          reads=("ppo", "rl", "eval.deterministic", "eval.max_steps"), inputs=("@reward",), version=2),
     Stage("eval", "ground-truth evaluation of the learned policy, BC and a random policy", _eval,
-          reads=("eval", "method"), inputs=("rl", "bc"), version=2),
+          reads=("eval", "method"), inputs=("@policy", "bc"), version=2),
 ]:
     register(_stage)
 

@@ -75,6 +75,10 @@ def _identity(members: np.ndarray, learning: bool) -> np.ndarray:
     return members
 
 
+def _softplus(members: np.ndarray, learning: bool) -> np.ndarray:
+    return np.logaddexp(0.0, members)
+
+
 NORMALIZERS: dict[str, tuple[str, Callable[[RewardModel, float], Normalizer]]] = {
     "scale": ("divided by its std on the training data", lambda m, c: Affine(0.0, _stats(m)[1], c)),
     "fixed": ("minus its training mean, then divided by its std", lambda m, c: Affine(*_stats(m)[:2], c)),
@@ -83,6 +87,7 @@ NORMALIZERS: dict[str, tuple[str, Callable[[RewardModel, float], Normalizer]]] =
     "running": ("running mean/std of the learner's states, clip 100 (D-REX)", Running),
     "sigmoid": ("sigmoid of the raw output (D-REX on Atari)", lambda m, c: _sigmoid),
     "none": ("the raw output", lambda m, c: _identity),
+    "softplus": ("-log(1 - sigmoid(r)) of a discriminator's logit r (GAIL)", lambda m, c: _softplus),
 }
 
 

@@ -82,6 +82,20 @@ def pair_accuracy(model: RewardModel, index: SnippetIndex, pairs: PairSet, membe
     return np.concatenate(out) if out else np.zeros(0, dtype=bool)
 
 
+def output_statistics(model: RewardModel, trajs: Sequence[Trajectory], index: SnippetIndex | None = None,
+                      act_space: Any = None) -> None:
+    """Store each member's output mean/std on the rollouts' transitions and its mean on the noisiest
+    rollouts, for the RL-time normalisers (:mod:`lerp.rewards.normalizers`)."""
+    index = index if index is not None else SnippetIndex(trajs, model.use_actions, act_space)
+    with torch.no_grad():
+        outs = model(index.x)
+        model.out_mean.copy_(outs.mean(1))
+        model.out_std.copy_(outs.std(1) + 1e-8)
+        etas = np.array([t.eta for t in trajs])
+        noisiest = np.repeat(etas == np.nanmax(etas), [len(t) for t in trajs])
+        model.out_floor.copy_(outs[:, torch.as_tensor(noisiest)].mean(1))
+
+
 def _loss(ret: torch.Tensor, pairs: PairSet, rows: np.ndarray, cfg: RewardConfig,
           distance: np.ndarray | None) -> torch.Tensor:
     """Mean preference loss of the objective on the returns [B, 2] of pairs ``rows``."""
@@ -156,12 +170,6 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
         summary.append({"member": m, "best_val_acc": best_key[0], "best_update": best_update,
                         "updates": update, "pairs": int(len(rows_m))})
     bar.close()
-    with torch.no_grad():
-        outs = model(index.x)
-        model.out_mean.copy_(outs.mean(1))
-        model.out_std.copy_(outs.std(1) + 1e-8)
-        etas = np.array([t.eta for t in trajs])
-        noisiest = np.repeat(etas == np.nanmax(etas), [len(t) for t in trajs])
-        model.out_floor.copy_(outs[:, torch.as_tensor(noisiest)].mean(1))
+    output_statistics(model, trajs, index)
     model.meta = {"objective": cfg.objective, "eta_floor": cfg.eta_floor}
     return model.eval(), {"members": summary, "history": history}

@@ -5,11 +5,16 @@ replaces the environment's reward by :class:`~lerp.rewards.normalizers.LearnedRe
 action led to (at an episode's end the true last state, not the reset one), so PPO never sees the
 ground truth; the true reward, episode length and progress are written into ``info`` beside the learned
 return, for monitoring only.
+
+Instead of a model, ``reward_fn(obs, acts, next_obs, dones)`` may compute the rewards of a step from the
+raw transition (the adversarial methods' discriminator, which changes as it trains); with ``record`` the
+raw transitions are kept in ``recorded`` for whoever trains on them.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -23,9 +28,15 @@ class RewardVecEnv(VecEnvWrapper):
     """Swap the true reward for a learned one (or keep it, with ``model=None``) and log both."""
 
     def __init__(self, venv: VecEnv, model: RewardModel | None = None, reward_norm: str = "scale",
-                 ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0, clip: float = 100.0) -> None:
+                 ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0, clip: float = 100.0,
+                 reward_fn: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None,
+                 record: bool = False) -> None:
         super().__init__(venv)
         self.model = model
+        self.reward_fn = reward_fn
+        self.record = record
+        self.recorded: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        self._obs: np.ndarray | None = None
         n = venv.num_envs
         self._true = np.zeros(n)
         self._learned = np.zeros(n)
@@ -38,7 +49,10 @@ class RewardVecEnv(VecEnvWrapper):
         self._true[:] = 0
         self._learned[:] = 0
         self._len[:] = 0
-        return self.venv.reset()
+        obs = self.venv.reset()
+        if self.reward_fn is not None or self.record:  # the transitions' s_t
+            self._obs = np.array(obs, dtype=np.float32)
+        return obs
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions)
@@ -46,7 +60,7 @@ class RewardVecEnv(VecEnvWrapper):
 
     def step_wait(self) -> Any:
         obs, true_rews, dones, infos = self.venv.step_wait()
-        if self.reward is None:
+        if self.reward is None and self.reward_fn is None and not self.record:
             rews = true_rews
         else:
             next_obs = np.asarray(obs, dtype=np.float32)
@@ -54,7 +68,20 @@ class RewardVecEnv(VecEnvWrapper):
                 next_obs = next_obs.copy()
                 for k in np.flatnonzero(dones):
                     next_obs[k] = infos[k]["terminal_observation"]
-            rews = self.reward(next_obs, self._actions).astype(np.float32)
+            # an episode cut by the time limit is not absorbing: only a real termination counts as done
+            ended = np.array([bool(d) and not infos[k].get("TimeLimit.truncated", False)
+                              for k, d in enumerate(dones)])
+            if self.reward_fn is not None:
+                assert self._obs is not None, "reset() first"
+                rews = np.asarray(self.reward_fn(self._obs, self._actions, next_obs, ended), dtype=np.float32)
+            elif self.reward is not None:
+                rews = self.reward(next_obs, self._actions).astype(np.float32)
+            else:
+                rews = true_rews
+            if self.record:
+                assert self._obs is not None, "reset() first"
+                self.recorded.append((self._obs, np.array(self._actions, dtype=np.float32), next_obs, ended))
+            self._obs = np.array(obs, dtype=np.float32)
         self._true += true_rews
         self._learned += rews
         self._len += 1

@@ -1,0 +1,233 @@
+"""Adversarial imitation: GAIL (Ho and Ermon 2016) and AIRL (Fu, Luo and Levine 2018), one trainer.
+
+A discriminator tells the demonstrations' transitions (s_t, a_t, s_{t+1}) from the policy's. PPO trains
+the policy on a reward made from the discriminator's logit; after every PPO rollout the discriminator
+takes ``updates`` Adam steps on that rollout's transitions (label 0) and as many demonstration
+transitions (label 1), binary cross-entropy:
+
+    GAIL:  logit = f(s_{t+1}[, a_t])                        reward = -log(1 - D) = softplus(logit)
+    AIRL:  logit = f(s_t, a_t, s_{t+1}) - log pi(a_t|s_t),  f = g(s_{t+1}) + gamma h(s_{t+1}) - h(s_t)
+                                                             reward = f
+
+with D = sigmoid(logit) the probability that a transition is the demonstrator's; at a real termination
+h(s_{t+1}) = 0. AIRL's policy is rewarded with f, not the logit (whose -log pi is an entropy bonus), as the
+``imitation`` library does (``imitation/algorithms/adversarial/airl.py``); GAIL's reward is never negative
+(a living bonus), as there. f (GAIL) and g (AIRL) are a one-member :class:`~lerp.rewards.model.RewardModel`
+with LERP's reward network, so the method's learned reward is saved, loaded and analysed like LERP's (for
+AIRL g is the recovered, shaping-free reward; h only absorbs shaping). As the reward changes while PPO
+learns, rewards are computed at each step by the current discriminator (``AdversarialReward``, read by
+:class:`~lerp.rewards.vecenv.RewardVecEnv`), and VecNormalize scales them as it does any reward.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+from torch import nn
+from torch.nn import functional as F
+
+from lerp.data.trajectories import Trajectory
+from lerp.envs.base import action_dim, action_features, is_discrete, pays_control_cost
+from lerp.nets import mlp
+from lerp.rewards.model import RewardModel
+
+KINDS = ("gail", "airl")
+
+
+@dataclass
+class Transitions:
+    """Raw transitions: s_t [N, D], a_t [N, A] (action features), s_{t+1} [N, D], done [N] (a real
+    termination, not the time limit)."""
+
+    obs: np.ndarray
+    acts: np.ndarray
+    next_obs: np.ndarray
+    dones: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.obs)
+
+    def take(self, rows: np.ndarray) -> Transitions:
+        return Transitions(self.obs[rows], self.acts[rows], self.next_obs[rows], self.dones[rows])
+
+    @staticmethod
+    def of(trajs: Sequence[Trajectory], act_space: Any) -> Transitions:
+        """All transitions of the trajectories; the last one of a terminated episode is done."""
+        obs, acts, nxt, dones = [], [], [], []
+        for t in trajs:
+            n = len(t)
+            obs.append(t.obs[:-1].reshape(n, -1))
+            nxt.append(t.obs[1:].reshape(n, -1))
+            acts.append(action_features(act_space, t.acts))
+            d = np.zeros(n, dtype=bool)
+            d[-1] = bool(t.terminated)
+            dones.append(d)
+        return Transitions(np.concatenate(obs).astype(np.float32), np.concatenate(acts).astype(np.float32),
+                           np.concatenate(nxt).astype(np.float32), np.concatenate(dones))
+
+    @staticmethod
+    def concat(parts: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]], act_space: Any
+               ) -> Transitions:
+        """From :class:`RewardVecEnv`'s recorded steps (each [n_envs, ...])."""
+        obs, acts, nxt, dones = (np.concatenate([p[i] for p in parts]) for i in range(4))
+        return Transitions(obs.reshape(len(obs), -1), action_features(act_space, acts).astype(np.float32),
+                           nxt.reshape(len(nxt), -1), dones.astype(bool))
+
+
+class Discriminator(nn.Module):
+    """The logit of D: ``f`` (a one-member RewardModel on s_{t+1}[, a_t]) and, for AIRL, the shaping
+    potential ``h`` on s_t (an MLP of the same hidden sizes on standardised states)."""
+
+    def __init__(self, kind: str, obs_dim: int, act_dim: int, hidden: Sequence[int], use_actions: bool,
+                 gamma: float, in_mean: np.ndarray, in_std: np.ndarray, discrete_actions: bool = False) -> None:
+        super().__init__()
+        if kind not in KINDS:
+            raise ValueError(f"unknown adversarial kind {kind!r}")
+        self.kind, self.gamma = kind, gamma
+        n_in = obs_dim + (act_dim if use_actions else 0)
+        mean = np.zeros(n_in, np.float32)
+        std = np.ones(n_in, np.float32)
+        mean[:obs_dim], std[:obs_dim] = in_mean, in_std
+        self.reward = RewardModel(obs_dim, act_dim, hidden, 1, use_actions, mean, std,
+                                  discrete_actions=discrete_actions)
+        self.use_actions = use_actions
+        self.obs_mean = torch.as_tensor(in_mean, dtype=torch.float32)
+        self.obs_std = torch.as_tensor(in_std, dtype=torch.float32)
+        self.potential = mlp(obs_dim, hidden, 1) if kind == "airl" else None
+
+    def f(self, tr: Transitions) -> torch.Tensor:
+        """f of each transition [N]: GAIL's logit, AIRL's reward-plus-shaping term."""
+        nxt = torch.as_tensor(tr.next_obs)
+        x = torch.cat([nxt, torch.as_tensor(tr.acts)], dim=1) if self.use_actions else nxt
+        out = self.reward.member_forward(x, 0)
+        if self.potential is not None:
+            done = torch.as_tensor(tr.dones, dtype=torch.float32)
+            out = out + self.gamma * (1.0 - done) * self.h(tr.next_obs) - self.h(tr.obs)
+        return out
+
+    def h(self, states: np.ndarray) -> torch.Tensor:
+        """AIRL's shaping potential of raw states [N, D] -> [N]."""
+        assert self.potential is not None
+        return self.potential((torch.as_tensor(states) - self.obs_mean) / self.obs_std).squeeze(-1)
+
+    def logit(self, tr: Transitions, log_pi: torch.Tensor | None) -> torch.Tensor:
+        """The logit of D [N]; AIRL needs the policy's log pi(a_t|s_t)."""
+        out = self.f(tr)
+        if self.kind == "airl":
+            assert log_pi is not None, "AIRL's discriminator needs log pi(a|s)"
+            out = out - log_pi
+        return out
+
+
+@dataclass
+class AdversarialReward:
+    """The reward of a step from the current discriminator (GAIL: softplus of the logit; AIRL: f), minus
+    the task's known control penalty (the same penalty every method's learner pays here)."""
+
+    disc: Discriminator
+    act_space: Any
+    ctrl_cost: float = 0.0
+
+    def __call__(self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray) -> np.ndarray:
+        tr = Transitions(obs.reshape(len(obs), -1), action_features(self.act_space, acts).astype(np.float32),
+                         next_obs.reshape(len(next_obs), -1), dones)
+        with torch.no_grad():
+            rew = F.softplus(self.disc.logit(tr, None)) if self.disc.kind == "gail" else self.disc.f(tr)
+        out = rew.numpy().astype(np.float64)
+        if self.ctrl_cost and pays_control_cost(self.act_space):
+            out = out - self.ctrl_cost * np.square(acts).sum(axis=1)
+        return out
+
+
+class DiscriminatorUpdates(BaseCallback):
+    """After every PPO rollout: ``updates`` Adam steps of the discriminator on ``batch_size`` of the
+    rollout's transitions against as many demonstration transitions. Keeps a history of its loss and of
+    its accuracy on each side (``history``)."""
+
+    def __init__(self, disc: Discriminator, demos: Transitions, act_space: Any, updates: int = 4,
+                 batch_size: int = 1024, learning_rate: float = 1e-3, seed: int = 0) -> None:
+        super().__init__()
+        self.disc, self.demos, self.act_space = disc, demos, act_space
+        self.updates, self.batch_size = updates, batch_size
+        self.rng = np.random.default_rng(seed)
+        self.opt = torch.optim.Adam(disc.parameters(), lr=learning_rate)
+        self.history: list[dict[str, float]] = []
+
+    def _log_prob(self, obs: np.ndarray, acts: np.ndarray) -> torch.Tensor:
+        """log pi(a|s) of the learner on raw states (normalised as PPO sees them) and raw actions."""
+        model: Any = self.model
+        venv = model.get_env()
+        x = torch.as_tensor(venv.normalize_obs(obs), dtype=torch.float32)
+        a = torch.as_tensor(acts)
+        if is_discrete(self.act_space):
+            a = a.reshape(-1).long() - int(self.act_space.start)
+        with torch.no_grad():
+            _, log_prob, _ = model.policy.evaluate_actions(x, a)
+        return log_prob
+
+    def _on_training_start(self) -> None:
+        self._wrapper().recorded.clear()
+
+    def _wrapper(self) -> Any:
+        env: Any = self.model.get_env()
+        while not hasattr(env, "recorded"):
+            env = env.venv
+        return env
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        wrapper = self._wrapper()
+        gen = Transitions.concat(wrapper.recorded, self.act_space)
+        wrapper.recorded.clear()
+        for _ in range(self.updates):
+            g = gen.take(self.rng.integers(len(gen), size=min(self.batch_size, len(gen))))
+            d = self.demos.take(self.rng.integers(len(self.demos), size=min(self.batch_size, len(self.demos))))
+            log_pi = None
+            if self.disc.kind == "airl":
+                log_pi = (self._log_prob(g.obs, self._env_actions(g.acts)),
+                          self._log_prob(d.obs, self._env_actions(d.acts)))
+            loss, acc_gen, acc_demo = discriminator_step(self.disc, self.opt, g, d, log_pi)
+        self.history.append({"timesteps": int(self.num_timesteps), "loss": loss, "acc_policy": acc_gen,
+                             "acc_demos": acc_demo, "transitions": len(gen)})
+        self.logger.record("disc/loss", loss)
+        self.logger.record("disc/acc_policy", acc_gen)
+        self.logger.record("disc/acc_demos", acc_demo)
+
+    def _env_actions(self, feats: np.ndarray) -> np.ndarray:
+        """Action features back to the env's actions (one-hot -> index for Discrete)."""
+        if is_discrete(self.act_space):
+            return feats.argmax(1) + int(self.act_space.start)
+        return feats
+
+
+def discriminator_step(disc: Discriminator, opt: torch.optim.Optimizer, gen: Transitions, demos: Transitions,
+                       log_pi: tuple[torch.Tensor, torch.Tensor] | None = None) -> tuple[float, float, float]:
+    """One Adam step of the binary cross-entropy, demonstrations labelled 1 and the policy's transitions 0
+    (AIRL: with the policy's log pi of each side); returns the loss and the accuracy on each side."""
+    both = Transitions(np.concatenate([gen.obs, demos.obs]), np.concatenate([gen.acts, demos.acts]),
+                       np.concatenate([gen.next_obs, demos.next_obs]), np.concatenate([gen.dones, demos.dones]))
+    labels = torch.cat([torch.zeros(len(gen)), torch.ones(len(demos))])
+    logit = disc.logit(both, torch.cat(log_pi) if log_pi is not None else None)
+    loss = F.binary_cross_entropy_with_logits(logit, labels)
+    opt.zero_grad()
+    loss.backward()
+    opt.step()
+    with torch.no_grad():
+        acc_gen = float((logit[: len(gen)] < 0).float().mean())
+        acc_demo = float((logit[len(gen):] > 0).float().mean())
+    return float(loss.detach()), acc_gen, acc_demo
+
+
+def make_discriminator(kind: str, demos: Sequence[Trajectory], obs_space: Any, act_space: Any,
+                       hidden: Sequence[int], use_actions: bool, gamma: float) -> Discriminator:
+    """A discriminator whose inputs are standardised with the demonstrations' state statistics."""
+    states = np.concatenate([t.obs.reshape(len(t.obs), -1) for t in demos]).astype(np.float32)
+    return Discriminator(kind, int(np.prod(obs_space.shape)), action_dim(act_space), hidden, use_actions, gamma,
+                         states.mean(0), states.std(0) + 1e-6, discrete_actions=is_discrete(act_space))

@@ -1,0 +1,114 @@
+"""GAIL (Ho and Ermon 2016): PPO against a discriminator of the demonstrations' transitions.
+
+Stages: the preference pipeline's demonstrator, demos, unseen, bc, rollouts and pairs (the last two only
+for the reward analysis: the same held-out noise rollouts and test pairs as LERP, so Table 2 and Figure 2
+compare like with like; with ``--reuse`` they are copied), then ``gail`` (the discriminator and PPO,
+:mod:`lerp.algorithms.adversarial`), then eval. The discriminator's network is LERP's reward network
+(``reward.hidden``), PPO's settings and budget are the learner's (``ppo``, ``rl.steps``), the ground truth
+is hidden from the learner. Settings follow the ``imitation`` library's defaults
+(``imitation/scripts/config/train_adversarial.py``: 4 discriminator steps per rollout, 1024 transitions a
+side, Adam at torch's default 1e-3).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import torch
+
+from lerp.algorithms.adversarial import AdversarialReward, DiscriminatorUpdates, Transitions, make_discriminator
+from lerp.algorithms.ppo import train_ppo
+from lerp.envs import task_spaces
+from lerp.errors import LerpError
+from lerp.io import write_json
+from lerp.methods import Method
+from lerp.nets import save_module
+from lerp.pipeline.stage import Stage, StageContext
+from lerp.pipeline.stages import ctrl_cost, load_demos, load_rollouts, register, run_reward_metrics
+from lerp.policies import PPOPolicy
+from lerp.rewards.training import output_statistics
+
+
+def _f(default: Any, help: str) -> Any:  # noqa: A002 - as in lerp.config
+    return field(default=default, metadata={"help": help})
+
+
+@dataclass(frozen=True)
+class AdversarialOptions:
+    """The discriminator of GAIL/AIRL (its network: reward.hidden; PPO: ppo and rl.steps)."""
+
+    use_actions: bool = _f(True, "discriminator on (s_{t+1}, a_t); false: on s_{t+1} only")
+    updates: int = _f(4, "discriminator Adam steps after every PPO rollout (imitation: 4)")
+    batch_size: int = _f(1024, "transitions of each side per discriminator step (imitation: 1024)")
+    learning_rate: float = _f(1e-3, "discriminator Adam learning rate (imitation: 1e-3)")
+
+    def check(self) -> None:
+        for name in ("updates", "batch_size"):
+            if getattr(self, name) < 1:
+                raise LerpError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if not self.learning_rate > 0:
+            raise LerpError(f"learning_rate must be positive, got {self.learning_rate}")
+
+
+@dataclass(frozen=True)
+class AIRLOptions(AdversarialOptions):
+    """The discriminator of AIRL, f = g(s') + gamma h(s') - h(s) (g and h: reward.hidden; PPO: ppo, rl.steps)."""
+
+    use_actions: bool = _f(False, "g on (s_{t+1}, a_t); false (default): a reward of states, as LERP's and "
+                           "SSRR's state-only AIRL")
+
+
+def smoke_options(preset: str, spec: Any) -> dict[str, Any]:
+    return {"batch_size": 64, "updates": 2} if preset == "smoke" else {}
+
+
+def adversarial_stage(kind: str) -> Stage:
+    """The stage that trains the discriminator and PPO together (``kind``: gail or airl)."""
+
+    def run(ctx: StageContext) -> None:
+        cfg, opt = ctx.cfg, ctx.cfg.method_options
+        obs_space, act_space = task_spaces(cfg.task)
+        demos = load_demos(ctx.run)
+        disc = make_discriminator(kind, demos, obs_space, act_space, cfg.reward.hidden, opt.use_actions,
+                                  cfg.ppo.gamma)
+        reward = AdversarialReward(disc, act_space, ctrl_cost(cfg))
+        updates = DiscriminatorUpdates(disc, Transitions.of(demos, act_space), act_space, opt.updates,
+                                       opt.batch_size, opt.learning_rate, seed=ctx.seed)
+        ctx.log(f"PPO for {cfg.rl.steps} steps against a {kind.upper()} discriminator ({cfg.reward.hidden}, "
+                f"{opt.updates} steps of {opt.batch_size} + {opt.batch_size} transitions per rollout)")
+        ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.seed, ctx.out, cfg.threads, reward_fn=reward,
+                                  record=True, extra_callbacks=[updates], eval_every=cfg.rl.curve_every,
+                                  eval_episodes=cfg.rl.curve_episodes, desc=kind,
+                                  deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps)
+        if not all(torch.isfinite(p).all() for p in disc.parameters()):
+            raise LerpError(f"{kind}: the discriminator diverged (non-finite weights); not storing it")
+        PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
+        model = disc.reward.eval()
+        model.meta = {"method": kind, "output": "discriminator logit" if kind == "gail" else "AIRL g (unshaped)"}
+        output_statistics(model, load_rollouts(ctx.run), act_space=act_space)
+        model.save(ctx.out)
+        if disc.potential is not None:
+            save_module(ctx.out, "potential", disc.potential.state_dict(), {"kind": "airl-potential",
+                                                                            "hidden": list(cfg.reward.hidden)})
+        write_json(ctx.out / "discriminator.json", {"history": updates.history})
+        write_json(ctx.out / "train_episodes.json", {"true_return_last20": list(cb.true_returns),
+                                                     "learned_return_last20": list(cb.learned_returns)})
+        metrics = run_reward_metrics(ctx.run, cfg, model)
+        write_json(ctx.out / "metrics.json", metrics)
+        if updates.history:
+            last = updates.history[-1]
+            ctx.log(f"discriminator accuracy at the end: demonstrations {last['acc_demos']:.2f}, "
+                    f"policy {last['acc_policy']:.2f}")
+
+    return register(Stage(kind, f"{kind.upper()}: PPO against a discriminator of the demonstrations (the ground "
+                          "truth hidden)", run, reads=("ppo", "rl", "reward.hidden", "method_options",
+                                                       "eval.deterministic", "eval.max_steps"),
+                          inputs=("demos", "pairs"), version=1))
+
+
+STAGES = ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "gail", "eval")
+adversarial_stage("gail")
+METHOD = Method("gail", "GAIL (Ho and Ermon 2016): PPO against a discriminator of demonstration transitions, "
+                "reward -log(1 - D)", STAGES, policy_stage="gail", reward_stage="gail", options=AdversarialOptions,
+                preset_options=smoke_options, defaults=(("rl", "reward_norm", "softplus"),))

@@ -1,0 +1,132 @@
+"""GAIL and AIRL: the discriminator separates demonstrations from other transitions, AIRL's shaping is a
+potential difference, the learner's wrapper records exactly the transitions it rewards, and both methods
+run end to end through the CLI, reports and analysis."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+
+from lerp.algorithms.adversarial import (
+    AdversarialReward,
+    Discriminator,
+    Transitions,
+    discriminator_step,
+    make_discriminator,
+)
+from lerp.algorithms.ppo import make_venv
+from lerp.cli import main
+from lerp.config import PPOConfig, resolve
+from lerp.data.trajectories import Trajectory
+from lerp.errors import LerpError
+
+OBS, ACT = spaces.Box(-np.inf, np.inf, (5,)), spaces.Box(-1, 1, (2,))
+
+
+def trajs(center: float, n: int, seed: int) -> list[Trajectory]:
+    rng = np.random.default_rng(seed)
+    return [Trajectory(obs=(rng.normal(size=(51, 5)) + center).astype(np.float32),
+                       acts=rng.uniform(-1, 1, (50, 2)).astype(np.float32), rews=np.zeros(50)) for _ in range(n)]
+
+
+@pytest.mark.parametrize("kind", ["gail", "airl"])
+def test_discriminator_separates_demonstrations_from_random_transitions(kind):
+    demos, others = trajs(1.0, 4, 0), trajs(-1.0, 4, 1)
+    disc = make_discriminator(kind, demos, OBS, ACT, (32, 32), use_actions=kind == "gail", gamma=0.99)
+    opt = torch.optim.Adam(disc.parameters(), lr=3e-3)
+    d, g = Transitions.of(demos, ACT), Transitions.of(others, ACT)
+    rng = np.random.default_rng(0)
+    zero = torch.zeros(64)
+    for _ in range(150):
+        log_pi = (zero, zero) if kind == "airl" else None
+        discriminator_step(disc, opt, g.take(rng.integers(len(g), size=64)), d.take(rng.integers(len(d), size=64)),
+                           log_pi)
+    held_d, held_g = Transitions.of(trajs(1.0, 2, 7), ACT), Transitions.of(trajs(-1.0, 2, 8), ACT)
+    with torch.no_grad():
+        lp = torch.zeros(len(held_d))
+        acc = 0.5 * (float((disc.logit(held_d, lp) > 0).float().mean())
+                     + float((disc.logit(held_g, lp) < 0).float().mean()))
+    assert acc > 0.95
+    # the reward the learner gets is higher on demonstration-like transitions
+    reward = AdversarialReward(disc, ACT)
+    r_d = reward(held_d.obs, held_d.acts, held_d.next_obs, held_d.dones)
+    r_g = reward(held_g.obs, held_g.acts, held_g.next_obs, held_g.dones)
+    assert r_d.mean() > r_g.mean()
+    if kind == "gail":
+        assert (r_d >= 0).all() and (r_g >= 0).all()  # -log(1 - D) is never negative
+
+
+def test_airl_f_is_g_plus_a_potential_difference():
+    disc = Discriminator("airl", 5, 2, (16,), False, 0.9, np.zeros(5, np.float32), np.ones(5, np.float32))
+    tr = Transitions.of(trajs(0.0, 1, 3), ACT)
+    tr.dones[-1] = True
+    with torch.no_grad():
+        g = disc.reward.member_forward(torch.as_tensor(tr.next_obs), 0)
+        h_s, h_next = disc.h(tr.obs), disc.h(tr.next_obs)
+        expected = g + 0.9 * h_next * torch.as_tensor(~tr.dones, dtype=torch.float32) - h_s
+        torch.testing.assert_close(disc.f(tr), expected)
+        log_pi = torch.full((len(tr),), -1.5)
+        torch.testing.assert_close(disc.logit(tr, log_pi), expected + 1.5)
+
+
+def test_recorded_transitions_are_the_ones_rewarded():
+    seen: list[tuple[np.ndarray, ...]] = []
+
+    def reward_fn(obs, acts, next_obs, dones):
+        seen.append((obs.copy(), next_obs.copy(), dones.copy()))
+        return np.zeros(len(obs))
+
+    venv = make_venv("Hopper-v5", PPOConfig(n_envs=2), seed=0, reward_fn=reward_fn, record=True)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(120):
+        venv.step(rng.uniform(-1, 1, (2, 3)).astype(np.float32))
+    wrapper = venv.venv
+    assert len(wrapper.recorded) == len(seen) == 120
+    for (obs, _, nxt, dones), (obs2, nxt2, dones2) in zip(wrapper.recorded, seen, strict=True):
+        np.testing.assert_array_equal(obs, obs2)
+        np.testing.assert_array_equal(nxt, nxt2)
+        np.testing.assert_array_equal(dones, dones2)
+    for t in range(119):  # s_{t+1} of one step is s_t of the next, unless the episode ended
+        obs, _, nxt, _ = wrapper.recorded[t]
+        nxt_obs = wrapper.recorded[t + 1][0]
+        ended = [i for i in range(2) if not np.array_equal(nxt[i], nxt_obs[i])]
+        assert all(np.abs(nxt_obs[i][0] - 1.25) < 0.01 for i in ended)  # Hopper resets near z = 1.25
+    assert any(d.any() for *_, d in wrapper.recorded)  # random Hopper actions fall within 120 steps
+
+
+def test_method_options_belong_to_their_method():
+    cfg = resolve("Hopper-v5", "smoke", method="gail", overrides={"gail": {"updates": 3}})
+    assert cfg.method_options.updates == 3 and cfg.method_options.batch_size == 64
+    assert cfg.rl.reward_norm == "softplus"  # GAIL's learner reward, also what its analysis correlates
+    assert resolve("Hopper-v5", "quick", method="airl").method_options.use_actions is False
+    with pytest.raises(LerpError, match="belong to method 'gail'"):
+        resolve("Hopper-v5", "smoke", method="lerp", overrides={"gail": {"updates": 3}})
+    with pytest.raises(LerpError, match="unknown option"):
+        resolve("Hopper-v5", "smoke", method="gail", overrides={"gail": {"nope": 3}})
+    with pytest.raises(LerpError, match="updates must be at least 1"):
+        resolve("Hopper-v5", "smoke", method="gail", overrides={"gail": {"updates": 0}})
+
+
+@pytest.mark.parametrize("method", ["gail", "airl"])
+def test_adversarial_method_end_to_end(tmp_path, method, capsys):
+    out = tmp_path / method
+    assert main(["run", "--task", "Hopper-v5", "--method", method, "--preset", "smoke", "--out", str(out),
+                 f"--{method}-updates", "3"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["method"] == method and report["objective"] is None
+    assert report["rl"]["episodes"] == 2 and report["rl"]["timesteps"] >= 2048
+    assert report["reward"]["pref_acc_entire"] is not None  # the same reward analysis as LERP's
+    assert list(report["timing"])[-2:] == [method, "eval"]
+    saved = json.loads((out / "config.json").read_text())
+    assert saved["method_options"]["updates"] == 3
+    history = json.loads((out / method / "discriminator.json").read_text())["history"]
+    assert len(history) == 4  # one entry per PPO rollout of 512 steps
+    # rerun: nothing to do, the folder's method options are kept
+    assert main(["run", "--out", str(out)]) == 0
+    assert "reused" not in capsys.readouterr().out
+    assert main(["analyze", str(out), "--out", str(tmp_path / "an")]) == 0
+    assert main(["summarize", str(out), "--out", str(tmp_path / "s.md")]) == 0
+    assert method in (tmp_path / "s.md").read_text()
