@@ -64,7 +64,12 @@ def smoke_options(preset: str, spec: Any) -> dict[str, Any]:
 
 
 def adversarial_stage(kind: str) -> Stage:
-    """The stage that trains the discriminator and PPO together (``kind``: gail or airl)."""
+    """The stage that trains the discriminator and PPO together (``kind``: gail or airl), registered once
+    (AIRL's stage is SSRR's first step too)."""
+    from lerp.pipeline.stages import STAGES
+
+    if kind in STAGES:
+        return STAGES[kind]
 
     def run(ctx: StageContext) -> None:
         cfg, opt = ctx.cfg, ctx.cfg.method_options

@@ -1,0 +1,119 @@
+"""SSRR (Chen, Paleja and Gombolay 2020): AIRL first, then noise injected into its policy, each rollout
+scored by AIRL's reward g, a sigmoid fitted to score against noise, and a reward regressed on it
+(:mod:`lerp.rewards.ssrr`); then PPO on that reward, as every method here.
+
+Stages: the preference pipeline's demonstrator, demos, unseen, bc, rollouts and pairs (for the reward
+analysis, as GAIL's), ``airl`` (:mod:`lerp.methods.airl`'s stage, with SSRR's options), ``ssrr_noise``
+(the AIRL policy at ``rollouts.noise_levels``, ``rollouts.episodes_per_level`` each, eq. (10)'s noise:
+a uniform action with probability eta, else a sample of the stochastic policy, as the reference),
+``ssrr_reward`` (the regression, LERP's network and ensemble size), ``rl`` and ``eval``.
+
+Where this differs from the reference (``CORE-Robotics-Lab/SSRR``): the reference trains its final
+policy with SAC on the raw reward and ran Hopper without early termination; here PPO with the same
+budget, settings and reward normalisation as every other method, on the tasks as they are.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from lerp.data import trajectories as tj
+from lerp.data.rollouts import noise_curve, noise_rollouts
+from lerp.envs import task_spaces
+from lerp.envs.base import action_dim, is_discrete
+from lerp.errors import LerpError
+from lerp.io import read_json, write_json
+from lerp.methods import Method
+from lerp.methods.gail import AIRLOptions, _f, adversarial_stage
+from lerp.pipeline.stage import Stage, StageContext
+from lerp.pipeline.stages import load_rollouts, register, run_reward_metrics
+from lerp.policies import PPOPolicy
+from lerp.rewards.model import RewardModel
+from lerp.rewards.ssrr import fit_sigmoid, level_scores, sigmoid_curve, train_regression
+from lerp.rewards.training import output_statistics
+
+
+@dataclass(frozen=True)
+class SSRROptions(AIRLOptions):
+    """SSRR: its AIRL step (the discriminator options) and the regression (network: reward.hidden, ensemble)."""
+
+    snippets: int = _f(5000, "snippets per ensemble member (reference: 5000)")
+    min_len: int = _f(50, "shortest snippet (reference: 50)")
+    max_len: int = _f(500, "snippet lengths are drawn below this (reference: 500)")
+    scale: float = _f(10.0, "target of a snippet: sigmoid(eta) / T * L * scale (reference: 10)")
+    l2: float = _f(0.1, "penalty on the sum of squared weights (reference script: 0.1)")
+    reg_learning_rate: float = _f(1e-4, "regression Adam learning rate (reference: 1e-4)")
+    reg_batch_size: int = _f(64, "snippets per regression step (reference: 64)")
+    reg_updates: int = _f(3000, "regression steps per member (reference: 3000; quick preset: 1000, as LERP's)")
+
+    def check(self) -> None:
+        super().check()
+        if not 1 <= self.min_len < self.max_len:
+            raise LerpError(f"need 1 <= min_len < max_len, got {self.min_len}, {self.max_len}")
+        for name in ("snippets", "reg_batch_size", "reg_updates"):
+            if getattr(self, name) < 1:
+                raise LerpError(f"{name} must be at least 1, got {getattr(self, name)}")
+
+
+def preset_options(preset: str, spec: Any) -> dict[str, Any]:
+    if preset == "smoke":
+        return {"batch_size": 64, "updates": 2, "snippets": 64, "min_len": 5, "max_len": 20, "reg_updates": 20,
+                "reg_batch_size": 16}
+    return {"reg_updates": 1000} if preset == "quick" else {}
+
+
+def _noise(ctx: StageContext) -> None:
+    cfg, r = ctx.cfg, ctx.cfg.rollouts
+    policy = PPOPolicy.load(ctx.input("airl"), deterministic=False)
+    airl = RewardModel.load(ctx.input("airl"))
+    trajs = noise_rollouts(cfg.task, policy, r.noise_levels, r.episodes_per_level, ctx.seed, r.max_steps,
+                           desc="ssrr noise")
+    scores = np.array([airl.predict_return(t) for t in trajs])
+    levels, rescaled = level_scores(trajs, scores)
+    params = fit_sigmoid(levels, rescaled)
+    tj.save(ctx.out / "rollouts.npz", trajs, {"task": cfg.task, "source": "AIRL policy with noise"})
+    fit = {"params": {"x0": params[0], "y0": params[1], "c": params[2], "k": params[3]},
+           "levels": levels.tolist(), "airl_score_rescaled": rescaled.tolist(),
+           "fitted": sigmoid_curve(list(params), levels).tolist(), "airl_scores": scores.tolist()}
+    write_json(ctx.out / "sigmoid.json", fit)
+    write_json(ctx.out / "noise_curve.json", noise_curve(trajs))
+    ctx.log(f"{len(trajs)} rollouts; sigmoid x0 {params[0]:.2f}, y0 {params[1]:.2f}, c {params[2]:.2f}, "
+            f"k {params[3]:.2f}")
+
+
+def _reward(ctx: StageContext) -> None:
+    cfg, opt = ctx.cfg, ctx.cfg.method_options
+    obs_space, act_space = task_spaces(cfg.task)
+    trajs = tj.load(ctx.input("ssrr_noise") / "rollouts.npz", obs_space, act_space)
+    p = read_json(ctx.input("ssrr_noise") / "sigmoid.json")["params"]
+    fit = [float(p["x0"]), float(p["y0"]), float(p["c"]), float(p["k"])]
+    states = np.concatenate([t.obs[1:].reshape(len(t), -1) for t in trajs]).astype(np.float32)
+    model = RewardModel(states.shape[1], action_dim(act_space), cfg.reward.hidden, cfg.reward.ensemble,
+                        False, states.mean(0), states.std(0) + 1e-6, discrete_actions=is_discrete(act_space))
+    history = train_regression(model, trajs, fit, opt.snippets, opt.min_len, opt.max_len, opt.scale, opt.l2,
+                               opt.reg_learning_rate, opt.reg_batch_size, opt.reg_updates, ctx.seed)
+    if not all(torch.isfinite(p).all() for p in model.parameters()):
+        raise LerpError("ssrr_reward: the regression diverged (non-finite weights); not storing it")
+    output_statistics(model.eval(), load_rollouts(ctx.run))
+    model.meta = {"method": "ssrr"}
+    model.save(ctx.out)
+    write_json(ctx.out / "training.json", {"history": history})
+    metrics = run_reward_metrics(ctx.run, cfg, model)
+    write_json(ctx.out / "metrics.json", metrics)
+    ctx.log(", ".join(f"{k} {v:.3f}" for k, v in metrics.items() if isinstance(v, float)))
+
+
+adversarial_stage("airl")
+register(Stage("ssrr_noise", "SSRR: noise-injected rollouts of the AIRL policy, scored by AIRL's reward, and the "
+               "sigmoid fitted to score against noise", _noise, reads=("rollouts",), inputs=("airl",), version=1))
+register(Stage("ssrr_reward", "SSRR: the reward ensemble regressed on the fitted sigmoid", _reward,
+               reads=("reward.hidden", "reward.ensemble", "method_options"), inputs=("ssrr_noise", "pairs"),
+               version=1))
+METHOD = Method("ssrr", "SSRR (Chen et al. 2020): AIRL, noise into its policy, a sigmoid of AIRL's score against "
+                "noise, a reward regressed on it", ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs",
+                                                    "airl", "ssrr_noise", "ssrr_reward", "rl", "eval"),
+                reward_stage="ssrr_reward", options=SSRROptions, preset_options=preset_options)
