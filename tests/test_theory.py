@@ -94,5 +94,27 @@ def test_lerp_theory_command(tmp_path):
     import json
 
     rep = json.loads((tmp_path / "report.json").read_text())
-    assert set(rep["method"]["objectives"]) == {"drex", "lerp", "lerp-l"}
+    assert set(rep["method"]["objectives"]) == {"drex", "lerp", "lerp-l", "me-irl"}
     assert rep["lemma2"]["sampling"][-1]["tv"] < rep["lemma2"]["sampling"][0]["tv"]
+
+
+def test_maxent_irl_makes_the_demonstrators_policy_optimal():
+    """Exact ME-IRL on many demonstrations of a soft-optimal demonstrator: the learned reward's optimal
+    policy is the true reward's on the states the demonstrator visits, and its soft policy is close to the
+    demonstrator's."""
+    from lerp.theory.lab import sample_trajectories, softmax_policy, value_iteration
+    from lerp.theory.maxent import maxent_irl, soft_policy
+
+    mdp = random_mdp(8, 3, np.random.default_rng(4))
+    Q, _ = value_iteration(mdp)
+    demo = softmax_policy(Q, 20.0)
+    states, acts = sample_trajectories(mdp, demo, 200, 30, np.random.default_rng(0))
+    r = maxent_irl(mdp, states, acts, updates=400, lr=0.2, l2=1e-4)
+    Q_l, _ = value_iteration(mdp, np.repeat(r[:, None], mdp.n_actions, 1))
+    visited = np.unique(states[:, :-1])
+    agree = np.mean(Q_l[visited].argmax(1) == Q[visited].argmax(1))
+    assert agree == 1.0
+    pi = soft_policy(mdp, r)
+    assert np.abs(pi[visited] - demo[visited]).max() < 0.15
+    # and a reward it cannot tell apart: r + const gives the same soft policy (identified up to shaping)
+    np.testing.assert_allclose(soft_policy(mdp, r + 3.0), pi, atol=1e-8)

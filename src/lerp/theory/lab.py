@@ -287,9 +287,10 @@ def tabular_pairs(states: np.ndarray, etas: np.ndarray, cfg: TabularConfig, rng:
     return {k: np.asarray(v) for k, v in out.items()}
 
 
-def tabular_method(mdp: MDP, cfg: TabularConfig, seed: int, objectives: tuple[str, ...] = OBJECTIVES
-                   ) -> dict[str, Any]:
-    """The whole method on one MDP; returns demonstrator, BC and per-objective learned-policy values."""
+def tabular_method(mdp: MDP, cfg: TabularConfig, seed: int, objectives: tuple[str, ...] = OBJECTIVES,
+                   maxent: bool = True) -> dict[str, Any]:
+    """The whole method on one MDP; returns demonstrator, BC and per-objective learned-policy values, and
+    (``maxent``) those of exact ME-IRL on the same demonstrations (:mod:`lerp.theory.maxent`)."""
     rng = np.random.default_rng(seed)
     Q, V = value_iteration(mdp)
     beta_hat = cfg.demo_beta / (1 - mdp.gamma)
@@ -317,4 +318,13 @@ def tabular_method(mdp: MDP, cfg: TabularConfig, seed: int, objectives: tuple[st
         corr = float(np.corrcoef(r, true_r)[0, 1]) if np.ptp(r) > 0 and np.ptp(true_r) > 0 else float("nan")
         result["objectives"][obj] = {"value": v, "beats_demonstrator": v > value["demonstrator"] + 1e-9,
                                      "reward_corr": corr, "reward": r.tolist()}
+    if maxent:  # ME-IRL from the demonstrations alone (no noise, no pairs): Table 2's ME-IRL column, exactly
+        from lerp.theory.maxent import maxent_irl
+
+        r = maxent_irl(mdp, demo_s, demo_a)
+        Q_l, _ = value_iteration(mdp, np.repeat(r[:, None], mdp.n_actions, 1), tol=1e-9)
+        v = float(d0 @ policy_value(mdp, greedy(Q_l)))
+        corr = float(np.corrcoef(r, true_r)[0, 1]) if np.ptp(r) > 0 and np.ptp(true_r) > 0 else float("nan")
+        result["objectives"]["me-irl"] = {"value": v, "beats_demonstrator": v > value["demonstrator"] + 1e-9,
+                                          "reward_corr": corr, "reward": r.tolist()}
     return result

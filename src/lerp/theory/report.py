@@ -15,7 +15,6 @@ import torch  # noqa: E402
 
 from lerp.io import write_json  # noqa: E402
 from lerp.theory.lab import (  # noqa: E402
-    OBJECTIVES,
     TabularConfig,
     gridworld,
     lemma2_frequencies,
@@ -79,7 +78,7 @@ def run_theory(out: Path, seeds: int = 20, seed: int = 0, n_reward_samples: int 
         runs.append(tabular_method(m, cfg, seed=k))
     method: dict[str, Any] = {"mdps": seeds, "mdp": "random-20x4", "config": {
         k: v for k, v in cfg.__dict__.items()}, "objectives": {}}
-    for obj in OBJECTIVES:
+    for obj in runs[0]["objectives"]:
         rows = [r["objectives"][obj] for r in runs]
         method["objectives"][obj] = {
             "bd_rate": float(np.mean([r["beats_demonstrator"] for r in rows])),
@@ -208,7 +207,9 @@ def _markdown(r: dict[str, Any]) -> str:
     lines += [f"{m['mdps']} random MDPs ({m['mdp']}): a Lemma-2 demonstrator (beta = {m['config']['demo_beta']}) "
               f"-> {m['config']['n_demos']} demonstrations -> tabular BC -> eps-greedy levels -> "
               f"{m['config']['n_pairs']} ranked pairs -> a reward table trained with `lerp.preference_loss` -> "
-              "the optimal policy of the learned reward, valued exactly on the true reward.", "",
+              "the optimal policy of the learned reward, valued exactly on the true reward. ME-IRL: the reward "
+              "fitted to the same demonstrations alone by exact maximum-entropy IRL (soft value iteration, "
+              "`lerp.theory.maxent`), no noise and no pairs.", "",
               f"Normalised value (0 = uniform policy, 1 = optimal): demonstrator "
               f"{m['demonstrator_normalised_value']:.3f}, BC {m['bc_normalised_value']:.3f}.", "",
               "| objective | beats the demonstrator (fraction of MDPs) | normalised value | corr(learned r, true r) |",
