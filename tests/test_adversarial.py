@@ -110,7 +110,7 @@ def test_method_options_belong_to_their_method():
         resolve("Hopper-v5", "smoke", method="gail", overrides={"gail": {"updates": 0}})
 
 
-@pytest.mark.parametrize("method", ["gail", "airl"])
+@pytest.mark.parametrize("method", ["gail", "airl", "me-irl"])
 def test_adversarial_method_end_to_end(tmp_path, method, capsys):
     out = tmp_path / method
     assert main(["run", "--task", "Hopper-v5", "--method", method, "--preset", "smoke", "--out", str(out),
@@ -130,3 +130,21 @@ def test_adversarial_method_end_to_end(tmp_path, method, capsys):
     assert main(["analyze", str(out), "--out", str(tmp_path / "an")]) == 0
     assert main(["summarize", str(out), "--out", str(tmp_path / "s.md")]) == 0
     assert method in (tmp_path / "s.md").read_text()
+
+
+def test_maxent_step_raises_the_reward_of_demonstrations():
+    """ME-IRL's importance-sampled likelihood: with the sampler's density equal everywhere, the reward
+    rises on demonstration states and falls on the sampler's."""
+    from lerp.algorithms.adversarial import maxent_step
+
+    demos, others = trajs(1.0, 4, 0), trajs(-1.0, 4, 1)
+    disc = make_discriminator("me-irl", demos, OBS, ACT, (32, 32), use_actions=False, gamma=0.99)
+    opt = torch.optim.Adam(disc.parameters(), lr=3e-3)
+    d, g = Transitions.of(demos, ACT), Transitions.of(others, ACT)
+    rng = np.random.default_rng(0)
+    for _ in range(150):
+        maxent_step(disc, opt, g.take(rng.integers(len(g), size=64)), d.take(rng.integers(len(d), size=64)),
+                    (torch.zeros(64), torch.zeros(64)))
+    held_d, held_g = Transitions.of(trajs(1.0, 2, 7), ACT), Transitions.of(trajs(-1.0, 2, 8), ACT)
+    with torch.no_grad():
+        assert float(disc.f(held_d).mean()) > float(disc.f(held_g).mean()) + 1.0

@@ -1,4 +1,5 @@
-"""Adversarial imitation: GAIL (Ho and Ermon 2016) and AIRL (Fu, Luo and Levine 2018), one trainer.
+"""Adversarial imitation: GAIL (Ho and Ermon 2016), AIRL (Fu, Luo and Levine 2018) and deep sample-based
+ME-IRL (Ziebart et al. 2008, as guided cost learning estimates it: Finn, Levine and Abbeel 2016), one trainer.
 
 A discriminator tells the demonstrations' transitions (s_t, a_t, s_{t+1}) from the policy's. PPO trains
 the policy on a reward made from the discriminator's logit; after every PPO rollout the discriminator
@@ -8,6 +9,14 @@ transitions (label 1), binary cross-entropy:
     GAIL:  logit = f(s_{t+1}[, a_t])                        reward = -log(1 - D) = softplus(logit)
     AIRL:  logit = f(s_t, a_t, s_{t+1}) - log pi(a_t|s_t),  f = g(s_{t+1}) + gamma h(s_{t+1}) - h(s_t)
                                                              reward = f
+
+ME-IRL's reward r = f(s_{t+1}[, a_t]) is the learner's reward as it is; its update after each rollout
+descends the maximum-entropy negative log-likelihood with the partition function estimated by
+importance sampling from the transitions of the policy that collected them and the demonstrations,
+each weighted by 1 / pi(a|s) of that policy (the per-transition form, as DI-engine's
+``guided_cost_reward_model``; the log-weights are clipped to +-``clip`` around their median):
+
+    L = -mean_demos r  +  log mean_j exp(r_j - log pi(a_j|s_j))
 
 with D = sigmoid(logit) the probability that a transition is the demonstrator's; at a real termination
 h(s_{t+1}) = 0. AIRL's policy is rewarded with f, not the logit (whose -log pi is an entropy bonus), as the
@@ -36,7 +45,9 @@ from lerp.envs.base import action_dim, action_features, is_discrete, pays_contro
 from lerp.nets import mlp
 from lerp.rewards.model import RewardModel
 
-KINDS = ("gail", "airl")
+KINDS = ("gail", "airl", "me-irl")
+LOG_WEIGHT_CLIP = 10.0
+"""ME-IRL's importance log-weights are clipped to this distance from their median."""
 
 
 @dataclass
@@ -138,6 +149,7 @@ class AdversarialReward:
                          next_obs.reshape(len(next_obs), -1), dones)
         with torch.no_grad():
             rew = F.softplus(self.disc.logit(tr, None)) if self.disc.kind == "gail" else self.disc.f(tr)
+            # AIRL: f; ME-IRL: r itself
         out = rew.numpy().astype(np.float64)
         if self.ctrl_cost and pays_control_cost(self.act_space):
             out = out - self.ctrl_cost * np.square(acts).sum(axis=1)
@@ -190,10 +202,11 @@ class DiscriminatorUpdates(BaseCallback):
             g = gen.take(self.rng.integers(len(gen), size=min(self.batch_size, len(gen))))
             d = self.demos.take(self.rng.integers(len(self.demos), size=min(self.batch_size, len(self.demos))))
             log_pi = None
-            if self.disc.kind == "airl":
+            if self.disc.kind in ("airl", "me-irl"):
                 log_pi = (self._log_prob(g.obs, self._env_actions(g.acts)),
                           self._log_prob(d.obs, self._env_actions(d.acts)))
-            loss, acc_gen, acc_demo = discriminator_step(self.disc, self.opt, g, d, log_pi)
+            step = maxent_step if self.disc.kind == "me-irl" else discriminator_step
+            loss, acc_gen, acc_demo = step(self.disc, self.opt, g, d, log_pi)
         self.history.append({"timesteps": int(self.num_timesteps), "loss": loss, "acc_policy": acc_gen,
                              "acc_demos": acc_demo, "transitions": len(gen)})
         self.logger.record("disc/loss", loss)
@@ -222,6 +235,30 @@ def discriminator_step(disc: Discriminator, opt: torch.optim.Optimizer, gen: Tra
     with torch.no_grad():
         acc_gen = float((logit[: len(gen)] < 0).float().mean())
         acc_demo = float((logit[len(gen):] > 0).float().mean())
+    return float(loss.detach()), acc_gen, acc_demo
+
+
+def maxent_step(disc: Discriminator, opt: torch.optim.Optimizer, gen: Transitions, demos: Transitions,
+                log_pi: tuple[torch.Tensor, torch.Tensor] | None) -> tuple[float, float, float]:
+    """One Adam step of ME-IRL's importance-sampled negative log-likelihood (module docstring); the
+    samples are the policy's transitions and the demonstrations, ``log_pi`` their log pi(a|s) under the
+    policy that collected the former. Returns the loss and, as for the discriminators, the fraction of
+    policy transitions rewarded below and of demonstrations above the median of all rewards."""
+    assert log_pi is not None, "ME-IRL needs the sampling policy's log pi(a|s)"
+    both = Transitions(np.concatenate([gen.obs, demos.obs]), np.concatenate([gen.acts, demos.acts]),
+                       np.concatenate([gen.next_obs, demos.next_obs]), np.concatenate([gen.dones, demos.dones]))
+    r = disc.f(both)
+    lq = torch.cat(log_pi)
+    med = lq.median()
+    lq = torch.clamp(lq, med - LOG_WEIGHT_CLIP, med + LOG_WEIGHT_CLIP)
+    loss = -r[len(gen):].mean() + torch.logsumexp(r - lq, dim=0) - float(np.log(len(r)))
+    opt.zero_grad()
+    loss.backward()
+    opt.step()
+    with torch.no_grad():
+        mid = r.median()
+        acc_gen = float((r[: len(gen)] < mid).float().mean())
+        acc_demo = float((r[len(gen):] > mid).float().mean())
     return float(loss.detach()), acc_gen, acc_demo
 
 

@@ -24,7 +24,7 @@ from lerp.errors import LerpError
 PREFERENCE_STAGES = ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward", "rl", "eval")
 """demonstrator -> demos -> (unseen) -> bc -> noise rollouts -> ranked pairs -> reward -> PPO -> evaluation."""
 
-_PLUGINS: tuple[str, ...] = ("lerp.methods.gail", "lerp.methods.airl", "lerp.methods.ssrr")
+_PLUGINS: tuple[str, ...] = ("lerp.methods.gail", "lerp.methods.airl", "lerp.methods.ssrr", "lerp.methods.me_irl")
 
 
 @dataclass(frozen=True)

@@ -90,7 +90,8 @@ def adversarial_stage(kind: str) -> Stage:
             raise LerpError(f"{kind}: the discriminator diverged (non-finite weights); not storing it")
         PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
         model = disc.reward.eval()
-        model.meta = {"method": kind, "output": "discriminator logit" if kind == "gail" else "AIRL g (unshaped)"}
+        model.meta = {"method": kind, "output": {"gail": "discriminator logit", "airl": "AIRL g (unshaped)",
+                                                 "me-irl": "ME-IRL reward"}[kind]}
         output_statistics(model, load_rollouts(ctx.run), act_space=act_space)
         model.save(ctx.out)
         if disc.potential is not None:
@@ -106,10 +107,10 @@ def adversarial_stage(kind: str) -> Stage:
             ctx.log(f"discriminator accuracy at the end: demonstrations {last['acc_demos']:.2f}, "
                     f"policy {last['acc_policy']:.2f}")
 
-    return register(Stage(kind, f"{kind.upper()}: PPO against a discriminator of the demonstrations (the ground "
-                          "truth hidden)", run, reads=("ppo", "rl", "reward.hidden", "method_options",
-                                                       "eval.deterministic", "eval.max_steps"),
-                          inputs=("demos", "pairs"), version=1))
+    what = "a reward trained by max-entropy IRL" if kind == "me-irl" else "a discriminator of the demonstrations"
+    return register(Stage(kind, f"{kind.upper()}: PPO against {what} (the ground truth hidden)", run,
+                          reads=("ppo", "rl", "reward.hidden", "method_options", "eval.deterministic",
+                                 "eval.max_steps"), inputs=("demos", "pairs"), version=1))
 
 
 STAGES = ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "gail", "eval")

@@ -1,0 +1,27 @@
+"""Deep sample-based ME-IRL (Ziebart et al. 2008; the partition function estimated from the current
+policy's samples, as guided cost learning does): a reward of states (LERP's network) trained in turn
+with PPO, :mod:`lerp.algorithms.adversarial`'s ``me-irl`` kind; one stage, ``me-irl``, as GAIL's. For
+Table 2's ME-IRL column; the exact tabular version is :mod:`lerp.theory.maxent` (``lerp theory``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lerp.methods import Method
+from lerp.methods.gail import AdversarialOptions, _f, adversarial_stage, smoke_options
+
+
+@dataclass(frozen=True)
+class MaxEntOptions(AdversarialOptions):
+    """ME-IRL's reward updates (its network: reward.hidden; PPO: ppo and rl.steps)."""
+
+    use_actions: bool = _f(False, "reward on (s_{t+1}, a_t); false (default): a reward of states, as LERP's")
+    learning_rate: float = _f(1e-4, "reward Adam learning rate (LERP's reward: 1e-4)")
+
+
+adversarial_stage("me-irl")
+METHOD = Method("me-irl", "ME-IRL (Ziebart et al. 2008), deep and sample-based: the max-entropy likelihood with "
+                "the partition function importance-sampled from the policy", ("demonstrator", "demos", "unseen",
+                                                                              "bc", "rollouts", "pairs", "me-irl",
+                                                                              "eval"),
+                policy_stage="me-irl", reward_stage="me-irl", options=MaxEntOptions, preset_options=smoke_options)
