@@ -56,7 +56,7 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
         reward = {k: v for k, v in metrics.items() if not k.startswith("points_")}
     rl = None
     if ev is not None:
-        pol = _maybe(root / policy_stage / "policy.json") or {}
+        pol = (_maybe(root / policy_stage / "policy.json") if policy_stage else None) or {}
         rl = {k: ev["rl"][k] for k in ("mean", "std", "mean_length", "mean_progress", "episodes")}
         rl.update(timesteps=pol.get("timesteps"), policy_mode=ev["policy_mode"])
         other = "rl_deterministic" if ev["policy_mode"] == "stochastic" else "rl_stochastic"
@@ -85,7 +85,7 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
         "bc": ev["bc"] if ev else None, "random": ev["random"] if ev else None,
         "noise_curve": _maybe(root / "rollouts" / "noise_curve.json") if run.is_done("rollouts") else None,
         "reward": reward, "rl": rl,
-        "curve": _maybe(root / policy_stage / "curve.json") if run.is_done(policy_stage) else None,
+        "curve": _maybe(root / policy_stage / "curve.json") if policy_stage and run.is_done(policy_stage) else None,
         "timing": timing, "notes": notes,
     }, metrics
 

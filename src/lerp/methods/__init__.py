@@ -24,7 +24,8 @@ from lerp.errors import LerpError
 PREFERENCE_STAGES = ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward", "rl", "eval")
 """demonstrator -> demos -> (unseen) -> bc -> noise rollouts -> ranked pairs -> reward -> PPO -> evaluation."""
 
-_PLUGINS: tuple[str, ...] = ("lerp.methods.gail", "lerp.methods.airl", "lerp.methods.ssrr", "lerp.methods.me_irl")
+_PLUGINS: tuple[str, ...] = ("lerp.methods.gail", "lerp.methods.airl", "lerp.methods.ssrr", "lerp.methods.me_irl",
+                               "lerp.methods.giril", "lerp.methods.simple")
 
 
 @dataclass(frozen=True)
@@ -36,8 +37,9 @@ class Method:
     stages: tuple[str, ...]
     objective: str | None = None
     """The preference objective of the reward stage, for methods built on the preference stages."""
-    policy_stage: str = "rl"
-    """The stage whose ``policy.{safetensors,json}`` the eval stage evaluates."""
+    policy_stage: str | None = "rl"
+    """The stage whose ``policy.{safetensors,json}`` the eval stage evaluates (``"bc"``: the BC policy;
+    None: the uniform random policy)."""
     reward_stage: str | None = "reward"
     """The stage whose ``model.{safetensors,json}`` is the method's learned reward (for ``lerp analyze``)."""
     options: type | None = None
@@ -59,9 +61,10 @@ def methods() -> dict[str, Method]:
     from lerp.rewards.objectives import objectives
 
     out = {o.name: Method(o.name, o.summary, PREFERENCE_STAGES, objective=o.name) for o in objectives().values()}
-    for mod in _PLUGINS:
-        m: Method = importlib.import_module(mod).METHOD
-        out[m.name] = m
+    for name in _PLUGINS:
+        mod = importlib.import_module(name)
+        for m in getattr(mod, "METHODS", None) or (mod.METHOD,):
+            out[m.name] = m
     return out
 
 

@@ -228,13 +228,18 @@ def _rl(ctx: StageContext) -> None:
 
 def _eval(ctx: StageContext) -> None:
     cfg, e = ctx.cfg, ctx.cfg.eval
-    learned = PPOPolicy.load(ctx.input(ctx.stage.inputs_of(cfg)[0]), deterministic=e.deterministic)
-    policies: dict[str, Any] = {"rl": learned, "bc": BCPolicy.load(ctx.input("bc")),
-                                "random": RandomPolicy(task_spaces(cfg.task)[1])}
-    result: dict[str, Any] = {"episodes": e.episodes, "max_steps": e.max_steps,
-                              "policy_mode": "deterministic" if e.deterministic else "stochastic"}
-    other = "rl_deterministic" if not e.deterministic else "rl_stochastic"
-    policies[other] = learned.with_mode(not e.deterministic)
+    bc, random = BCPolicy.load(ctx.input("bc")), RandomPolicy(task_spaces(cfg.task)[1])
+    policy_stage = get_method(cfg.method).policy_stage
+    learned: Any = (PPOPolicy.load(ctx.input(policy_stage), deterministic=e.deterministic)
+                    if policy_stage not in (None, "bc") else bc if policy_stage == "bc" else random)
+    policies: dict[str, Any] = {"rl": learned, "bc": bc, "random": random}
+    mode = "deterministic" if e.deterministic else "stochastic"
+    if not isinstance(learned, PPOPolicy):  # the bc and random methods: their policy has one mode
+        mode = "deterministic" if learned is bc else "stochastic"
+    result: dict[str, Any] = {"episodes": e.episodes, "max_steps": e.max_steps, "policy_mode": mode}
+    if isinstance(learned, PPOPolicy):
+        other = "rl_deterministic" if not e.deterministic else "rl_stochastic"
+        policies[other] = learned.with_mode(not e.deterministic)
     for name, policy in policies.items():
         trajs = collect(cfg.task, policy, e.episodes, ctx.seed, e.max_steps)
         result[name] = tj.summary(trajs)

@@ -1,0 +1,79 @@
+"""GIRIL (Yu, Lyu and Tsang 2020): PPO on the curiosity reward of a conditional VAE of the demonstrations
+(:mod:`lerp.rewards.giril`). Stages: demonstrator, demos, unseen, bc, then ``giril`` (the CVAE on the
+demonstrations' transitions, then PPO on its prediction error with the learner's budget and settings,
+the ground truth hidden), then eval. Its reward reads (s, a, s'), not the state alone, so it has no
+reward stage for ``lerp analyze`` (the paper's Table 2 has no GIRIL column either)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from lerp.algorithms.adversarial import Transitions
+from lerp.algorithms.ppo import train_ppo
+from lerp.envs import task_spaces
+from lerp.errors import LerpError
+from lerp.io import write_json
+from lerp.methods import Method
+from lerp.methods.gail import _f
+from lerp.nets import save_module
+from lerp.pipeline.stage import Stage, StageContext
+from lerp.pipeline.stages import ctrl_cost, load_demos, register
+from lerp.policies import PPOPolicy
+from lerp.rewards.giril import IntrinsicReward, train_cvae
+
+
+@dataclass(frozen=True)
+class GIRILOptions:
+    """GIRIL's conditional VAE (its MLPs: reward.hidden; PPO: ppo and rl.steps)."""
+
+    updates: int = _f(5000, "Adam steps of the CVAE on the demonstrations")
+    batch_size: int = _f(256, "transitions per step")
+    learning_rate: float = _f(1e-3, "Adam learning rate (reference, on images: 3e-5)")
+    kl_weight: float = _f(1.0, "weight of the KL term (reference: 1)")
+    action_weight: float = _f(100.0, "weight of the latent-is-the-action term (reference: 100)")
+
+    def check(self) -> None:
+        for name in ("updates", "batch_size"):
+            if getattr(self, name) < 1:
+                raise LerpError(f"{name} must be at least 1, got {getattr(self, name)}")
+
+
+def preset_options(preset: str, spec: Any) -> dict[str, Any]:
+    return {"updates": 50, "batch_size": 64} if preset == "smoke" else {}
+
+
+def _giril(ctx: StageContext) -> None:
+    cfg, opt = ctx.cfg, ctx.cfg.method_options
+    obs_space, act_space = task_spaces(cfg.task)
+    demos = load_demos(ctx.run)
+    tr = Transitions.of(demos, act_space)
+    acts = np.concatenate([t.acts for t in demos])
+    model, history = train_cvae(tr.obs, acts, tr.next_obs, act_space, cfg.reward.hidden, opt.updates,
+                                opt.batch_size, opt.learning_rate, opt.kl_weight, opt.action_weight, ctx.seed)
+    if not all(torch.isfinite(p).all() for p in model.parameters()):
+        raise LerpError("giril: the CVAE diverged (non-finite weights); not storing it")
+    save_module(ctx.out, "cvae", model.state_dict(), {"kind": "giril-cvae", "hidden": list(cfg.reward.hidden),
+                                                     "latent": model.latent, "mean": model.mean.tolist(),
+                                                     "std": model.std.tolist()})
+    write_json(ctx.out / "cvae.json", {"history": history})
+    ctx.log(f"CVAE: {history[-1]}; PPO for {cfg.rl.steps} steps on its prediction error")
+    ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.seed, ctx.out, cfg.threads,
+                              reward_fn=IntrinsicReward(model, act_space, ctrl_cost(cfg)),
+                              eval_every=cfg.rl.curve_every, eval_episodes=cfg.rl.curve_episodes, desc="giril",
+                              deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps)
+    PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
+    write_json(ctx.out / "train_episodes.json", {"true_return_last20": list(cb.true_returns),
+                                                 "learned_return_last20": list(cb.learned_returns)})
+
+
+register(Stage("giril", "GIRIL: a conditional VAE of the demonstrations, then PPO on its prediction error (the "
+               "ground truth hidden)", _giril, reads=("ppo", "rl", "reward.hidden", "method_options",
+                                                     "eval.deterministic", "eval.max_steps"),
+               inputs=("demos",), version=1))
+METHOD = Method("giril", "GIRIL (Yu et al. 2020): PPO on the curiosity reward of a conditional VAE of the "
+                "demonstrations", ("demonstrator", "demos", "unseen", "bc", "giril", "eval"),
+                policy_stage="giril", reward_stage=None, options=GIRILOptions, preset_options=preset_options)
