@@ -175,7 +175,7 @@ def test_methods_are_listed_and_chosen_by_name(tmp_path):
     res = lerp("methods")
     assert res.returncode == 0
     names = [line.split()[0] for line in res.stdout.splitlines()]
-    assert names == ["drex", "lerp", "lerp-l", "less"]
+    assert names[:4] == ["drex", "lerp", "lerp-l", "less"]  # the preference methods first (all: test_giril.py)
     one_line_error(lerp("run", "--method", "gail2", "--out", str(tmp_path / "x")), "unknown method 'gail2'")
     one_line_error(lerp("run", "--method", "drex", "--objective", "lerp", "--out", str(tmp_path / "y")),
                    "give one of --method and --objective")

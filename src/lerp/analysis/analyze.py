@@ -43,7 +43,8 @@ def analyze_run(root: Path, unseen_files: dict[str, Path]) -> dict[str, Any]:
     """All reward-inference numbers of one run folder."""
     cfg_path = root / "config.json"
     if not cfg_path.exists():
-        raise LerpError(f"{root} is not a run folder (no config.json)")
+        raise LerpError(f"{root} has no finished reward stage (no config.json: not a run folder; run `lerp run` "
+                        "first)")
     cfg = from_dict(read_json(cfg_path))
     stage = get_method(cfg.method).reward_stage
     if stage is None or not (root / stage / "DONE").exists():
