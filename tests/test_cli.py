@@ -241,3 +241,12 @@ def test_closed_output_pipe_gives_no_traceback(tmp_path):
     os.close(write)
     assert "Traceback" not in res.stderr, res.stderr
     assert (tmp_path / "s.md").exists()
+
+
+def test_an_optional_option_set_to_none_is_given():
+    from lerp.cli import build_parser, config_from_args
+
+    args = build_parser().parse_args(["run", "--task", "Ant-v5", "--target-return", "none", "--out", "/nonexistent/x"])
+    assert config_from_args(args)[0].demonstrator.target_return is None
+    args = build_parser().parse_args(["run", "--task", "Ant-v5", "--out", "/nonexistent/x"])
+    assert config_from_args(args)[0].demonstrator.target_return == 600  # the task's preset value

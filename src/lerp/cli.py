@@ -123,7 +123,8 @@ def _add_common(p: argparse.ArgumentParser, stage: str | None) -> None:
         meta = next(f for f in dataclasses.fields(subs[section]) if f.name == name).metadata
         default = getattr(subs[section], name)
         extra = f" (choices: {', '.join(objectives())})" if name == "objective" else ""
-        groups[section].add_argument(opt, dest=f"{section}.{name}", default=None, metavar=_metavar(typ),
+        # SUPPRESS: only options given appear, so that "--target-return none" (a None value) is seen as given
+        groups[section].add_argument(opt, dest=f"{section}.{name}", default=argparse.SUPPRESS, metavar=_metavar(typ),
                                      type=_parser_for(typ),
                                      help=f"{meta.get('help', '')}{extra} (default: {_show(default)})")
 
@@ -228,7 +229,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
                 if default is not None and value != default:
                     overrides.setdefault(section, {})[key] = value
     for key, value in vars(args).items():
-        if "." in key and value is not None:
+        if "." in key:
             section, name = key.split(".", 1)
             overrides.setdefault(section, {})[name] = value
     explicit_objective = vars(args).get("reward.objective")
