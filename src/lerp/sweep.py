@@ -101,6 +101,9 @@ def paths(root: Path, cell: Cell) -> tuple[Path, Path]:
 
 SHARED_UNTIL = "pairs"
 """The last stage every method of a (task, seed) shares: the shared folder is made up to it."""
+SHARED_METHOD = "lerp"
+"""The method whose run makes the shared folder (its stages up to SHARED_UNTIL read no setting of a method,
+so every method of the grid, preference or not, copies them with ``--reuse``; GIRIL takes those it has)."""
 
 
 def command(root: Path, spec: SweepSpec, cell: Cell, threads: int) -> list[str]:
@@ -109,7 +112,7 @@ def command(root: Path, spec: SweepSpec, cell: Cell, threads: int) -> list[str]:
             "--seed", str(cell.seed), "--out", str(out), "--threads", str(threads), *spec.options]
     if cell.method is None:
         # the stages before the reward are the same for every preference method: make them once
-        return [*base, "--method", spec.methods[0], "--until", SHARED_UNTIL]
+        return [*base, "--method", SHARED_METHOD, "--until", SHARED_UNTIL]
     return [*base, "--method", cell.method, "--reuse", str(paths(root, Cell(cell.task, None, cell.seed))[0])]
 
 
@@ -206,7 +209,7 @@ def run_sweep(root: Path, spec: SweepSpec, address: str | None = None, cpus_per_
             key = (c.task, c.seed)
             if key not in shared:
                 s = Cell(c.task, None, c.seed)
-                if is_finished(paths(root, s)[0], spec.methods[0], shared=True):
+                if is_finished(paths(root, s)[0], SHARED_METHOD, shared=True):
                     shared[key] = None
                 else:
                     shared[key] = remote.remote(command(root, spec, s, cpus_per_run), str(paths(root, s)[1]))

@@ -16,7 +16,9 @@ importance sampling from the transitions of the policy that collected them and t
 each weighted by 1 / pi(a|s) of that policy (the per-transition form, as DI-engine's
 ``guided_cost_reward_model``; the log-weights are clipped to +-``clip`` around their median):
 
-    L = -mean_demos r  +  log mean_j exp(r_j - log pi(a_j|s_j))
+    L = -mean_demos r  +  log mean_j exp(r_j - log pi(a_j|s_j))  +  0.01 mean_j r_j^2
+
+(the last term pins r's offset, which the likelihood leaves free).
 
 with D = sigmoid(logit) the probability that a transition is the demonstrator's; at a real termination
 h(s_{t+1}) = 0. AIRL's policy is rewarded with f, not the logit (whose -log pi is an entropy bonus), as the
@@ -48,6 +50,10 @@ from lerp.rewards.model import RewardModel
 KINDS = ("gail", "airl", "me-irl")
 LOG_WEIGHT_CLIP = 10.0
 """ME-IRL's importance log-weights are clipped to this distance from their median."""
+OUTPUT_L2 = 1e-2
+"""ME-IRL's likelihood does not change when a constant is added to r, yet on the tasks that end at a fall
+that constant decides whether staying alive pays: this penalty on the mean squared reward of the samples
+keeps it near 0."""
 
 
 @dataclass
@@ -251,7 +257,7 @@ def maxent_step(disc: Discriminator, opt: torch.optim.Optimizer, gen: Transition
     lq = torch.cat(log_pi)
     med = lq.median()
     lq = torch.clamp(lq, med - LOG_WEIGHT_CLIP, med + LOG_WEIGHT_CLIP)
-    loss = -r[len(gen):].mean() + torch.logsumexp(r - lq, dim=0) - float(np.log(len(r)))
+    loss = -r[len(gen):].mean() + torch.logsumexp(r - lq, dim=0) - float(np.log(len(r))) + OUTPUT_L2 * (r ** 2).mean()
     opt.zero_grad()
     loss.backward()
     opt.step()
