@@ -249,4 +249,4 @@ def test_an_optional_option_set_to_none_is_given():
     args = build_parser().parse_args(["run", "--task", "Ant-v5", "--target-return", "none", "--out", "/nonexistent/x"])
     assert config_from_args(args)[0].demonstrator.target_return is None
     args = build_parser().parse_args(["run", "--task", "Ant-v5", "--out", "/nonexistent/x"])
-    assert config_from_args(args)[0].demonstrator.target_return == 600  # the task's preset value
+    assert config_from_args(args)[0].demonstrator.target_return == 1200  # the task's preset value

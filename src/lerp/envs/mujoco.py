@@ -76,7 +76,7 @@ FAMILY = TaskFamily(
         _spec("HalfCheetah-v5", 0.1, 500, 400_000, terminates=False),
         _spec("Hopper-v5", 0.001, 700, 400_000),
         _spec("Walker2d-v5", 0.001, 600, 500_000),
-        _spec("Ant-v5", 0.001, 600, 1_000_000, note=V5_NOTE),
+        _spec("Ant-v5", 0.001, 1200, 1_000_000, note=V5_NOTE),
         _spec("Humanoid-v5", 0.001, 400, 1_000_000, note=V5_NOTE),
     ]},
     make=make,
