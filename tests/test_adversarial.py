@@ -50,12 +50,14 @@ def test_discriminator_separates_demonstrations_from_random_transitions(kind):
                      + float((disc.logit(held_g, lp) < 0).float().mean()))
     assert acc > 0.95
     # the reward the learner gets is higher on demonstration-like transitions
-    reward = AdversarialReward(disc, ACT)
-    r_d = reward(held_d.obs, held_d.acts, held_d.next_obs, held_d.dones)
-    r_g = reward(held_g.obs, held_g.acts, held_g.next_obs, held_g.dones)
-    assert r_d.mean() > r_g.mean()
-    if kind == "gail":
-        assert (r_d >= 0).all() and (r_g >= 0).all()  # -log(1 - D) is never negative
+    for learner_reward in ("softplus", "f"):
+        reward = AdversarialReward(disc, ACT, airl_reward=learner_reward,
+                                   log_prob=lambda obs, acts: torch.zeros(len(obs)))
+        r_d = reward(held_d.obs, held_d.acts, held_d.next_obs, held_d.dones)
+        r_g = reward(held_g.obs, held_g.acts, held_g.next_obs, held_g.dones)
+        assert r_d.mean() > r_g.mean()
+        if kind == "gail" or learner_reward == "softplus":
+            assert (r_d >= 0).all() and (r_g >= 0).all()  # -log(1 - D) is never negative
 
 
 def test_airl_f_is_g_plus_a_potential_difference():

@@ -8,7 +8,7 @@ transitions (label 1), binary cross-entropy:
 
     GAIL:  logit = f(s_{t+1}[, a_t])                        reward = -log(1 - D) = softplus(logit)
     AIRL:  logit = f(s_t, a_t, s_{t+1}) - log pi(a_t|s_t),  f = g(s_{t+1}) + gamma h(s_{t+1}) - h(s_t)
-                                                             reward = f
+                                                             reward = softplus(logit), or f
 
 ME-IRL's reward r = f(s_{t+1}[, a_t]) is the learner's reward as it is; its update after each rollout
 descends the maximum-entropy negative log-likelihood with the partition function estimated by
@@ -21,13 +21,14 @@ each weighted by 1 / pi(a|s) of that policy (the per-transition form, as DI-engi
 (the last term pins r's offset, which the likelihood leaves free).
 
 with D = sigmoid(logit) the probability that a transition is the demonstrator's; at a real termination
-h(s_{t+1}) = 0. AIRL's policy is rewarded with f, not the logit (whose -log pi is an entropy bonus), as the
-``imitation`` library does (``imitation/algorithms/adversarial/airl.py``); GAIL's reward is never negative
-(a living bonus), as there. f (GAIL) and g (AIRL) are a one-member :class:`~lerp.rewards.model.RewardModel`
-with LERP's reward network, so the method's learned reward is saved, loaded and analysed like LERP's (for
-AIRL g is the recovered, shaping-free reward; h only absorbs shaping). As the reward changes while PPO
-learns, rewards are computed at each step by the current discriminator (``AdversarialReward``, read by
-:class:`~lerp.rewards.vecenv.RewardVecEnv`), and VecNormalize scales them as it does any reward.
+h(s_{t+1}) = 0. AIRL's learner is rewarded, as GAIL's, with -log(1 - D) by default (never negative); the
+``imitation`` library rewards it with f (``imitation/algorithms/adversarial/airl.py``), which makes it fall
+at once on the tasks that end at a fall (see :class:`AdversarialReward`). f (GAIL) and g (AIRL) are a one-
+member :class:`~lerp.rewards.model.RewardModel` with LERP's reward network, so the method's learned reward
+is saved, loaded and analysed like LERP's (for AIRL g is the recovered, shaping-free reward; h only absorbs
+shaping). As the reward changes while PPO learns, rewards are computed at each step by the current
+discriminator (``AdversarialReward``, read by :class:`~lerp.rewards.vecenv.RewardVecEnv`), and VecNormalize
+scales them as it does any reward.
 """
 
 from __future__ import annotations
@@ -143,19 +144,36 @@ class Discriminator(nn.Module):
 
 @dataclass
 class AdversarialReward:
-    """The reward of a step from the current discriminator (GAIL: softplus of the logit; AIRL: f), minus
-    the task's known control penalty (the same penalty every method's learner pays here)."""
+    """The reward of a step from the current discriminator, minus the task's known control penalty (the
+    same penalty every method's learner pays here):
+
+    * GAIL, and AIRL with ``airl_reward="softplus"`` (the default): -log(1 - D) = softplus(logit), never
+      negative. For AIRL the logit needs log pi(a|s), from ``log_prob`` (set when PPO starts).
+    * AIRL with ``airl_reward="f"``: f itself, as the ``imitation`` library rewards its AIRL learner. On the
+      tasks that end at a fall f is mostly negative for the learner's states, and the learner falls at once
+      (Hopper-v5 seed 0, 200k steps: episodes of 7 steps, return 5), though g ranks the held-out rollouts
+      well (Pearson 0.96); imitation's AIRL benchmarks avoid this with fixed-horizon environments.
+    * ME-IRL: r itself.
+    """
 
     disc: Discriminator
     act_space: Any
     ctrl_cost: float = 0.0
+    airl_reward: str = "softplus"
+    log_prob: Any = None
 
     def __call__(self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray) -> np.ndarray:
         tr = Transitions(obs.reshape(len(obs), -1), action_features(self.act_space, acts).astype(np.float32),
                          next_obs.reshape(len(next_obs), -1), dones)
         with torch.no_grad():
-            rew = F.softplus(self.disc.logit(tr, None)) if self.disc.kind == "gail" else self.disc.f(tr)
-            # AIRL: f; ME-IRL: r itself
+            kind = self.disc.kind
+            if kind == "gail":
+                rew = F.softplus(self.disc.logit(tr, None))
+            elif kind == "airl" and self.airl_reward == "softplus":
+                assert self.log_prob is not None, "AIRL's softplus reward needs the learner's log pi(a|s)"
+                rew = F.softplus(self.disc.logit(tr, self.log_prob(obs, acts)))
+            else:
+                rew = self.disc.f(tr)
         out = rew.numpy().astype(np.float64)
         if self.ctrl_cost and pays_control_cost(self.act_space):
             out = out - self.ctrl_cost * np.square(acts).sum(axis=1)
@@ -168,9 +186,10 @@ class DiscriminatorUpdates(BaseCallback):
     its accuracy on each side (``history``)."""
 
     def __init__(self, disc: Discriminator, demos: Transitions, act_space: Any, updates: int = 4,
-                 batch_size: int = 1024, learning_rate: float = 1e-3, seed: int = 0) -> None:
+                 batch_size: int = 1024, learning_rate: float = 1e-3, seed: int = 0,
+                 reward: AdversarialReward | None = None) -> None:
         super().__init__()
-        self.disc, self.demos, self.act_space = disc, demos, act_space
+        self.disc, self.demos, self.act_space, self.reward = disc, demos, act_space, reward
         self.updates, self.batch_size = updates, batch_size
         self.rng = np.random.default_rng(seed)
         self.opt = torch.optim.Adam(disc.parameters(), lr=learning_rate)
@@ -190,6 +209,8 @@ class DiscriminatorUpdates(BaseCallback):
 
     def _on_training_start(self) -> None:
         self._wrapper().recorded.clear()
+        if self.reward is not None:
+            self.reward.log_prob = self._log_prob
 
     def _wrapper(self) -> Any:
         env: Any = self.model.get_env()

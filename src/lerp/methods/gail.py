@@ -57,6 +57,13 @@ class AIRLOptions(AdversarialOptions):
 
     use_actions: bool = _f(False, "g on (s_{t+1}, a_t); false (default): a reward of states, as LERP's and "
                            "SSRR's state-only AIRL")
+    learner_reward: str = _f("softplus", "the learner's reward: softplus (-log(1 - D), never negative) or f (as "
+                             "the imitation library; its learner falls at once on Hopper)")
+
+    def check(self) -> None:
+        super().check()
+        if self.learner_reward not in ("softplus", "f"):
+            raise LerpError(f"learner_reward must be softplus or f, got {self.learner_reward!r}")
 
 
 def smoke_options(preset: str, spec: Any) -> dict[str, Any]:
@@ -77,9 +84,9 @@ def adversarial_stage(kind: str) -> Stage:
         demos = load_demos(ctx.run)
         disc = make_discriminator(kind, demos, obs_space, act_space, cfg.reward.hidden, opt.use_actions,
                                   cfg.ppo.gamma)
-        reward = AdversarialReward(disc, act_space, ctrl_cost(cfg))
+        reward = AdversarialReward(disc, act_space, ctrl_cost(cfg), getattr(opt, "learner_reward", "softplus"))
         updates = DiscriminatorUpdates(disc, Transitions.of(demos, act_space), act_space, opt.updates,
-                                       opt.batch_size, opt.learning_rate, seed=ctx.seed)
+                                       opt.batch_size, opt.learning_rate, seed=ctx.seed, reward=reward)
         ctx.log(f"PPO for {cfg.rl.steps} steps against a {kind.upper()} discriminator ({cfg.reward.hidden}, "
                 f"{opt.updates} steps of {opt.batch_size} + {opt.batch_size} transitions per rollout)")
         ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.seed, ctx.out, cfg.threads, reward_fn=reward,
