@@ -197,8 +197,9 @@ def test_bfloat16_training_ranks_as_well_and_is_not_float32():
     still ranks held-out pairs and correlates with the truth."""
     held = synthetic(3, [0.0, 0.2, 0.4, 0.6, 0.8, 1.0], seed=99)
     test = make_pairs(held, 300, 20, np.random.default_rng(5))
-    full, _ = fit("lerp")
+    full, info32 = fit("lerp", precision="float32")
     half, info = fit("lerp", precision="bfloat16")
+    assert (info32["precision"], info["precision"]) == ("float32", "bfloat16")
     assert not torch.equal(full.members[0][0].weight, half.members[0][0].weight)
     for model in (full, half):
         assert pair_accuracy(model, SnippetIndex(held, False), test).mean() > 0.8
@@ -211,3 +212,14 @@ def test_unknown_precision_is_refused():
 
     with pytest.raises(LerpError, match="precision"):
         resolve("HalfCheetah-v5", "smoke", overrides={"reward": {"precision": "float16"}})
+
+
+def test_auto_precision_is_bfloat16_only_where_the_cpu_does_it_natively(monkeypatch):
+    from lerp.rewards import training
+
+    assert training.resolve_precision("float32") == "float32"
+    assert training.resolve_precision("bfloat16") == "bfloat16"
+    monkeypatch.setattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported", lambda: False)
+    assert training.resolve_precision("auto") == "float32"
+    monkeypatch.setattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported", lambda: True)
+    assert training.resolve_precision("auto") == ("bfloat16" if torch.backends.mkldnn.is_available() else "float32")

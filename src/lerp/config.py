@@ -23,8 +23,8 @@ def _f(default: Any, help: str) -> Any:  # noqa: A002 - 'help' mirrors argparse
 class PPOConfig:
     """Stable-Baselines3 PPO settings (MuJoCo defaults of the reference unless noted)."""
 
-    n_envs: int = _f(8, "parallel environments (DummyVecEnv)")
-    n_steps: int = _f(256, "steps per environment per rollout (8 x 256 = 2048)")
+    n_envs: int = _f(16, "parallel environments (DummyVecEnv; 16 since session 4, for speed: results/perf-check.md)")
+    n_steps: int = _f(128, "steps per environment per rollout (16 x 128 = 2048, the reference's rollout)")
     batch_size: int = _f(256, "minibatch size (reference: 64; 256 is 4x faster on CPU)")
     n_epochs: int = _f(10, "optimisation epochs per rollout")
     learning_rate: float = _f(3e-4, "Adam learning rate, linearly decayed to 0")
@@ -119,8 +119,9 @@ class RewardConfig:
     learning_rate: float = _f(1e-4, "Adam learning rate (reference: 1e-4)")
     weight_decay: float = _f(1e-2, "L2 penalty (reference: 1e-2)")
     batch_size: int = _f(64, "pairs per optimiser step (reference: 64)")
-    precision: str = _f("float32", "arithmetic of the training matmuls: float32, or bfloat16 (autocast; about 3x "
-                        "faster on CPUs with AMX/AVX512-BF16, slower on others)")
+    precision: str = _f("auto", "arithmetic of the training matmuls: bfloat16 (torch autocast; 2-3x faster where "
+                        "the CPU has AMX/AVX512-BF16, far slower where it has not), float32, or auto (bfloat16 where "
+                        "the CPU supports it, else float32; the one used is in reward/training.json)")
     max_updates: int = _f(3000, "optimiser steps per member (reference: 3000)")
     eval_every: int = _f(100, "optimiser steps between validation checks")
     patience: int = _f(8, "validation checks without improvement before stopping")
@@ -295,8 +296,8 @@ def validate(cfg: Config) -> None:
         raise LerpError("at least two distinct noise levels are needed to rank rollouts")
     if cfg.rl.reward_norm not in NORMALIZERS:
         raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose one of {', '.join(NORMALIZERS)}")
-    if cfg.reward.precision not in ("float32", "bfloat16"):
-        raise LerpError(f"unknown reward.precision {cfg.reward.precision!r}; choose float32 or bfloat16")
+    if cfg.reward.precision not in ("auto", "float32", "bfloat16"):
+        raise LerpError(f"unknown reward.precision {cfg.reward.precision!r}; choose auto, float32 or bfloat16")
     if not 0.0 < cfg.reward.eta_floor < 1.0:
         raise LerpError(f"eta_floor must lie in (0, 1), got {cfg.reward.eta_floor}")
     if not 0.0 < cfg.bc.val_fraction < 1.0:

@@ -53,7 +53,15 @@ class SnippetIndex:
         return self.x[torch.as_tensor(idx)], torch.as_tensor(mask)
 
 
-PRECISIONS = ("float32", "bfloat16")
+def resolve_precision(precision: str) -> str:
+    """``auto`` -> bfloat16 where this CPU does bfloat16 matmuls natively (oneDNN's check), else float32."""
+    if precision != "auto":
+        return precision
+    try:
+        native = bool(torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        native = False
+    return "bfloat16" if native else "float32"
 
 
 def snippet_returns(model: RewardModel, m: int, index: SnippetIndex, pairs: PairSet,
@@ -113,6 +121,7 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     objective = get_objective(cfg.objective)
+    precision = resolve_precision(cfg.precision)
     distances: dict[str, np.ndarray | None] = {"train": None, "val": None}
     if objective.pair_distances is not None:
         distances.update(objective.pair_distances(trajs, {"train": train, "val": val}, act_space))
@@ -144,7 +153,7 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
         bad, best_update, update = 0, 0, 0
         for update in range(1, cfg.max_updates + 1):
             rows = rows_m[rng.integers(len(rows_m), size=min(cfg.batch_size, len(rows_m)))]
-            loss = _loss(snippet_returns(model, m, index, train, rows, cfg.precision), train, rows, cfg,
+            loss = _loss(snippet_returns(model, m, index, train, rows, precision), train, rows, cfg,
                          distances["train"])
             opt.zero_grad()
             loss.backward()
@@ -172,4 +181,4 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
     bar.close()
     output_statistics(model, trajs, index)
     model.meta = {"objective": cfg.objective, "eta_floor": cfg.eta_floor}
-    return model.eval(), {"members": summary, "history": history}
+    return model.eval(), {"members": summary, "history": history, "precision": precision}
