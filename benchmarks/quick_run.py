@@ -73,9 +73,10 @@ def draw(path: Path, sides: dict[str, dict[str, float]]) -> None:
         ax.text(left + 2, i, f"{left:.0f} s", va="center")
     ax.set_yticks(range(len(sides)), list(sides))
     ax.set_xlabel("seconds (sum of stages)")
-    ax.legend(ncol=4, fontsize=8, loc="upper right")
+    ax.set_xlim(0, 1.12 * max(sum(t.values()) for t in sides.values()))
+    fig.legend(ncol=len(stages), fontsize=8, loc="lower center", frameon=False)
     ax.set_title("lerp run --preset quick, HalfCheetah-v5, seed 0")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     fig.savefig(path, dpi=120)
 
 
