@@ -18,15 +18,13 @@ from typing import Any
 import torch
 
 from lerp.algorithms.adversarial import AdversarialReward, DiscriminatorUpdates, Transitions, make_discriminator
-from lerp.algorithms.ppo import train_ppo
 from lerp.envs import task_spaces
 from lerp.errors import LerpError
 from lerp.io import write_json
 from lerp.methods import Method
 from lerp.nets import save_module
 from lerp.pipeline.stage import Stage, StageContext
-from lerp.pipeline.stages import ctrl_cost, load_demos, load_rollouts, register, run_reward_metrics
-from lerp.policies import PPOPolicy
+from lerp.pipeline.stages import ctrl_cost, load_demos, load_rollouts, register, run_reward_metrics, train_learner
 from lerp.rewards.training import output_statistics
 
 
@@ -89,13 +87,9 @@ def adversarial_stage(kind: str) -> Stage:
                                        opt.batch_size, opt.learning_rate, seed=ctx.seed, reward=reward)
         ctx.log(f"PPO for {cfg.rl.steps} steps against a {kind.upper()} discriminator ({cfg.reward.hidden}, "
                 f"{opt.updates} steps of {opt.batch_size} + {opt.batch_size} transitions per rollout)")
-        ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.seed, ctx.out, cfg.threads, reward_fn=reward,
-                                  record=True, extra_callbacks=[updates], eval_every=cfg.rl.curve_every,
-                                  eval_episodes=cfg.rl.curve_episodes, desc=kind,
-                                  deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps)
+        train_learner(ctx, kind, reward_fn=reward, record=True, extra_callbacks=[updates])
         if not all(torch.isfinite(p).all() for p in disc.parameters()):
             raise LerpError(f"{kind}: the discriminator diverged (non-finite weights); not storing it")
-        PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
         model = disc.reward.eval()
         model.meta = {"method": kind, "output": {"gail": "discriminator logit", "airl": "AIRL g (unshaped)",
                                                  "me-irl": "ME-IRL reward"}[kind]}
@@ -105,8 +99,6 @@ def adversarial_stage(kind: str) -> Stage:
             save_module(ctx.out, "potential", disc.potential.state_dict(), {"kind": "airl-potential",
                                                                             "hidden": list(cfg.reward.hidden)})
         write_json(ctx.out / "discriminator.json", {"history": updates.history})
-        write_json(ctx.out / "train_episodes.json", {"true_return_last20": list(cb.true_returns),
-                                                     "learned_return_last20": list(cb.learned_returns)})
         metrics = run_reward_metrics(ctx.run, cfg, model)
         write_json(ctx.out / "metrics.json", metrics)
         if updates.history:

@@ -13,7 +13,6 @@ import numpy as np
 import torch
 
 from lerp.algorithms.adversarial import Transitions
-from lerp.algorithms.ppo import train_ppo
 from lerp.envs import task_spaces
 from lerp.errors import LerpError
 from lerp.io import write_json
@@ -21,8 +20,7 @@ from lerp.methods import Method
 from lerp.methods.gail import _f
 from lerp.nets import save_module
 from lerp.pipeline.stage import Stage, StageContext
-from lerp.pipeline.stages import ctrl_cost, load_demos, register
-from lerp.policies import PPOPolicy
+from lerp.pipeline.stages import ctrl_cost, load_demos, register, train_learner
 from lerp.rewards.giril import IntrinsicReward, train_cvae
 
 
@@ -61,13 +59,7 @@ def _giril(ctx: StageContext) -> None:
                                                      "std": model.std.tolist()})
     write_json(ctx.out / "cvae.json", {"history": history})
     ctx.log(f"CVAE: {history[-1]}; PPO for {cfg.rl.steps} steps on its prediction error")
-    ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.seed, ctx.out, cfg.threads,
-                              reward_fn=IntrinsicReward(model, act_space, ctrl_cost(cfg)),
-                              eval_every=cfg.rl.curve_every, eval_episodes=cfg.rl.curve_episodes, desc="giril",
-                              deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps)
-    PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
-    write_json(ctx.out / "train_episodes.json", {"true_return_last20": list(cb.true_returns),
-                                                 "learned_return_last20": list(cb.learned_returns)})
+    train_learner(ctx, "giril", reward_fn=IntrinsicReward(model, act_space, ctrl_cost(cfg)))
 
 
 register(Stage("giril", "GIRIL: a conditional VAE of the demonstrations, then PPO on its prediction error (the "

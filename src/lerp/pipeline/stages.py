@@ -211,19 +211,28 @@ def _reward(ctx: StageContext) -> None:
     ctx.log(", ".join(f"{k} {v:.3f}" for k, v in metrics.items() if isinstance(v, float)))
 
 
+def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any, Any]:
+    """PPO with the learner's budget and settings (``ppo``, ``rl.steps``, the learning curve of ``rl``) on the
+    reward ``reward`` describes (:func:`~lerp.algorithms.ppo.train_ppo`'s model / reward_fn arguments), the
+    ground truth hidden; saves the policy and the last training episodes into the stage folder."""
+    cfg = ctx.cfg
+    ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.seed, ctx.out, cfg.threads,
+                              eval_every=cfg.rl.curve_every, eval_episodes=cfg.rl.curve_episodes, desc=desc,
+                              deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps, **reward)
+    PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
+    write_json(ctx.out / "train_episodes.json", {"true_return_last20": list(cb.true_returns),
+                                                 "learned_return_last20": list(cb.learned_returns)})
+    return ppo, venv, cb
+
+
 def _rl(ctx: StageContext) -> None:
     cfg = ctx.cfg
     model = RewardModel.load(ctx.input(ctx.stage.inputs_of(cfg)[0]))
     c = ctrl_cost(cfg)
     ctx.log(f"PPO on the learned reward for {cfg.rl.steps} steps (normalisation {cfg.rl.reward_norm}, "
             f"control penalty {c})")
-    ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.seed, ctx.out, cfg.threads, model=model,
-                              reward_norm=cfg.rl.reward_norm, ctrl_cost=c, ensemble_penalty=cfg.rl.ensemble_penalty,
-                              eval_every=cfg.rl.curve_every, eval_episodes=cfg.rl.curve_episodes,
-                              desc="rl", deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps)
-    PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
-    write_json(ctx.out / "train_episodes.json", {"true_return_last20": list(cb.true_returns),
-                                                 "learned_return_last20": list(cb.learned_returns)})
+    train_learner(ctx, "rl", model=model, reward_norm=cfg.rl.reward_norm, ctrl_cost=c,
+                  ensemble_penalty=cfg.rl.ensemble_penalty)
 
 
 def _eval(ctx: StageContext) -> None:
@@ -290,4 +299,4 @@ def get_stage(name: str) -> Stage:
 
 
 __all__ = ["STAGES", "ctrl_cost", "get_stage", "learned_reward", "load_demos", "load_pairs", "load_rollouts",
-           "register", "run_reward_metrics"]
+           "register", "run_reward_metrics", "train_learner"]

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import torch
 from scipy.optimize import least_squares
+from scipy.special import expit
 
 from lerp.data.trajectories import Trajectory
 from lerp.errors import LerpError
@@ -35,7 +36,7 @@ from lerp.rewards.training import SnippetIndex
 def sigmoid_curve(params: Sequence[float], eta: np.ndarray) -> np.ndarray:
     """sigma(eta) = c / (1 + exp(-k (eta - x0))) + y0 with params (x0, y0, c, k)."""
     x0, y0, c, k = params
-    return c / (1.0 + np.exp(-k * (np.asarray(eta, float) - x0))) + y0
+    return c * expit(k * (np.asarray(eta, float) - x0)) + y0  # expit: no overflow for a steep fit
 
 
 def fit_sigmoid(eta: np.ndarray, score: np.ndarray) -> np.ndarray:
