@@ -107,3 +107,17 @@ def test_failed_runs_are_listed_with_their_error(tmp_path):
         res.stdout[-3000:]
     bad = subprocess.run([*cmd[:-2], "--set", "episodes-per-level=0"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "rollouts.episodes_per_level must be at least 1" in bad.stderr
+
+
+def test_shared_stages_are_made_by_a_run_with_them_whatever_the_grid(tmp_path):
+    """A grid of GIRIL (no rollouts or pairs stages) and GAIL still makes one shared folder up to the pairs,
+    with a method that has those stages, and each cell copies from it."""
+    from pathlib import Path
+
+    from lerp.sweep import SHARED_METHOD, SHARED_UNTIL, Cell, SweepSpec, command
+
+    spec = SweepSpec(("Hopper-v5",), ("giril", "gail"), (0,), "smoke")
+    shared = command(Path(tmp_path), spec, Cell("Hopper-v5", None, 0), 1)
+    assert shared[shared.index("--method") + 1] == SHARED_METHOD and shared[-1] == SHARED_UNTIL
+    cell = command(Path(tmp_path), spec, Cell("Hopper-v5", "giril", 0), 1)
+    assert cell[cell.index("--method") + 1] == "giril" and "--reuse" in cell
