@@ -12,7 +12,6 @@ from gymnasium import spaces
 from lerp.algorithms.adversarial import (
     AdversarialReward,
     Discriminator,
-    Transitions,
     discriminator_step,
     make_discriminator,
 )
@@ -20,6 +19,7 @@ from lerp.algorithms.ppo import make_venv
 from lerp.cli import main
 from lerp.config import PPOConfig, resolve
 from lerp.data.trajectories import Trajectory
+from lerp.data.transitions import Transitions
 from lerp.errors import LerpError
 
 OBS, ACT = spaces.Box(-np.inf, np.inf, (5,)), spaces.Box(-1, 1, (2,))

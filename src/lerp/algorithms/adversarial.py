@@ -44,6 +44,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from lerp.data.trajectories import Trajectory
+from lerp.data.transitions import Transitions
 from lerp.envs.base import action_dim, action_features, is_discrete, pays_control_cost
 from lerp.nets import mlp
 from lerp.rewards.model import RewardModel
@@ -55,46 +56,6 @@ OUTPUT_L2 = 1e-2
 """ME-IRL's likelihood does not change when a constant is added to r, yet on the tasks that end at a fall
 that constant decides whether staying alive pays: this penalty on the mean squared reward of the samples
 keeps it near 0."""
-
-
-@dataclass
-class Transitions:
-    """Raw transitions: s_t [N, D], a_t [N, A] (action features), s_{t+1} [N, D], done [N] (a real
-    termination, not the time limit)."""
-
-    obs: np.ndarray
-    acts: np.ndarray
-    next_obs: np.ndarray
-    dones: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.obs)
-
-    def take(self, rows: np.ndarray) -> Transitions:
-        return Transitions(self.obs[rows], self.acts[rows], self.next_obs[rows], self.dones[rows])
-
-    @staticmethod
-    def of(trajs: Sequence[Trajectory], act_space: Any) -> Transitions:
-        """All transitions of the trajectories; the last one of a terminated episode is done."""
-        obs, acts, nxt, dones = [], [], [], []
-        for t in trajs:
-            n = len(t)
-            obs.append(t.obs[:-1].reshape(n, -1))
-            nxt.append(t.obs[1:].reshape(n, -1))
-            acts.append(action_features(act_space, t.acts))
-            d = np.zeros(n, dtype=bool)
-            d[-1] = bool(t.terminated)
-            dones.append(d)
-        return Transitions(np.concatenate(obs).astype(np.float32), np.concatenate(acts).astype(np.float32),
-                           np.concatenate(nxt).astype(np.float32), np.concatenate(dones))
-
-    @staticmethod
-    def concat(parts: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]], act_space: Any
-               ) -> Transitions:
-        """From :class:`RewardVecEnv`'s recorded steps (each [n_envs, ...])."""
-        obs, acts, nxt, dones = (np.concatenate([p[i] for p in parts]) for i in range(4))
-        return Transitions(obs.reshape(len(obs), -1), action_features(act_space, acts).astype(np.float32),
-                           nxt.reshape(len(nxt), -1), dones.astype(bool))
 
 
 class Discriminator(nn.Module):

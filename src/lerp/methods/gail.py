@@ -17,7 +17,8 @@ from typing import Any
 
 import torch
 
-from lerp.algorithms.adversarial import AdversarialReward, DiscriminatorUpdates, Transitions, make_discriminator
+from lerp.algorithms.adversarial import AdversarialReward, DiscriminatorUpdates, make_discriminator
+from lerp.data.transitions import Transitions
 from lerp.envs import task_spaces
 from lerp.errors import LerpError
 from lerp.io import write_json

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from lerp.algorithms.adversarial import Transitions
+from lerp.data.transitions import Transitions
 from lerp.envs import task_spaces
 from lerp.errors import LerpError
 from lerp.io import write_json
