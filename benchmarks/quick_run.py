@@ -23,11 +23,13 @@ import time
 from pathlib import Path
 
 BASELINE_COMMIT = "99f1223"
-BASELINE: dict[str, float] = {"demonstrator": 31.9, "demos": 0.6, "unseen": 0.0, "bc": 5.1, "rollouts": 11.5,
-                              "pairs": 0.2, "reward": 104.9, "rl": 166.7, "eval": 3.3}
-"""Seconds per stage of the starting point: commit 99f1223 (session 3, after the layout change, before any
-change of the speed-up issue), HalfCheetah-v5 quick seed 0, the other core busy with one single-threaded job
-(as in a sweep running two runs at a time); total 324.3 s, learned policy 428.1 (results/benchmarks.md)."""
+BASELINE: dict[str, float] = {"demonstrator": 27.45, "demos": 0.45, "unseen": 0.0, "bc": 4.59, "rollouts": 9.58,
+                              "pairs": 0.23, "reward": 92.84, "rl": 166.65, "eval": 3.02}
+"""Seconds per stage of the starting point, commit 99f1223 (session 3, after the layout change, before any
+change of the speed-up issue), HalfCheetah-v5 quick seed 0, measured by this script (from a worktree) on an
+idle machine in session 4: total 304.8 s, learned policy 428.1 (results/benchmarks-quick-run.json). Session 3
+had recorded 324.3 s with the other core busy."""
+
 
 REPO = Path(__file__).resolve().parents[1]
 

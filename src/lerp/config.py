@@ -23,8 +23,9 @@ def _f(default: Any, help: str) -> Any:  # noqa: A002 - 'help' mirrors argparse
 class PPOConfig:
     """Stable-Baselines3 PPO settings (MuJoCo defaults of the reference unless noted)."""
 
-    n_envs: int = _f(16, "parallel environments (DummyVecEnv; 16 since session 4, for speed: results/perf-check.md)")
-    n_steps: int = _f(128, "steps per environment per rollout (16 x 128 = 2048, the reference's rollout)")
+    n_envs: int = _f(8, "parallel environments (DummyVecEnv; 16 x 128 is 1.2-1.35x faster, not the default: "
+                     "results/perf-check.md)")
+    n_steps: int = _f(256, "steps per environment per rollout (8 x 256 = 2048, the reference's rollout)")
     batch_size: int = _f(256, "minibatch size (reference: 64; 256 is 4x faster on CPU)")
     n_epochs: int = _f(10, "optimisation epochs per rollout")
     learning_rate: float = _f(3e-4, "Adam learning rate, linearly decayed to 0")
