@@ -280,6 +280,13 @@ def resolve(task: str = "HalfCheetah-v5", preset: str = "quick", seed: int = 0,
     return cfg
 
 
+def require_at_least_one(settings: Any, *names: str) -> None:
+    """Refuse any of the named fields of ``settings`` below 1, naming it (used by methods' own settings)."""
+    for name in names:
+        if getattr(settings, name) < 1:
+            raise LerpError(f"{name} must be at least 1, got {getattr(settings, name)}")
+
+
 def validate(cfg: Config) -> None:
     """Reject values that would fail deep inside a library or give a meaningless run, naming the field."""
     from lerp.rewards.normalizers import NORMALIZERS

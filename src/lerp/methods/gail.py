@@ -18,6 +18,7 @@ from typing import Any
 import torch
 
 from lerp.algorithms.adversarial import AdversarialReward, DiscriminatorUpdates, make_discriminator
+from lerp.config import require_at_least_one
 from lerp.data.transitions import Transitions
 from lerp.envs import task_spaces
 from lerp.errors import LerpError
@@ -43,9 +44,7 @@ class AdversarialOptions:
     learning_rate: float = _f(1e-3, "discriminator Adam learning rate (imitation: 1e-3)")
 
     def check(self) -> None:
-        for name in ("updates", "batch_size"):
-            if getattr(self, name) < 1:
-                raise LerpError(f"{name} must be at least 1, got {getattr(self, name)}")
+        require_at_least_one(self, "updates", "batch_size")
         if not self.learning_rate > 0:
             raise LerpError(f"learning_rate must be positive, got {self.learning_rate}")
 

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from lerp.config import require_at_least_one
 from lerp.data.transitions import Transitions
 from lerp.envs import task_spaces
 from lerp.errors import LerpError
@@ -35,9 +36,7 @@ class GIRILOptions:
     action_weight: float = _f(100.0, "weight of the latent-is-the-action term (reference: 100)")
 
     def check(self) -> None:
-        for name in ("updates", "batch_size"):
-            if getattr(self, name) < 1:
-                raise LerpError(f"{name} must be at least 1, got {getattr(self, name)}")
+        require_at_least_one(self, "updates", "batch_size")
 
 
 def preset_options(preset: str, spec: Any) -> dict[str, Any]:

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from lerp.config import require_at_least_one
 from lerp.data import trajectories as tj
 from lerp.data.rollouts import noise_curve, noise_rollouts
 from lerp.envs import task_spaces
@@ -54,9 +55,7 @@ class SSRROptions(AIRLOptions):
         super().check()
         if not 1 <= self.min_len < self.max_len:
             raise LerpError(f"need 1 <= min_len < max_len, got {self.min_len}, {self.max_len}")
-        for name in ("snippets", "reg_batch_size", "reg_updates"):
-            if getattr(self, name) < 1:
-                raise LerpError(f"{name} must be at least 1, got {getattr(self, name)}")
+        require_at_least_one(self, "snippets", "reg_batch_size", "reg_updates")
 
 
 def preset_options(preset: str, spec: Any) -> dict[str, Any]:
