@@ -156,12 +156,13 @@ class PPOPolicy:
 
     @classmethod
     def load(cls, folder: Path, deterministic: bool = True) -> PPOPolicy:
-        from stable_baselines3.common.policies import ActorCriticPolicy
+        from stable_baselines3.common.policies import ActorCriticCnnPolicy, ActorCriticPolicy
 
         state, meta = load_module(folder, "policy", "ppo")
         obs_space, act_space = space_from_json(meta["obs_space"]), space_from_json(meta["act_space"])
         arch = list(meta["net_arch"])
-        policy = ActorCriticPolicy(obs_space, act_space, lambda _: 0.0, net_arch={"pi": arch, "vf": arch})
+        cls_ = ActorCriticCnnPolicy if meta.get("policy_class") == "ActorCriticCnnPolicy" else ActorCriticPolicy
+        policy = cls_(obs_space, act_space, lambda _: 0.0, net_arch={"pi": arch, "vf": arch})
         try:
             policy.load_state_dict(state)
         except RuntimeError as exc:

@@ -4,7 +4,9 @@ The loss comes from the action space: for a Box, a deterministic network regress
 actions (MSE); for a Discrete space, a classifier is fitted by cross-entropy and acts greedily (the
 D-REX Atari reference). Adam with L2, early stopping on held-out demonstration steps: whole episodes
 are held out when there are several, so validation measures generalisation to new states rather than
-to neighbours of training states. The best state is restored at the end.
+to neighbours of training states. The best state is restored at the end. Image stacks (Atari) go to the
+Nature-DQN CNN scaled to [0, 1] (one scale, 255, for every pixel; kept uint8 in memory and scaled per
+minibatch), vectors to an MLP standardised per feature.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from lerp.config import BCConfig
 from lerp.data.trajectories import Trajectory
 from lerp.envs.base import is_discrete
 from lerp.errors import LerpError
-from lerp.nets import body_for
+from lerp.nets import body_for, is_image
 from lerp.policies import BCPolicy, bc_outputs
 
 
@@ -48,13 +50,23 @@ def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, obs_space: Any, act_spa
     if len(x_tr) == 0 or len(x_va) == 0:
         raise LerpError(f"bc.val_fraction={cfg.val_fraction} leaves {len(x_tr)} training and {len(x_va)} "
                         "validation steps; both need at least one")
-    x_tr, x_va = x_tr.reshape(len(x_tr), -1).astype(np.float32), x_va.reshape(len(x_va), -1).astype(np.float32)
-    mean = x_tr.mean(0).astype(np.float32)
-    std = (x_tr.std(0) + 1e-6).astype(np.float32)
+    image = is_image(obs_space)
+    if image:  # uint8 stacks: scaled per minibatch (a float32 copy of every frame would be 4x the memory)
+        mean, std = np.zeros(1, np.float32), np.full(1, 255.0, np.float32)
+        xt, xv = torch.as_tensor(x_tr), torch.as_tensor(x_va)
+    else:
+        x_tr = x_tr.reshape(len(x_tr), -1).astype(np.float32)
+        x_va = x_va.reshape(len(x_va), -1).astype(np.float32)
+        mean = x_tr.mean(0).astype(np.float32)
+        std = (x_tr.std(0) + 1e-6).astype(np.float32)
+        xt = torch.as_tensor((x_tr - mean) / std, dtype=torch.float32)
+        xv = torch.as_tensor((x_va - mean) / std, dtype=torch.float32)
+
+    def prep(x: torch.Tensor) -> torch.Tensor:
+        return x.float() / 255.0 if image else x
+
     net = body_for(obs_space, 0, cfg.hidden, bc_outputs(act_space))
     opt = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
-    xt = torch.as_tensor((x_tr - mean) / std, dtype=torch.float32)
-    xv = torch.as_tensor((x_va - mean) / std, dtype=torch.float32)
     if discrete:
         yt = torch.as_tensor(y_tr - act_space.start, dtype=torch.long)
         yv = torch.as_tensor(y_va - act_space.start, dtype=torch.long)
@@ -74,13 +86,18 @@ def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, obs_space: Any, act_spa
         perm_t = torch.as_tensor(rng.permutation(len(xt)))
         for i in range(0, len(xt), cfg.batch_size):
             idx = perm_t[i:i + cfg.batch_size]
-            loss = loss_fn(net(xt[idx]), yt[idx])
+            loss = loss_fn(net(prep(xt[idx])), yt[idx])
             opt.zero_grad()
             loss.backward()
             opt.step()
         net.eval()
         with torch.no_grad():
-            val = float(loss_fn(net(xv), yv))
+            if image:  # the mean over chunks of held-out frames, weighted by their size
+                chunks = range(0, len(xv), 1024)
+                val = sum(float(loss_fn(net(prep(xv[i:i + 1024])), yv[i:i + 1024])) * len(yv[i:i + 1024])
+                          for i in chunks) / len(yv)
+            else:
+                val = float(loss_fn(net(xv), yv))
         history.append({"epoch": epoch, "val_loss": val})
         if val < best - 1e-6:
             best, bad = val, 0

@@ -74,9 +74,9 @@ def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None) 
 
 
 def current_policy(model: Any, venv: VecNormalize, deterministic: bool) -> PPOPolicy:
-    rms: Any = venv.obs_rms
-    obs_mean = rms.mean.copy() if venv.norm_obs else None
-    obs_var = rms.var.copy() if venv.norm_obs else None
+    rms: Any = venv.obs_rms if venv.norm_obs else None  # VecNormalize has no obs_rms without norm_obs
+    obs_mean = rms.mean.copy() if rms is not None else None
+    obs_var = rms.var.copy() if rms is not None else None
     return PPOPolicy(model.policy, obs_mean, obs_var, venv.clip_obs, venv.epsilon,
                      tuple(model.policy.net_arch["pi"]) if isinstance(model.policy.net_arch, dict)
                      else tuple(model.policy.net_arch), deterministic)

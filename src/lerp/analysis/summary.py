@@ -41,11 +41,14 @@ def _num(x: float) -> str:
 
 def _can_win_by_surviving(task: str | None) -> bool:
     """Whether standing still until the time limit can pass for progress: on tasks that end at a fall and
-    whose progress measure is not survival itself (HalfCheetah cannot fall; CartPole is survival)."""
+    whose progress measure is neither survival itself (CartPole) nor the return (Atari's score);
+    HalfCheetah cannot fall."""
     from lerp.envs import family_of, get_task
 
     try:
-        return get_task(task or "").terminates and not family_of(task or "").survival_counts_as_progress
+        family = family_of(task or "")
+        return get_task(task or "").terminates and not (family.survival_counts_as_progress
+                                                         or family.progress_is_return)
     except LerpError:  # a report of a task this version does not know: keep the check
         return True
 

@@ -1,6 +1,6 @@
 """The registry of task families and tasks.
 
-A family is one module (``mujoco.py``, ``classic.py``; ``atari.py`` with the Atari pipeline) that builds a
+A family is one module (``mujoco.py``, ``classic.py``, ``atari.py``) that builds a
 :class:`~lerp.envs.base.TaskFamily` and is listed in ``_FAMILY_MODULES``. Everything else asks this module
 for a task's spec, environments and spaces.
 """
@@ -18,9 +18,7 @@ import gymnasium as gym
 from lerp.envs.base import TaskFamily, TaskSpec, check_supported
 from lerp.errors import LerpError
 
-_FAMILY_MODULES = ("lerp.envs.mujoco", "lerp.envs.classic")
-PLANNED = {"ALE/Enduro-v5", "ALE/KungFuMaster-v5", "ALE/Pong-v5", "ALE/Qbert-v5", "ALE/Seaquest-v5",
-           "ALE/SpaceInvaders-v5", "ALE/MsPacman-v5"}
+_FAMILY_MODULES = ("lerp.envs.mujoco", "lerp.envs.classic", "lerp.envs.atari")
 
 
 @functools.cache
@@ -42,9 +40,6 @@ def get_task(name: str) -> TaskSpec:
     known = tasks()
     if name in known:
         return known[name]
-    if name in PLANNED:
-        raise LerpError(f"task {name!r} is an Atari game; the Atari pipeline is not implemented yet "
-                        f"(tasks: {', '.join(known)})")
     raise LerpError(f"unknown task {name!r}; known tasks: {', '.join(known)}")
 
 

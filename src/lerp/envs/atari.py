@@ -92,14 +92,59 @@ def make(spec: TaskSpec) -> gym.Env:
     return ScoreProgress(FrameStackObservation(env, 4))
 
 
+ATARI_PPO: dict[str, Any] = {"n_envs": 8, "n_steps": 128, "batch_size": 256, "n_epochs": 4, "learning_rate": 2.5e-4,
+                             "clip_range": 0.1, "ent_coef": 0.01, "net_arch": (), "norm_obs": False}
+"""PPO on Atari as the D-REX reference (and RL Zoo): 8 envs x 128 steps, 4 minibatches, 4 epochs, lr 2.5e-4
+decayed, clip 0.1, entropy 0.01; the Nature CNN with linear heads; no observation normalisation."""
+
+ATARI_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    "smoke": {
+        "ppo": {**ATARI_PPO, "n_envs": 2, "n_steps": 128, "batch_size": 128, "n_epochs": 1},
+        "demos": {"deterministic": False},
+        "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0, "max_epochs": 2, "patience": 1},
+        "pairs": {"progress_prior": True, "min_eta_gap": 0.05},
+        "reward": {"learning_rate": 1e-4, "batch_size": 4, "max_updates": 10, "eval_every": 5},
+        "rl": {"reward_norm": "sigmoid"},
+    },
+    "quick": {
+        "ppo": ATARI_PPO,
+        "demos": {"episodes": 20, "deterministic": False},
+        "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0, "max_epochs": 50, "patience": 3},
+        "rollouts": {"noise_levels": (0.05, 0.25, 0.5, 0.75, 0.95), "episodes_per_level": 10,
+                     "heldout_per_level": 2, "max_steps": 2500},
+        "pairs": {"pairs_per_member": 2000, "val_pairs": 200, "test_pairs": 300, "snippet_len": 50,
+                  "progress_prior": True, "min_eta_gap": 0.05},
+        "reward": {"learning_rate": 1e-4, "batch_size": 16, "max_updates": 1000, "eval_every": 100},
+        "rl": {"reward_norm": "sigmoid", "curve_every": 100_000},
+    },
+    "paper": {
+        "ppo": ATARI_PPO,
+        "demos": {"episodes": 20, "deterministic": False},
+        "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0},
+        "rollouts": {"noise_levels": (0.05, 0.25, 0.5, 0.75, 0.95), "episodes_per_level": 20,
+                     "heldout_per_level": 3},
+        "pairs": {"pairs_per_member": 5000, "snippet_len": 50, "progress_prior": True, "min_eta_gap": 0.05},
+        "reward": {"learning_rate": 1e-4, "batch_size": 16},
+        "rl": {"reward_norm": "sigmoid", "curve_every": 1_000_000},
+        "eval": {"episodes": 30},
+    },
+}
+"""What the Atari family sets per preset on top of the generic presets (``lerp.config``): the reference's
+PPO, stochastic demonstrators (20 episodes), BC as the reference's classifier (Adam 1e-4, batch 32), the
+paper's noise levels {0.05, 0.25, 0.50, 0.75, 0.95}, 15000 pairs at the paper preset (3 members x 5000)
+with the progress prior, the CNN reward trained on minibatches of 16 pairs, and D-REX's sigmoid of the
+learned reward in RL."""
+
+
 def _spec(game: str) -> TaskSpec:
     return TaskSpec(f"ALE/{game}-v5", "atari", ctrl_cost=0.0, demonstrator_target=None,
-                    demonstrator_steps={"smoke": 2048, "quick": 1_000_000, "paper": 10_000_000},
-                    rl_steps={"smoke": 2048, "quick": 1_000_000, "paper": 12_500_000}, terminates=True,
-                    max_steps=27_000,
-                    note="Atari: the pipeline's CNN networks are not implemented yet; this family provides the "
-                         "games, their preprocessing and their score masks.")
+                    demonstrator_steps={"smoke": 1024, "quick": 1_000_000, "paper": 10_000_000},
+                    rl_steps={"smoke": 1024, "quick": 1_000_000, "paper": 12_500_000}, terminates=True,
+                    max_steps=27_000, preset_overrides=ATARI_PRESETS, frame_mask=MASKS[game],
+                    note="Atari: ALE v5 without sticky actions, full games (a lost life does not end an episode); "
+                         "score and lives masked from the reward network; the demonstrator's checkpoints are "
+                         "scored over their first 1000 agent steps (4000 frames).")
 
 
 FAMILY = TaskFamily(name="atari", tasks={s.name: s for s in map(_spec, GAMES)}, make=make,
-                    progress_label="game score")
+                    progress_label="game score", progress_is_return=True)

@@ -44,6 +44,9 @@ class TaskSpec:
     """Further ``{preset: {section: {field: value}}}`` the family sets for this task."""
     note: str = ""
     """A sentence every report of this task carries (e.g. why returns differ from the paper's)."""
+    frame_mask: tuple[tuple[int, int], ...] = ()
+    """Image observations: [start, stop) rows of each frame zeroed in what the reward network sees (the
+    score and lives of an Atari game), so that it cannot learn to read the true return off the screen."""
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,9 @@ class TaskFamily:
     survival_counts_as_progress: bool = False
     """True where staying alive is the task (CartPole): then a long episode is never flagged as
     'beating the demonstrations only by surviving'."""
+    progress_is_return: bool = False
+    """True where the progress measure is the return itself (the Atari score): a higher return is never
+    'only by surviving' there."""
 
 
 # ---- action spaces ---------------------------------------------------------------------------------

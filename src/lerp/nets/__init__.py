@@ -2,7 +2,8 @@
 
 As Stable-Baselines3 picks ``MlpPolicy`` or ``CnnPolicy`` from the observation space, :func:`body_for`
 and :func:`sb3_policy_for` pick the network of BC, the reward model and PPO: an MLP for vector
-observations (a CNN for image stacks arrives with the Atari family). Saved networks are
+observations, a CNN for image stacks (uint8 [C, 84, 84], as the Atari family's): the Nature-DQN CNN for
+BC, the D-REX reference's smaller CNN for the reward (:mod:`lerp.nets.cnn`). Saved networks are
 ``<name>.safetensors`` (tensors) + ``<name>.json`` (how to rebuild them); no pickle anywhere.
 """
 
@@ -38,10 +39,20 @@ def is_image(space: gym.Space[Any]) -> bool:
     return isinstance(space, gym.spaces.Box) and len(space.shape) == 3 and space.dtype == "uint8"
 
 
-def body_for(obs_space: gym.Space[Any], n_extra: int, hidden: Sequence[int], n_out: int) -> nn.Module:
-    """The network for ``obs_space`` (plus ``n_extra`` flat input features, e.g. actions) -> ``n_out``."""
+def body_for(obs_space: gym.Space[Any], n_extra: int, hidden: Sequence[int], n_out: int,
+             cnn: str = "nature") -> nn.Module:
+    """The network for ``obs_space`` (plus ``n_extra`` flat input features, e.g. actions) -> ``n_out``.
+
+    Vectors: an MLP with ``hidden``. Image stacks: the CNN named ``cnn`` (``lerp.nets.cnn.CNNS``), which
+    reads inputs already scaled to [0, 1] and takes no extra features."""
     if is_image(obs_space):
-        raise LerpError("image observations need the CNN of the Atari family, which is not implemented yet")
+        from lerp.nets.cnn import CNNS
+
+        if n_extra:
+            raise LerpError("image observations cannot be combined with action features (use_actions)")
+        if cnn not in CNNS:
+            raise LerpError(f"unknown CNN {cnn!r}; choose one of {', '.join(CNNS)}")
+        return CNNS[cnn](int(obs_space.shape[0]), n_out)
     if not isinstance(obs_space, gym.spaces.Box) or len(obs_space.shape) != 1:
         raise LerpError(f"observation space {obs_space} is not supported (a flat Box)")
     return mlp(int(obs_space.shape[0]) + n_extra, hidden, n_out)

@@ -200,7 +200,8 @@ def _reward(ctx: StageContext) -> None:
     trajs = load_rollouts(ctx.run)
     ctx.log(f"{cfg.reward.ensemble} x {cfg.reward.hidden} networks, objective {cfg.reward.objective}, "
             f"{len(pairs['train'])} training pairs")
-    model, info = train_reward(trajs, pairs["train"], pairs["val"], cfg.reward, *task_spaces(cfg.task), ctx.seed)
+    model, info = train_reward(trajs, pairs["train"], pairs["val"], cfg.reward, *task_spaces(cfg.task), ctx.seed,
+                               frame_mask=get_task(cfg.task).frame_mask)
     if not all(torch.isfinite(p).all() for p in model.parameters()):
         raise LerpError("reward: training diverged (non-finite weights); not storing it (try a lower "
                         "--reward-learning-rate)")

@@ -2,31 +2,39 @@
 
 The reward of a transition (s_t, a_t, s_{t+1}) is r_theta(s_{t+1}) (or r_theta(s_{t+1}, a_t) with
 ``use_actions``; discrete actions one-hot), the state the action led to, as in D-REX. Inputs are
-standardised with the mean and std of the training rollouts (stored with the model). The ensemble's
+standardised with the mean and std of the training rollouts (stored with the model). Image stacks
+(uint8 [C, H, W], Atari) go through the D-REX reference's CNN instead, scaled to [0, 1], with the rows of
+``frame_mask`` (the game's score and lives, :data:`lerp.envs.atari.MASKS`) zeroed inside the model, so
+``predict`` takes raw frames and the score can never be read off them. The ensemble's
 prediction is the mean of all members (the D-REX code, by a known bug, used only the last one).
 Training is in :mod:`lerp.rewards.training`; what PPO optimises in :mod:`lerp.rewards.normalizers`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 from torch import nn
 
 from lerp.data.trajectories import Trajectory
 from lerp.errors import LerpError
-from lerp.nets import load_module, mlp, save_module
+from lerp.nets import body_for, load_module, mlp, save_module
+
+IMAGE_CHUNK = 512
+"""Image stacks per CNN forward pass outside training (bounds the memory of long trajectories)."""
 
 
 class RewardModel(nn.Module):
-    """An ensemble of reward MLPs with input standardisation.
+    """An ensemble of reward networks (MLPs on vectors, CNNs on image stacks) with input standardisation.
 
     ``predict(obs, acts)`` returns the ensemble-mean per-step reward, shape [T], for ``obs`` of shape
-    [T, obs_dim] (the states reached, s_{t+1}); it is the raw output, before any RL-time normalisation.
+    [T, obs_dim] or [T, C, H, W] (the states reached, s_{t+1}); it is the raw output, before any RL-time
+    normalisation. ``obs_dim`` is an int for vectors, the shape (C, H, W) for images.
     """
 
     in_mean: torch.Tensor
@@ -37,14 +45,31 @@ class RewardModel(nn.Module):
     out_std: torch.Tensor
     out_floor: torch.Tensor
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int] = (256, 256), ensemble: int = 3,
-                 use_actions: bool = False, in_mean: np.ndarray | None = None,
-                 in_std: np.ndarray | None = None, discrete_actions: bool = False) -> None:
+    def __init__(self, obs_dim: int | Sequence[int], act_dim: int, hidden: Sequence[int] = (256, 256),
+                 ensemble: int = 3, use_actions: bool = False, in_mean: np.ndarray | None = None,
+                 in_std: np.ndarray | None = None, discrete_actions: bool = False,
+                 frame_mask: Sequence[Sequence[int]] = ()) -> None:
         super().__init__()
-        self.obs_dim, self.act_dim, self.hidden = obs_dim, act_dim, tuple(hidden)
+        self.obs_shape = (int(obs_dim),) if isinstance(obs_dim, int | np.integer) else tuple(int(d) for d in obs_dim)
+        self.obs_dim = int(np.prod(self.obs_shape))
+        self.act_dim, self.hidden = act_dim, tuple(hidden)
         self.use_actions, self.discrete_actions = use_actions, discrete_actions
-        n_in = obs_dim + (act_dim if use_actions else 0)
-        self.members = nn.ModuleList([mlp(n_in, hidden, 1) for _ in range(ensemble)])
+        self.is_image = len(self.obs_shape) == 3
+        self.frame_mask = tuple((int(a), int(b)) for a, b in frame_mask)
+        if self.is_image:
+            if use_actions:
+                raise LerpError("a reward on image stacks reads states only (use_actions is not supported)")
+            space = gym.spaces.Box(0, 255, self.obs_shape, np.uint8)
+            self.members = nn.ModuleList([body_for(space, 0, hidden, 1, cnn="drex") for _ in range(ensemble)])
+            n_in = 1  # one scale for every pixel: [0, 255] -> [0, 1]
+            in_mean, in_std = np.zeros(1), np.full(1, 255.0)
+            keep = torch.ones(self.obs_shape[1:])
+            for start, stop in self.frame_mask:
+                keep[start:stop] = 0.0
+            self.register_buffer("pixel_keep", keep)
+        else:
+            n_in = self.obs_dim + (act_dim if use_actions else 0)
+            self.members = nn.ModuleList([mlp(n_in, hidden, 1) for _ in range(ensemble)])
         self.register_buffer("in_mean", torch.as_tensor(in_mean if in_mean is not None else np.zeros(n_in),
                                                         dtype=torch.float32))
         self.register_buffer("in_std", torch.as_tensor(in_std if in_std is not None else np.ones(n_in),
@@ -66,16 +91,29 @@ class RewardModel(nn.Module):
         return len(self.members)
 
     def member_forward(self, x: torch.Tensor, m: int) -> torch.Tensor:
-        """Raw output of member ``m`` on (unstandardised) inputs [..., n_in] -> [...]."""
+        """Raw output of member ``m`` on (unstandardised) inputs [..., n_in] (images: [..., C, H, W], any
+        dtype) -> [...]."""
         member: nn.Module = self.members[m]
+        if self.is_image:
+            lead = x.shape[:-3]
+            z = (x.float() - self.in_mean) / self.in_std * self.pixel_keep
+            return member(z.reshape(-1, *self.obs_shape)).reshape(lead)
         z = (x - self.in_mean) / self.in_std
         return member(torch.maximum(torch.minimum(z, self.in_hi), self.in_lo)).squeeze(-1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """All members on inputs [N, n_in] -> [M, N]."""
+        """All members on inputs [N, n_in] -> [M, N] (image stacks in chunks of ``IMAGE_CHUNK``)."""
+        if self.is_image and len(x) > IMAGE_CHUNK:
+            return torch.cat([self(x[i:i + IMAGE_CHUNK]) for i in range(0, len(x), IMAGE_CHUNK)], dim=1)
         return torch.stack([self.member_forward(x, m) for m in range(self.ensemble)])
 
     def _inputs(self, obs: np.ndarray, acts: np.ndarray | None) -> torch.Tensor:
+        if self.is_image:
+            obs = np.asarray(obs)
+            if obs.ndim != 4 or obs.shape[1:] != self.obs_shape:
+                raise LerpError(f"obs must have shape [T, {', '.join(map(str, self.obs_shape))}], "
+                                f"got {list(obs.shape)}")
+            return torch.as_tensor(obs)
         obs = np.asarray(obs, dtype=np.float32)
         if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
             raise LerpError(f"obs must have shape [T, {self.obs_dim}], got {list(obs.shape)}")
@@ -112,6 +150,8 @@ class RewardModel(nn.Module):
         meta = {"kind": "reward", "obs_dim": self.obs_dim, "act_dim": self.act_dim, "hidden": list(self.hidden),
                 "ensemble": self.ensemble, "use_actions": self.use_actions,
                 "discrete_actions": self.discrete_actions, **self.meta}
+        if self.is_image:
+            meta.update(obs_shape=list(self.obs_shape), network="drex-cnn", frame_mask=[list(r) for r in self.frame_mask])
         save_module(Path(folder), "model", self.state_dict(), meta)
 
     @classmethod
@@ -122,8 +162,9 @@ class RewardModel(nn.Module):
             folder = folder.parent
         state, meta = load_module(folder, "model", "reward")
         try:
-            model = cls(meta["obs_dim"], meta["act_dim"], meta["hidden"], meta["ensemble"], meta["use_actions"],
-                        discrete_actions=bool(meta.get("discrete_actions", False)))
+            model = cls(meta.get("obs_shape", meta["obs_dim"]), meta["act_dim"], meta["hidden"], meta["ensemble"],
+                        meta["use_actions"], discrete_actions=bool(meta.get("discrete_actions", False)),
+                        frame_mask=meta.get("frame_mask", ()))
         except (KeyError, TypeError) as exc:
             raise LerpError(f"{folder}: model.json does not describe a reward model ({exc})") from None
         try:
@@ -136,8 +177,22 @@ class RewardModel(nn.Module):
                             f"unexpected {unexpected})")
         model.meta = {k: v for k, v in meta.items()
                       if k not in ("kind", "obs_dim", "act_dim", "hidden", "ensemble", "use_actions",
-                                   "discrete_actions")}
+                                   "discrete_actions", "obs_shape", "network", "frame_mask")}
         return model.eval()
+
+
+def fast_ensemble(model: RewardModel) -> Callable[[np.ndarray], np.ndarray]:
+    """The ensemble as a function of raw inputs [N, ...] -> per-member rewards [M, N] for the RL hot path:
+    :class:`FrozenEnsemble` (numpy) for MLPs, the model itself without autograd for CNNs (where the
+    convolutions, not the call overhead, cost)."""
+    if not model.is_image:
+        return FrozenEnsemble(model)
+
+    def cnn(x: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            out: np.ndarray = model(torch.as_tensor(np.asarray(x))).numpy()
+        return out
+    return cnn
 
 
 class FrozenEnsemble:

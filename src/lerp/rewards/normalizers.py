@@ -21,7 +21,7 @@ from stable_baselines3.common.running_mean_std import RunningMeanStd
 from lerp.data.trajectories import Trajectory
 from lerp.envs.base import action_features, pays_control_cost
 from lerp.errors import LerpError
-from lerp.rewards.model import FrozenEnsemble, RewardModel
+from lerp.rewards.model import RewardModel, fast_ensemble
 
 
 class Normalizer(Protocol):
@@ -104,14 +104,17 @@ class LearnedReward:
                  act_space: Any = None, ensemble_penalty: float = 0.0, clip: float = 100.0) -> None:
         self.model, self.reward_norm, self.ctrl_cost = model, reward_norm, ctrl_cost
         self.act_space, self.ensemble_penalty = act_space, ensemble_penalty
-        self.frozen = FrozenEnsemble(model)
+        self.frozen = fast_ensemble(model)
         self.normalizer = get_normalizer(reward_norm, model, clip)
         # the control penalty applies to continuous actions only (decided once: this is the RL hot path)
         self._penalised = ctrl_cost != 0.0 and (act_space is None or pays_control_cost(act_space))
 
     def __call__(self, next_obs: np.ndarray, actions: np.ndarray, learning: bool = True) -> np.ndarray:
-        x = next_obs if next_obs.dtype == np.float32 and next_obs.ndim == 2 else \
-            np.asarray(next_obs, dtype=np.float32).reshape(len(next_obs), -1)
+        if self.model.is_image:
+            x = np.asarray(next_obs)
+        else:
+            x = next_obs if next_obs.dtype == np.float32 and next_obs.ndim == 2 else \
+                np.asarray(next_obs, dtype=np.float32).reshape(len(next_obs), -1)
         if self.model.use_actions:
             feats = action_features(self.act_space, actions) if self.act_space is not None else actions
             x = np.concatenate([x, np.asarray(feats, np.float32).reshape(len(x), -1)], axis=1)

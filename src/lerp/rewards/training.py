@@ -20,13 +20,19 @@ from lerp.data.pairs import PairSet
 from lerp.data.trajectories import Trajectory
 from lerp.envs.base import action_dim, action_features, is_discrete
 from lerp.errors import LerpError
+from lerp.nets import is_image
 from lerp.progress import progress
 from lerp.rewards.model import RewardModel
 from lerp.rewards.objectives import get_objective, preference_loss
 
 
 def reward_inputs(traj: Trajectory, use_actions: bool, act_space: Any = None) -> np.ndarray:
-    """Per-transition inputs of the reward net: s_{t+1} (and a_t), shape [T, D(+A)]."""
+    """Per-transition inputs of the reward net: s_{t+1} (and a_t), shape [T, D(+A)]; image stacks stay
+    uint8 [T, C, H, W] (a quarter of the memory; the model scales them)."""
+    if traj.obs.ndim == 4:
+        if use_actions:
+            raise LerpError("a reward on image stacks reads states only (use_actions is not supported)")
+        return traj.obs[1:]
     x = traj.obs[1:].reshape(len(traj), -1).astype(np.float32)
     if not use_actions:
         return x
@@ -39,7 +45,8 @@ class SnippetIndex:
 
     def __init__(self, trajs: Sequence[Trajectory], use_actions: bool, act_space: Any = None) -> None:
         xs = [reward_inputs(t, use_actions, act_space) for t in trajs]
-        self.x = torch.as_tensor(np.concatenate(xs), dtype=torch.float32)
+        x = np.concatenate(xs)
+        self.x = torch.as_tensor(x if x.dtype == np.uint8 else x.astype(np.float32, copy=False))
         self.offsets = np.concatenate([[0], np.cumsum([len(x) for x in xs])[:-1]]).astype(np.int64)
 
     def gather(self, pairs: PairSet, rows: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
@@ -51,6 +58,10 @@ class SnippetIndex:
                         self.offsets[pairs.worse[rows]] + pairs.start_worse[rows]], axis=1)
         idx = idx[:, :, None] + np.where(mask, steps[None, None, :], 0)
         return self.x[torch.as_tensor(idx)], torch.as_tensor(mask)
+
+
+IMAGE_PAIRS = 32
+"""Pairs of image snippets per forward pass outside training."""
 
 
 def resolve_precision(precision: str) -> str:
@@ -70,7 +81,11 @@ def snippet_returns(model: RewardModel, m: int, index: SnippetIndex, pairs: Pair
 
     ``precision="bfloat16"`` runs the network's matmuls in bfloat16 (torch autocast; weights, inputs'
     standardisation and the sums stay float32), which CPUs with AMX or AVX512-BF16 do about 3 times faster
-    (``benchmarks/reward_training.py``)."""
+    (``benchmarks/reward_training.py``). Without autograd, image snippets are gathered ``IMAGE_PAIRS`` pairs
+    at a time (a pair of 50-step snippets of 4x84x84 stacks is 11 MB in float32)."""
+    if model.is_image and not torch.is_grad_enabled() and len(rows) > IMAGE_PAIRS:
+        return torch.cat([snippet_returns(model, m, index, pairs, rows[i:i + IMAGE_PAIRS], precision)
+                          for i in range(0, len(rows), IMAGE_PAIRS)])
     x, mask = index.gather(pairs, rows)
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bfloat16"):
         r = model.member_forward(x, m)
@@ -115,9 +130,12 @@ def _loss(ret: torch.Tensor, pairs: PairSet, rows: np.ndarray, cfg: RewardConfig
 
 
 def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg: RewardConfig,
-                 obs_space: Any, act_space: Any, seed: int, show_progress: bool = True
-                 ) -> tuple[RewardModel, dict[str, Any]]:
-    """Train each ensemble member on its pairs (``train.member == m``) with ``cfg.objective``."""
+                 obs_space: Any, act_space: Any, seed: int, show_progress: bool = True,
+                 frame_mask: Sequence[tuple[int, int]] = ()) -> tuple[RewardModel, dict[str, Any]]:
+    """Train each ensemble member on its pairs (``train.member == m``) with ``cfg.objective``.
+
+    Image observations get the CNN reward (inputs scaled to [0, 1], ``frame_mask`` rows zeroed;
+    ``standardize_obs``, ``clip_inputs`` and ``hidden`` do not apply to it)."""
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     objective = get_objective(cfg.objective)
@@ -126,14 +144,15 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
     if objective.pair_distances is not None:
         distances.update(objective.pair_distances(trajs, {"train": train, "val": val}, act_space))
     index = SnippetIndex(trajs, cfg.use_actions, act_space)
-    if cfg.standardize_obs:
+    image = is_image(obs_space)
+    if cfg.standardize_obs and not image:
         in_mean, in_std = index.x.mean(0).numpy(), index.x.std(0).numpy() + 1e-6
     else:
         in_mean, in_std = None, None
-    obs_dim = int(np.prod(obs_space.shape))
+    obs_dim: int | tuple[int, ...] = tuple(obs_space.shape) if image else int(np.prod(obs_space.shape))
     model = RewardModel(obs_dim, action_dim(act_space), cfg.hidden, cfg.ensemble, cfg.use_actions, in_mean, in_std,
-                        discrete_actions=is_discrete(act_space))
-    if cfg.clip_inputs:
+                        discrete_actions=is_discrete(act_space), frame_mask=frame_mask)
+    if cfg.clip_inputs and not image:
         z = (index.x - model.in_mean) / model.in_std
         model.in_lo.copy_(z.min(0).values)
         model.in_hi.copy_(z.max(0).values)
