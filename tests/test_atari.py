@@ -11,7 +11,10 @@ import pytest
 pytest.importorskip("ale_py")
 pytest.importorskip("cv2")
 
+import torch  # noqa: E402
+
 from lerp.envs.atari import FAMILY, GAMES, MASKS, game_of, make, mask_frames  # noqa: E402
+from lerp.rewards.model import RewardModel  # noqa: E402
 
 SCORE_RAM = {"Pong": (13, 14), "SpaceInvaders": (102, 104), "Qbert": (89, 90, 91), "Seaquest": (57, 58),
              "MsPacman": (120, 121, 122), "KungFuMaster": (25, 102), "Enduro": (43,)}
@@ -45,16 +48,23 @@ def test_frames_that_differ_only_in_the_score_mask_to_the_same_input(game):
         env.step(1 if game == "Enduro" and rng.random() < 0.8 else int(rng.integers(env.action_space.n)))
     ale = env.unwrapped.ale
     state = ale.cloneState()
-    a = env.step(0)[0][-1]
+    stack_a = env.step(0)[0]
+    a = stack_a[-1]
+    # the reward network of this game (untrained: any function of the unmasked pixels would do)
+    torch.manual_seed(0)
+    model = RewardModel(stack_a.shape, env.action_space.n, ensemble=1, frame_mask=spec(game).frame_mask)
     changed_rows = set()
     for k in range(1, 4):
         ale.restoreState(state)
         for addr in SCORE_RAM[game]:
             ale.setRAM(addr, (0x11 * k + int(ale.getRAM()[addr])) % 0xA0)  # a different (BCD-like) score
-        b = env.step(0)[0][-1]
+        stack_b = env.step(0)[0]
+        b = stack_b[-1]
         rows = set(np.flatnonzero((a != b).any(1)).tolist())
         changed_rows |= rows
         np.testing.assert_array_equal(mask_frames(a, game), mask_frames(b, game))
+        # (the env's frame stack is not part of the emulator state: compare stacks of the one frame)
+        assert model.predict(np.stack([a] * 4)[None])[0] == model.predict(np.stack([b] * 4)[None])[0]
     assert changed_rows, f"{game}: changing the score's RAM changed nothing on screen"
     masked = {r for start, stop in MASKS[game] for r in range(start, stop)}
     assert changed_rows <= masked, f"{game}: score rows {sorted(changed_rows - masked)} are not masked"
@@ -65,3 +75,56 @@ def test_mask_frames_zeroes_only_its_rows():
     out = mask_frames(stack, "Seaquest")
     assert (out[..., :12, :] == 0).all() and (out[..., 68:, :] == 0).all() and (out[..., 12:68, :] == 7).all()
     assert (stack == 7).all()  # a copy
+
+
+def test_the_reward_model_of_image_stacks_masks_scales_and_reloads(tmp_path):
+    """A CNN reward on uint8 stacks: the masked rows never change its output, other pixels do, and the
+    saved model predicts the same after loading (through the public ``RewardModel.load(...).predict``)."""
+    torch.manual_seed(0)
+    model = RewardModel((4, 84, 84), 6, ensemble=2, frame_mask=((0, 10), (70, 84)))
+    rng = np.random.default_rng(0)
+    obs = rng.integers(0, 256, size=(5, 4, 84, 84), dtype=np.uint8)
+    score = obs.copy()
+    score[:, :, :10] = 0
+    score[:, :, 70:] = 255
+    np.testing.assert_array_equal(model.predict(obs), model.predict(score))
+    other = obs.copy()
+    other[:, :, 40:44] = 255 - other[:, :, 40:44]
+    assert not np.allclose(model.predict(obs), model.predict(other))
+    model.save(tmp_path)
+    again = RewardModel.load(tmp_path)
+    assert again.is_image and again.frame_mask == ((0, 10), (70, 84))
+    np.testing.assert_allclose(again.predict(obs), model.predict(obs), rtol=1e-6)
+    with pytest.raises(Exception, match="shape"):
+        again.predict(obs[:, :3])
+
+
+def test_pong_runs_every_stage_at_the_smoke_preset(tmp_path):
+    """``lerp run`` on an Atari game: the demonstrator, BC (the Nature CNN), noise rollouts, pairs, the CNN
+    reward with the score mask, PPO with the CNN policy on it, evaluation on the true score."""
+    import json
+
+    from lerp.cli import main
+
+    out = tmp_path / "pong"
+    assert main(["run", "--task", "ALE/Pong-v5", "--preset", "smoke", "--seed", "0", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["rl"]["episodes"] == 2 and report["progress_label"] == "game score"
+    assert report["demos"]["mean"] == report["demos"]["mean_progress"]  # the score is the return
+    meta = json.loads((out / "reward" / "model.json").read_text())
+    assert meta["network"] == "drex-cnn" and meta["frame_mask"] == [[0, 10]]
+    policy = json.loads((out / "rl" / "policy.json").read_text())
+    assert policy["policy_class"] == "ActorCriticCnnPolicy" and policy["obs_mean"] is None
+    bc = json.loads((out / "bc" / "policy.json").read_text())
+    assert bc["obs_std"] == [255.0]
+    assert json.loads((out / "bc" / "training.json").read_text())["loss"] == "cross-entropy"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("game", GAMES)
+def test_every_game_runs_at_the_smoke_preset(tmp_path, game):
+    from lerp.cli import main
+
+    assert main(["run", "--task", f"ALE/{game}-v5", "--preset", "smoke", "--seed", "1",
+                 "--out", str(tmp_path / game)]) == 0
+    assert (tmp_path / game / "report.json").exists()

@@ -55,8 +55,9 @@ def test_every_task_comes_from_a_family_with_supported_spaces():
             assert spec.family == fam.name and get_task(name) is spec
     obs, act = task_spaces("CartPole-v1")
     assert act.n == 2 and obs.shape == (4,)
-    with pytest.raises(Exception, match="Atari"):
-        get_task("ALE/Pong-v5")
+    assert get_task("ALE/Pong-v5").family == "atari" and len(families()["atari"].tasks) == 7
+    with pytest.raises(Exception, match="unknown task 'ALE/Breakout-v5'"):
+        get_task("ALE/Breakout-v5")
 
 
 def test_mujoco_writes_no_log_file_into_the_working_folder(tmp_path):

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from lerp.data.frames import ObsBuffer
 from lerp.data.trajectories import Trajectory
 from lerp.envs import make_env, task_spaces
 from lerp.errors import LerpError
@@ -23,7 +24,8 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
     each action is replaced with probability eta by a uniform one (eq. 10, :func:`~lerp.policies.inject_noise`),
     so episodes of many noise levels share one batch. Episode ``i`` resets its environment with seed
     ``seed + i`` and all randomness comes from ``np.random.default_rng(seed)``: the result is a function of
-    the arguments.
+    the arguments. Frame stacks are kept as their frames (:class:`~lerp.data.frames.ObsBuffer`): a
+    trajectory's ``obs`` is then a read-only view of them.
     """
     rng = np.random.default_rng(seed)
     etas = np.broadcast_to(np.asarray(eta, dtype=np.float64), (episodes,))
@@ -32,14 +34,14 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
     envs = [make_env(task) for _ in range(min(batch, episodes))]
     for start in range(0, episodes, len(envs)):
         n = min(len(envs), episodes - start)
-        obs = [[envs[k].reset(seed=seed + start + k)[0]] for k in range(n)]
+        obs = [ObsBuffer(envs[k].reset(seed=seed + start + k)[0]) for k in range(n)]
         acts: list[list[np.ndarray]] = [[] for _ in range(n)]
         rews: list[list[float]] = [[] for _ in range(n)]
         terminated = [False] * n
         progress_x = [0.0] * n
         live = list(range(n))
         while live:
-            batch_obs = np.stack([obs[k][-1] for k in live])
+            batch_obs = np.stack([obs[k].last for k in live])
             if batch_obs.dtype != np.uint8:
                 batch_obs = batch_obs.astype(np.float32)
             batch_acts = policy.act(batch_obs, rng)
@@ -60,7 +62,7 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
                 bar.update(len(live))
             live = still
         for k in range(n):
-            o_arr = np.asarray(obs[k])
+            o_arr = obs[k].array()
             out.append(Trajectory(obs=o_arr if o_arr.dtype == np.uint8 else o_arr.astype(np.float32),
                                   acts=np.asarray(acts[k]), rews=np.asarray(rews[k]), terminated=terminated[k],
                                   eta=float(etas[start + k]), progress=progress_x[k]))

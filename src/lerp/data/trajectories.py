@@ -9,6 +9,8 @@ A set of trajectories is stored flat in one ``.npz``:
 key                       shape                meaning
 ========================  ===================  ============================================
 ``obs``                   [sum(T_i + 1), ...]  observations, episode after episode
+``frames``, ``stack``     [sum(T_i + K), H, W] instead of ``obs`` for frame stacks [K, H, W] (Atari):
+                          []                   each episode's frames once (``lerp.data.frames``)
 ``acts``                  [sum(T_i), ...]      actions
 ``rews``                  [sum(T_i)]           ground-truth rewards (optional for user demos)
 ``lengths``               [E]                  T_i, the number of actions of each episode
@@ -20,7 +22,8 @@ key                       shape                meaning
 ``meta``                  []                   JSON string: format, version, task, ...
 ========================  ===================  ============================================
 
-A ``.json`` file with the same metadata and per-episode summaries is written beside it.
+A ``.json`` file with the same metadata and per-episode summaries is written beside it. Version 3 added
+``frames``/``stack``; files of versions 1-2 read as before.
 """
 
 from __future__ import annotations
@@ -36,11 +39,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from lerp.data.frames import stack, unstack
 from lerp.errors import LerpError
 from lerp.io import save_npz, write_json
 
 FORMAT = "lerp.trajectories"
-VERSION = 2
+VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -77,8 +81,13 @@ def save(path: str | Path, trajs: Sequence[Trajectory], meta: dict[str, Any]) ->
     if not trajs:
         raise LerpError("refusing to save an empty trajectory set")
     meta = {"format": FORMAT, "version": VERSION, **meta}
+    frames = [f for f in (unstack(t.obs) for t in trajs) if f is not None]
+    if len(frames) == len(trajs):  # frame stacks: each frame once
+        observations = {"frames": np.concatenate(frames), "stack": np.array(trajs[0].obs.shape[1], dtype=np.int64)}
+    else:
+        observations = {"obs": _as_stored(np.concatenate([t.obs for t in trajs]))}
     arrays = {
-        "obs": _as_stored(np.concatenate([t.obs for t in trajs])),
+        **observations,
         "acts": _as_stored(np.concatenate([t.acts for t in trajs])),
         "rews": np.concatenate([t.rews for t in trajs]).astype(np.float64),
         "lengths": np.array([len(t) for t in trajs], dtype=np.int64),
@@ -111,22 +120,33 @@ def load(path: str | Path, obs_space: gym.Space[Any] | None = None,
     if not path.exists():
         raise LerpError(f"no such file: {path}")
     arrays = read_npz(path)
-    missing = [k for k in ("obs", "acts", "lengths") if k not in arrays]
+    stack_k = int(arrays["stack"]) if "frames" in arrays and "stack" in arrays else 0
+    missing = [k for k in ("obs", "acts", "lengths") if k not in arrays and not (k == "obs" and stack_k)]
     if missing:
         raise LerpError(f"{path} is not a trajectory file: missing array(s) {', '.join(missing)} "
                         "(need obs [sum(T+1), D], acts [sum(T), A], lengths [E])")
-    obs, acts, lengths = arrays["obs"], arrays["acts"], arrays["lengths"].astype(np.int64)
+    acts, lengths = arrays["acts"], arrays["lengths"].astype(np.int64)
     if lengths.ndim != 1 or len(lengths) == 0:
         raise LerpError(f"{path} holds no episodes (lengths has shape {lengths.shape})")
     if (lengths < 1).any():
         raise LerpError(f"{path}: every episode needs at least one action")
     n_eps, n_acts = len(lengths), int(lengths.sum())
+    if stack_k:
+        frames = arrays["frames"]
+        if frames.ndim != 3 or stack_k < 1 or len(frames) != n_acts + n_eps * stack_k:
+            raise LerpError(f"{path}: frames {frames.shape} do not hold {n_eps} episodes of {n_acts} actions "
+                            f"in stacks of {stack_k} (need {n_acts + n_eps * stack_k} frames [H, W])")
+        starts = np.concatenate([[0], np.cumsum(lengths + stack_k)])
+        episode_obs = [stack(frames[starts[i]:starts[i + 1]], stack_k) for i in range(n_eps)]
+        obs = episode_obs[0]  # for the shape checks below
+    else:
+        obs = arrays["obs"]
     if obs.ndim < 2 or acts.ndim < 1:
         raise LerpError(f"{path}: obs must be [N, ...] and acts [N, ...], got {obs.shape} and {acts.shape}")
-    if len(acts) != n_acts or len(obs) != n_acts + n_eps:
+    if len(acts) != n_acts or (not stack_k and len(obs) != n_acts + n_eps):
         raise LerpError(f"{path}: lengths sum to {n_acts} actions over {n_eps} episodes, so obs needs "
                         f"{n_acts + n_eps} rows and acts {n_acts}; got {len(obs)} and {len(acts)}")
-    if not (np.isfinite(obs).all() and np.isfinite(acts).all()):
+    if not ((obs.dtype == np.uint8 or np.isfinite(obs).all()) and np.isfinite(acts).all()):
         raise LerpError(f"{path}: observations or actions contain NaN or infinity")
     if obs_space is not None and obs.shape[1:] != obs_space.shape:
         shape = tuple(obs_space.shape or ())
@@ -147,7 +167,8 @@ def load(path: str | Path, obs_space: gym.Space[Any] | None = None,
             raise LerpError(f"{path}: {k} has shape {v.shape}, expected ({n_eps},)")
     out, o, a = [], 0, 0
     for i, t in enumerate(lengths):
-        out.append(Trajectory(obs=obs[o:o + t + 1], acts=acts[a:a + t], rews=rews[a:a + t],
+        out.append(Trajectory(obs=episode_obs[i] if stack_k else obs[o:o + t + 1], acts=acts[a:a + t],
+                              rews=rews[a:a + t],
                               terminated=bool(per_ep["terminated"][i]), eta=float(per_ep["eta"][i]),
                               progress=float(per_ep["progress"][i])))
         o += t + 1

@@ -52,7 +52,8 @@ def body_for(obs_space: gym.Space[Any], n_extra: int, hidden: Sequence[int], n_o
             raise LerpError("image observations cannot be combined with action features (use_actions)")
         if cnn not in CNNS:
             raise LerpError(f"unknown CNN {cnn!r}; choose one of {', '.join(CNNS)}")
-        return CNNS[cnn](int(obs_space.shape[0]), n_out)
+        shape = tuple(obs_space.shape or ())
+        return CNNS[cnn](int(shape[0]), n_out)
     if not isinstance(obs_space, gym.spaces.Box) or len(obs_space.shape) != 1:
         raise LerpError(f"observation space {obs_space} is not supported (a flat Box)")
     return mlp(int(obs_space.shape[0]) + n_extra, hidden, n_out)

@@ -44,6 +44,7 @@ class RewardModel(nn.Module):
     out_mean: torch.Tensor
     out_std: torch.Tensor
     out_floor: torch.Tensor
+    pixel_keep: torch.Tensor
 
     def __init__(self, obs_dim: int | Sequence[int], act_dim: int, hidden: Sequence[int] = (256, 256),
                  ensemble: int = 3, use_actions: bool = False, in_mean: np.ndarray | None = None,
@@ -151,7 +152,8 @@ class RewardModel(nn.Module):
                 "ensemble": self.ensemble, "use_actions": self.use_actions,
                 "discrete_actions": self.discrete_actions, **self.meta}
         if self.is_image:
-            meta.update(obs_shape=list(self.obs_shape), network="drex-cnn", frame_mask=[list(r) for r in self.frame_mask])
+            meta.update(obs_shape=list(self.obs_shape), network="drex-cnn",
+                        frame_mask=[list(r) for r in self.frame_mask])
         save_module(Path(folder), "model", self.state_dict(), meta)
 
     @classmethod

@@ -97,7 +97,7 @@ def train_regression(model: RewardModel, trajs: Sequence[Trajectory], curve: Seq
                 steps = np.arange(length[rows].max())
                 mask = steps[None, :] < length[rows][:, None]
                 idx = index.offsets[which[rows]][:, None] + start[rows][:, None] + np.where(mask, steps[None, :], 0)
-                pred = (model.member_forward(index.x[torch.as_tensor(idx)], m) * torch.as_tensor(mask)).sum(-1)
+                pred = (model.member_forward(index.rows(idx), m) * torch.as_tensor(mask)).sum(-1)
                 mse = ((pred - target[rows]) ** 2).mean()
                 loss = mse + l2 * sum((w ** 2).sum() for w in weights)
                 opt.zero_grad()

@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from lerp.config import RewardConfig
+from lerp.data.frames import is_stack, unstack
 from lerp.data.pairs import PairSet
 from lerp.data.trajectories import Trajectory
 from lerp.envs.base import action_dim, action_features, is_discrete
@@ -41,13 +42,45 @@ def reward_inputs(traj: Trajectory, use_actions: bool, act_space: Any = None) ->
 
 
 class SnippetIndex:
-    """All rollouts' reward inputs in one flat tensor, and index arithmetic to gather pair snippets."""
+    """All rollouts' reward inputs in one flat tensor, and index arithmetic to gather pair snippets.
+
+    Transitions are numbered episode after episode (``offsets[e]`` is episode e's first); :meth:`rows`
+    returns the inputs of any array of such numbers. Frame stacks are held as their frames, once each
+    (:mod:`lerp.data.frames`), and stacked as they are gathered: a quarter of the memory."""
 
     def __init__(self, trajs: Sequence[Trajectory], use_actions: bool, act_space: Any = None) -> None:
+        lengths = np.array([len(t) for t in trajs], dtype=np.int64)
+        self.offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+        self.n = int(lengths.sum())
+        frames = [unstack(t.obs) for t in trajs] if trajs and is_stack(trajs[0].obs) else []
+        self.frames: torch.Tensor | None = None
+        if frames and all(f is not None for f in frames):
+            if use_actions:
+                raise LerpError("a reward on image stacks reads states only (use_actions is not supported)")
+            self.stack = int(trajs[0].obs.shape[1])
+            first = np.concatenate([[0], np.cumsum([len(f) for f in frames])[:-1]])  # type: ignore[arg-type]
+            # transition t of episode e leads to stack t + 1, whose first frame is frame first[e] + t + 1
+            self.frame_start = np.concatenate([first[e] + 1 + np.arange(n) for e, n in enumerate(lengths)])
+            self.frames = torch.as_tensor(np.concatenate(frames))  # type: ignore[arg-type]
+            self.x = torch.empty(0)
+            return
         xs = [reward_inputs(t, use_actions, act_space) for t in trajs]
         x = np.concatenate(xs)
         self.x = torch.as_tensor(x if x.dtype == np.uint8 else x.astype(np.float32, copy=False))
-        self.offsets = np.concatenate([[0], np.cumsum([len(x) for x in xs])[:-1]]).astype(np.int64)
+
+    def rows(self, idx: np.ndarray) -> torch.Tensor:
+        """Inputs of the transitions numbered ``idx`` (any shape): [*idx.shape, n_in] or [*idx.shape, K, H, W]."""
+        if self.frames is None:
+            return self.x[torch.as_tensor(idx)]
+        return self.frames[torch.as_tensor(self.frame_start[idx][..., None] + np.arange(self.stack))]
+
+    def outputs(self, model: RewardModel) -> torch.Tensor:
+        """Every member's raw output on every transition, [M, n] (image stacks a chunk at a time)."""
+        if self.frames is None:
+            return model(self.x)
+        chunk = 512
+        return torch.cat([model(self.rows(np.arange(i, min(i + chunk, self.n)))) for i in range(0, self.n, chunk)],
+                         dim=1)
 
     def gather(self, pairs: PairSet, rows: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         """Inputs [B, 2, L, n_in] and mask [B, 2, L] of the better (0) and worse (1) snippets."""
@@ -57,7 +90,7 @@ class SnippetIndex:
         idx = np.stack([self.offsets[pairs.better[rows]] + pairs.start_better[rows],
                         self.offsets[pairs.worse[rows]] + pairs.start_worse[rows]], axis=1)
         idx = idx[:, :, None] + np.where(mask, steps[None, None, :], 0)
-        return self.x[torch.as_tensor(idx)], torch.as_tensor(mask)
+        return self.rows(idx), torch.as_tensor(mask)
 
 
 IMAGE_PAIRS = 32
@@ -111,7 +144,7 @@ def output_statistics(model: RewardModel, trajs: Sequence[Trajectory], index: Sn
     rollouts, for the RL-time normalisers (:mod:`lerp.rewards.normalizers`)."""
     index = index if index is not None else SnippetIndex(trajs, model.use_actions, act_space)
     with torch.no_grad():
-        outs = model(index.x)
+        outs = index.outputs(model)
         model.out_mean.copy_(outs.mean(1))
         model.out_std.copy_(outs.std(1) + 1e-8)
         etas = np.array([t.eta for t in trajs])

@@ -1,0 +1,55 @@
+"""Atari PPO steps/s on the learned reward against the same PPO on the true score.
+
+Both sides run :func:`lerp.algorithms.ppo.train_ppo` with the Atari preset's PPO (8 envs x 128 steps, the
+Nature CNN policy) and seed; the learned side adds the CNN reward ensemble (3 members, the D-REX reference's
+network, score rows masked) and its sigmoid. Prints agent steps/s and frames/s of each and ``ratio: X``
+(learned / true score) as its last line. Goal: ratio >= 0.9.
+
+    python benchmarks/atari_ppo.py [--game Pong] [--steps 4096]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+from lerp.algorithms.ppo import train_ppo
+from lerp.config import resolve
+from lerp.envs import get_task, task_spaces
+from lerp.rewards.model import RewardModel
+
+
+def steps_per_second(task: str, steps: int, model: RewardModel | None) -> float:
+    cfg = resolve(task, "quick")
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        train_ppo(task, cfg.ppo, steps, seed=0, out=Path(tmp), model=model, reward_norm=cfg.rl.reward_norm,
+                  desc="bench")
+        return steps / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--game", default="Pong")
+    parser.add_argument("--steps", type=int, default=4096)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    task = f"ALE/{args.game}-v5"
+    obs_space, act_space = task_spaces(task)
+    torch.manual_seed(0)
+    model = RewardModel(tuple(obs_space.shape), int(act_space.n), ensemble=3,
+                        frame_mask=get_task(task).frame_mask).eval()
+    truth = steps_per_second(task, args.steps, None)
+    learned = steps_per_second(task, args.steps, model)
+    truth = (truth + steps_per_second(task, args.steps, None)) / 2  # bracket the learned run against drift
+    print(f"PPO on the true score:     {truth:.0f} agent steps/s ({4 * truth:.0f} frames/s)")
+    print(f"PPO on the learned reward: {learned:.0f} agent steps/s ({4 * learned:.0f} frames/s)")
+    print(f"ratio: {learned / truth:.3f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,69 @@
+"""Atari noise-rollout throughput, BC's CNN in the loop, against the raw vectorised ALE.
+
+Raw: ale-py's own vector environment (``ale_py.vector_env.AtariVectorEnv``, C++ threads, the same
+preprocessing: frame skip 4 with max-pooling, 84x84 grayscale, 4-stack, no sticky actions) stepping
+``--envs`` games with random actions, one thread. Rollouts: :func:`lerp.data.rollouts.noise_rollouts` of a BC
+policy with the Nature CNN (what the pipeline runs) at the Atari presets' noise levels. Prints frames/s of
+each (agent steps x 4) and ``ratio: X`` (rollouts / raw) as its last line. Goal: ratio >= 0.5.
+
+    python benchmarks/atari_rollouts.py [--game Pong] [--steps 1000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from lerp.data.rollouts import noise_rollouts
+from lerp.envs import task_spaces
+from lerp.nets import body_for
+from lerp.policies import BCPolicy, bc_outputs
+
+
+def raw_rate(game: str, envs: int, steps: int) -> float:
+    """Agent steps/s of AtariVectorEnv with random actions."""
+    from ale_py.vector_env import AtariVectorEnv
+
+    venv = AtariVectorEnv(game.lower() if game != "MsPacman" else "ms_pacman", num_envs=envs, num_threads=1,
+                          repeat_action_probability=0.0, reward_clipping=False, use_fire_reset=False)
+    venv.reset(seed=0)
+    n = int(venv.single_action_space.n)
+    rng = np.random.default_rng(0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        venv.step(rng.integers(n, size=envs))
+    rate = envs * steps / (time.perf_counter() - start)
+    venv.close()
+    return rate
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--game", default="Pong")
+    parser.add_argument("--steps", type=int, default=1000,
+                        help="agent steps per rollout episode (the quick preset: up to 2500)")
+    parser.add_argument("--envs", type=int, default=8, help="games of the raw vector environment")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    task = f"ALE/{args.game}-v5"
+    obs_space, act_space = task_spaces(task)
+    torch.manual_seed(0)
+    policy = BCPolicy(body_for(obs_space, 0, (), bc_outputs(act_space)), np.zeros(1, np.float32),
+                      np.full(1, 255.0, np.float32), obs_space, act_space, ())
+    raw = raw_rate(args.game, args.envs, 2000)
+    start = time.perf_counter()
+    trajs = noise_rollouts(task, policy, [0.05, 0.25, 0.5, 0.75, 0.95], 4, seed=0, max_steps=args.steps)
+    steps = sum(len(t) for t in trajs)
+    rate = steps / (time.perf_counter() - start)
+    raw = (raw + raw_rate(args.game, args.envs, 2000)) / 2
+    print(f"raw AtariVectorEnv ({args.envs} games, 1 thread): {4 * raw:.0f} frames/s ({raw:.0f} agent steps/s)")
+    print(f"noise rollouts, Nature CNN in the loop:  {4 * rate:.0f} frames/s ({rate:.0f} agent steps/s, "
+          f"{steps} steps)")
+    print(f"ratio: {rate / raw:.3f}")
+
+
+if __name__ == "__main__":
+    main()
