@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from lerp.analysis import stats
-from lerp.analysis.table import build
+from lerp.analysis.table import build, markdown
 from lerp.cli import main
 from lerp.sweep import parse_seeds
 
@@ -37,20 +37,23 @@ def test_stratified_bootstrap_interval_contains_the_truth():
     assert hits >= 33  # a 95% interval: about 38 of 40
 
 
-def report(task, method, seed, ret, demos=100.0, random=0.0):
+def report(task, method, seed, ret, demos=100.0, random=0.0, progress=1.0):
     return {"task": task, "method": method, "objective": method, "seed": seed,
-            "demos": {"mean": demos, "best": demos + 20}, "bc": {"mean": 50.0}, "random": {"mean": random},
-            "rl": {"mean": ret, "std": 1.0, "mean_progress": 1.0, "policy_mode": "stochastic"},
+            "demos": {"mean": demos, "best": demos + 20, "mean_progress": 1.0}, "bc": {"mean": 50.0},
+            "random": {"mean": random},
+            "rl": {"mean": ret, "std": 1.0, "mean_progress": progress, "policy_mode": "stochastic"},
             "curve": [{"timesteps": 0, "mean_return": 0.0}, {"timesteps": 10, "mean_return": ret}]}
 
 
 def test_table_on_known_reports():
-    reps = [report("A", "lerp", 0, 150), report("A", "lerp", 1, 250), report("A", "drex", 0, 50),
+    reps = [report("A", "lerp", 0, 150), report("A", "lerp", 1, 250, progress=0.5), report("A", "drex", 0, 50),
             report("A", "drex", 1, 90), report("B", "lerp", 0, 300, demos=200), report("B", "drex", 0, 100, demos=200)]
     t = build(reps, reps=200)
     a = next(r for r in t["rows"] if r["task"] == "A")
     assert a["methods"]["lerp"]["avg"] == 200 and a["methods"]["lerp"]["stdev"] == 50
     assert a["methods"]["lerp"]["beats_demos"] == 2 and a["methods"]["drex"]["beats_demos"] == 0
+    assert a["methods"]["lerp"]["beats_with_progress"] == 1  # seed 1's return came with half the progress
+    assert "| A | 100.0 | 120.0 | 1.0 |" in markdown(t) and "2 (2 / 1)" in markdown(t)
     assert a["methods"]["lerp"]["normalized"] == [1.5, 2.5]
     # average increase over the demos' mean: A (200 - 100) / 100 = 1.0, B (300 - 200) / 200 = 0.5
     assert t["aggregates"]["lerp"]["increase_over_demos_mean"] == pytest.approx(0.75)

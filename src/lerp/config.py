@@ -15,8 +15,13 @@ from lerp.envs import get_task
 from lerp.errors import LerpError
 
 
-def _f(default: Any, help: str) -> Any:  # noqa: A002 - 'help' mirrors argparse
+def setting(default: Any, help: str) -> Any:  # noqa: A002 - 'help' mirrors argparse
+    """A config field that documents itself: its ``help`` becomes the CLI option's help (sections here and a
+    method's own ``options`` dataclass alike)."""
     return field(default=default, metadata={"help": help})
+
+
+_f = setting
 
 
 @dataclass(frozen=True)

@@ -52,6 +52,17 @@ def _ms(v: list[float]) -> tuple[float, float]:
     return (float(a.mean()), float(a.std())) if len(a) else (float("nan"), float("nan"))
 
 
+def _beats_with_progress(r: dict[str, Any]) -> bool:
+    """Above the demonstrations' mean return *and* at least their forward progress (issue 11's criterion: a
+    higher return earned by standing until the time limit does not count). Where a run has no progress
+    measure, the return alone."""
+    prog, dprog = r["rl"].get("mean_progress"), r["demos"].get("mean_progress")
+    above = bool(r["rl"]["mean"] > r["demos"]["mean"])
+    if prog is None or dprog is None or not (np.isfinite(prog) and np.isfinite(dprog)):
+        return above
+    return above and bool(prog >= dprog)
+
+
 def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000) -> dict[str, Any]:
     by: dict[str, dict[str, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
     for r in reports:
@@ -67,13 +78,16 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000) -> dic
         row: dict[str, Any] = {"task": t, "demos_mean": _ms([r["demos"]["mean"] for r in everything])[0],
                                "demos_best": _ms([r["demos"]["best"] for r in everything])[0],
                                "bc": _ms([r["bc"]["mean"] for r in everything]),
-                               "random": _ms([r["random"]["mean"] for r in everything])[0], "methods": {}}
+                               "random": _ms([r["random"]["mean"] for r in everything])[0],
+                               "demos_progress": _ms([r["demos"].get("mean_progress", np.nan) for r in everything])[0],
+                               "methods": {}}
         for m in methods:
             rs = by[t].get(m, [])
             rets = [r["rl"]["mean"] for r in rs]
             row["methods"][m] = {"avg": _ms(rets)[0], "stdev": _ms(rets)[1], "trials": len(rs),
                                  "seeds": [r["seed"] for r in rs], "returns": rets,
                                  "beats_demos": sum(r["rl"]["mean"] > r["demos"]["mean"] for r in rs),
+                                 "beats_with_progress": sum(_beats_with_progress(r) for r in rs),
                                  "progress": _ms([r["rl"].get("mean_progress") or np.nan for r in rs])[0],
                                  "normalized": [stats.normalized(r["rl"]["mean"], r["random"]["mean"],
                                                                  r["demos"]["mean"]) for r in rs]}
@@ -115,17 +129,21 @@ def markdown(t: dict[str, Any]) -> str:
     ms = t["methods"]
     lines = ["# Table 1: returns over trials", "",
              f"Ground-truth return of PPO on each method's learned reward, {t['policy_mode']} policy; Avg. and "
-             "Stdev. over trials (seeds); `beats` counts trials above the demonstrations' mean.", "",
-             "| task | demos mean | demos best | BC | random | " + " | ".join(
-                 f"{m} Avg. | {m} Stdev. | {m} trials (beats)" for m in ms) + " |",
-             "|---|---|---|---|---|" + "---|---|---|" * len(ms)]
+             "Stdev. over trials (seeds), the mean progress (the task's progress measure) beside it; "
+             "`trials (beats / with progress)`: trials, those above the demonstrations' mean return, and those "
+             "above it with at least the demonstrations' progress.", "",
+             "| task | demos mean | demos best | demos progress | BC | random | " + " | ".join(
+                 f"{m} Avg. | {m} Stdev. | {m} progress | {m} trials (beats / with progress)" for m in ms) + " |",
+             "|---|---|---|---|---|---|" + "---|---|---|---|" * len(ms)]
     for row in t["rows"]:
         cells = []
         for m in ms:
             c = row["methods"][m]
-            cells += ([f"{c['avg']:.1f}", f"{c['stdev']:.1f}", f"{c['trials']} ({c['beats_demos']})"]
-                      if c["trials"] else ["", "", "0"])
-        lines.append(f"| {row['task']} | {row['demos_mean']:.1f} | {row['demos_best']:.1f} | {row['bc'][0]:.1f} | "
+            cells += ([f"{c['avg']:.1f}", f"{c['stdev']:.1f}", f"{c['progress']:.1f}",
+                       f"{c['trials']} ({c['beats_demos']} / {c['beats_with_progress']})"]
+                      if c["trials"] else ["", "", "", "0"])
+        lines.append(f"| {row['task']} | {row['demos_mean']:.1f} | {row['demos_best']:.1f} | "
+                     f"{row['demos_progress']:.1f} | {row['bc'][0]:.1f} | "
                      f"{row['random']:.1f} | " + " | ".join(cells) + " |")
     lines += ["", "## Aggregates over tasks", "",
               "Demonstration-normalised score (R - random) / (demos - random) per run. IQM with a 95% stratified "

@@ -5,8 +5,8 @@ of the same stage list, differing only in the reward stage's objective. A method
 (GAIL trains its reward with the policy, SSRR fits a curve to noise levels) is one module defining
 ``METHOD`` (and the stages it adds, :mod:`lerp.pipeline.stage`), listed in ``_PLUGINS``.
 
-A method may bring its own settings: a frozen dataclass (``Method.options``, fields documented like the
-core sections') that becomes the config section named after the method (``--gail-...`` options,
+A method may bring its own settings: a frozen dataclass (``Method.options``, fields made with
+``lerp.config.setting``, documented like the core sections') that becomes the config section named after the method (``--gail-...`` options,
 ``cfg.method_options`` in a run of that method, ``"method_options"`` in a stage's ``reads``), with
 per-preset values from ``Method.preset_options``.
 """

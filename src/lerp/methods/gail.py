@@ -12,13 +12,13 @@ side, Adam at torch's default 1e-3).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import torch
 
 from lerp.algorithms.adversarial import AdversarialReward, DiscriminatorUpdates, make_discriminator
-from lerp.config import require_at_least_one
+from lerp.config import require_at_least_one, setting
 from lerp.data.transitions import Transitions
 from lerp.envs import task_spaces
 from lerp.errors import LerpError
@@ -30,18 +30,14 @@ from lerp.pipeline.stages import ctrl_cost, load_demos, load_rollouts, register,
 from lerp.rewards.training import output_statistics
 
 
-def _f(default: Any, help: str) -> Any:  # noqa: A002 - as in lerp.config
-    return field(default=default, metadata={"help": help})
-
-
 @dataclass(frozen=True)
 class AdversarialOptions:
     """The discriminator of GAIL/AIRL (its network: reward.hidden; PPO: ppo and rl.steps)."""
 
-    use_actions: bool = _f(True, "discriminator on (s_{t+1}, a_t); false: on s_{t+1} only")
-    updates: int = _f(4, "discriminator Adam steps after every PPO rollout (imitation: 4)")
-    batch_size: int = _f(1024, "transitions of each side per discriminator step (imitation: 1024)")
-    learning_rate: float = _f(1e-3, "discriminator Adam learning rate (imitation: 1e-3)")
+    use_actions: bool = setting(True, "discriminator on (s_{t+1}, a_t); false: on s_{t+1} only")
+    updates: int = setting(4, "discriminator Adam steps after every PPO rollout (imitation: 4)")
+    batch_size: int = setting(1024, "transitions of each side per discriminator step (imitation: 1024)")
+    learning_rate: float = setting(1e-3, "discriminator Adam learning rate (imitation: 1e-3)")
 
     def check(self) -> None:
         require_at_least_one(self, "updates", "batch_size")
@@ -53,9 +49,9 @@ class AdversarialOptions:
 class AIRLOptions(AdversarialOptions):
     """The discriminator of AIRL, f = g(s') + gamma h(s') - h(s) (g and h: reward.hidden; PPO: ppo, rl.steps)."""
 
-    use_actions: bool = _f(False, "g on (s_{t+1}, a_t); false (default): a reward of states, as LERP's and "
+    use_actions: bool = setting(False, "g on (s_{t+1}, a_t); false (default): a reward of states, as LERP's and "
                            "SSRR's state-only AIRL")
-    learner_reward: str = _f("softplus", "the learner's reward: softplus (-log(1 - D), never negative) or f (as "
+    learner_reward: str = setting("softplus", "the learner's reward: softplus (-log(1 - D), never negative) or f (as "
                              "the imitation library; its learner falls at once on Hopper)")
 
     def check(self) -> None:

@@ -12,13 +12,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from lerp.config import require_at_least_one
+from lerp.config import require_at_least_one, setting
 from lerp.data.transitions import Transitions
 from lerp.envs import task_spaces
 from lerp.errors import LerpError
 from lerp.io import write_json
 from lerp.methods import Method
-from lerp.methods.gail import _f
 from lerp.nets import save_module
 from lerp.pipeline.stage import Stage, StageContext
 from lerp.pipeline.stages import ctrl_cost, load_demos, register, train_learner
@@ -29,11 +28,11 @@ from lerp.rewards.giril import IntrinsicReward, train_cvae
 class GIRILOptions:
     """GIRIL's conditional VAE (its MLPs: reward.hidden; PPO: ppo and rl.steps)."""
 
-    updates: int = _f(5000, "Adam steps of the CVAE on the demonstrations")
-    batch_size: int = _f(256, "transitions per step")
-    learning_rate: float = _f(1e-3, "Adam learning rate (reference, on images: 3e-5)")
-    kl_weight: float = _f(1.0, "weight of the KL term (reference: 1)")
-    action_weight: float = _f(100.0, "weight of the latent-is-the-action term (reference: 100)")
+    updates: int = setting(5000, "Adam steps of the CVAE on the demonstrations")
+    batch_size: int = setting(256, "transitions per step")
+    learning_rate: float = setting(1e-3, "Adam learning rate (reference, on images: 3e-5)")
+    kl_weight: float = setting(1.0, "weight of the KL term (reference: 1)")
+    action_weight: float = setting(100.0, "weight of the latent-is-the-action term (reference: 100)")
 
     def check(self) -> None:
         require_at_least_one(self, "updates", "batch_size")

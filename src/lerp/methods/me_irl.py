@@ -7,16 +7,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from lerp.config import setting
 from lerp.methods import Method
-from lerp.methods.gail import AdversarialOptions, _f, adversarial_stage, smoke_options
+from lerp.methods.gail import AdversarialOptions, adversarial_stage, smoke_options
 
 
 @dataclass(frozen=True)
 class MaxEntOptions(AdversarialOptions):
     """ME-IRL's reward updates (its network: reward.hidden; PPO: ppo and rl.steps)."""
 
-    use_actions: bool = _f(False, "reward on (s_{t+1}, a_t); false (default): a reward of states, as LERP's")
-    learning_rate: float = _f(1e-4, "reward Adam learning rate (LERP's reward: 1e-4)")
+    use_actions: bool = setting(False, "reward on (s_{t+1}, a_t); false (default): a reward of states, as LERP's")
+    learning_rate: float = setting(1e-4, "reward Adam learning rate (LERP's reward: 1e-4)")
 
 
 adversarial_stage("me-irl")

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from lerp.config import require_at_least_one
+from lerp.config import require_at_least_one, setting
 from lerp.data import trajectories as tj
 from lerp.data.rollouts import noise_curve, noise_rollouts
 from lerp.envs import task_spaces
@@ -29,7 +29,7 @@ from lerp.envs.base import action_dim, is_discrete
 from lerp.errors import LerpError
 from lerp.io import read_json, write_json
 from lerp.methods import Method
-from lerp.methods.gail import AIRLOptions, _f, adversarial_stage
+from lerp.methods.gail import AIRLOptions, adversarial_stage
 from lerp.pipeline.stage import Stage, StageContext
 from lerp.pipeline.stages import load_rollouts, register, run_reward_metrics
 from lerp.policies import PPOPolicy
@@ -42,14 +42,14 @@ from lerp.rewards.training import output_statistics
 class SSRROptions(AIRLOptions):
     """SSRR: its AIRL step (the discriminator options) and the regression (network: reward.hidden, ensemble)."""
 
-    snippets: int = _f(5000, "snippets per ensemble member (reference: 5000)")
-    min_len: int = _f(50, "shortest snippet (reference: 50)")
-    max_len: int = _f(500, "snippet lengths are drawn below this (reference: 500)")
-    scale: float = _f(10.0, "target of a snippet: sigmoid(eta) / T * L * scale (reference: 10)")
-    l2: float = _f(0.1, "penalty on the sum of squared weights (reference script: 0.1)")
-    reg_learning_rate: float = _f(1e-4, "regression Adam learning rate (reference: 1e-4)")
-    reg_batch_size: int = _f(64, "snippets per regression step (reference: 64)")
-    reg_updates: int = _f(3000, "regression steps per member (reference: 3000; quick preset: 1000, as LERP's)")
+    snippets: int = setting(5000, "snippets per ensemble member (reference: 5000)")
+    min_len: int = setting(50, "shortest snippet (reference: 50)")
+    max_len: int = setting(500, "snippet lengths are drawn below this (reference: 500)")
+    scale: float = setting(10.0, "target of a snippet: sigmoid(eta) / T * L * scale (reference: 10)")
+    l2: float = setting(0.1, "penalty on the sum of squared weights (reference script: 0.1)")
+    reg_learning_rate: float = setting(1e-4, "regression Adam learning rate (reference: 1e-4)")
+    reg_batch_size: int = setting(64, "snippets per regression step (reference: 64)")
+    reg_updates: int = setting(3000, "regression steps per member (reference: 3000; quick preset: 1000, as LERP's)")
 
     def check(self) -> None:
         super().check()
