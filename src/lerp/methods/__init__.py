@@ -6,9 +6,9 @@ of the same stage list, differing only in the reward stage's objective. A method
 ``METHOD`` (and the stages it adds, :mod:`lerp.pipeline.stage`), listed in ``_PLUGINS``.
 
 A method may bring its own settings: a frozen dataclass (``Method.options``, fields made with
-``lerp.config.setting``, documented like the core sections') that becomes the config section named after the method (``--gail-...`` options,
-``cfg.method_options`` in a run of that method, ``"method_options"`` in a stage's ``reads``), with
-per-preset values from ``Method.preset_options``.
+``lerp.config.setting``, documented like the core sections') that becomes the config section named after
+the method (``--gail-...`` options, ``cfg.method_options`` in a run of that method, ``"method_options"`` in
+a stage's ``reads``), with per-preset values from ``Method.preset_options``.
 """
 
 from __future__ import annotations
