@@ -1,7 +1,7 @@
 """Atari PPO steps/s on the learned reward against the same PPO on the true score.
 
 Both sides run :func:`lerp.algorithms.ppo.train_ppo` with the Atari preset's PPO (8 envs x 128 steps, the
-Nature CNN policy) and seed; the learned side adds the CNN reward ensemble (3 members, the D-REX reference's
+Nature CNN policy, its precision) and seed; the learned side adds the CNN reward ensemble (3 members, the D-REX reference's
 network, score rows masked) and its sigmoid. Prints agent steps/s and frames/s of each and ``ratio: X``
 (learned / true score) as its last line. Goal: ratio >= 0.9.
 
@@ -11,6 +11,7 @@ network, score rows masked) and its sigmoid. Prints agent steps/s and frames/s o
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import tempfile
 import time
 from pathlib import Path
@@ -23,11 +24,12 @@ from lerp.envs import get_task, task_spaces
 from lerp.rewards.model import RewardModel
 
 
-def steps_per_second(task: str, steps: int, model: RewardModel | None) -> float:
+def steps_per_second(task: str, steps: int, model: RewardModel | None, precision: str | None = None) -> float:
     cfg = resolve(task, "quick")
+    ppo = cfg.ppo if precision is None else dataclasses.replace(cfg.ppo, precision=precision)
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        train_ppo(task, cfg.ppo, steps, seed=0, out=Path(tmp), model=model, reward_norm=cfg.rl.reward_norm,
+        train_ppo(task, ppo, steps, seed=0, out=Path(tmp), model=model, reward_norm=cfg.rl.reward_norm,
                   desc="bench")
         return steps / (time.perf_counter() - start)
 
@@ -46,7 +48,11 @@ def main() -> None:
     truth = steps_per_second(task, args.steps, None)
     learned = steps_per_second(task, args.steps, model)
     truth = (truth + steps_per_second(task, args.steps, None)) / 2  # bracket the learned run against drift
-    print(f"PPO on the true score:     {truth:.0f} agent steps/s ({4 * truth:.0f} frames/s)")
+    fp32 = steps_per_second(task, args.steps, None, precision="float32")
+    prec = resolve(task, "quick").ppo.precision
+    print(f"PPO on the true score, float32 updates: {fp32:.0f} agent steps/s")
+    print(f"PPO on the true score ({prec}): {truth:.0f} agent steps/s ({4 * truth:.0f} frames/s; "
+          f"{truth / fp32:.2f}x float32)")
     print(f"PPO on the learned reward: {learned:.0f} agent steps/s ({4 * learned:.0f} frames/s)")
     print(f"ratio: {learned / truth:.3f}")
 

@@ -205,3 +205,31 @@ def test_distribution_checks_do_not_change_ppo(tmp_path):
         ppo_mod.no_distribution_checks = original
     for a, b in zip(fast.policy.parameters(), checked.policy.parameters(), strict=True):
         torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
+def test_bfloat16_updates_run_under_autocast_and_stay_close_to_float32(tmp_path, monkeypatch):
+    """``ppo.precision=bfloat16``: the gradient steps run inside CPU bfloat16 autocast (seen from inside a
+    layer), the weights stay float32, and one update lands near float32's; float32 never enters autocast."""
+    import dataclasses
+
+    from lerp.algorithms.ppo import AutocastPPO
+
+    seen: list[bool] = []
+    original = torch.nn.Linear.forward
+
+    def spy(self, x):  # type: ignore[no-untyped-def]
+        if torch.is_grad_enabled():  # the gradient steps (rollouts run without autograd)
+            seen.append(torch.is_autocast_cpu_enabled() if hasattr(torch, "is_autocast_cpu_enabled")
+                        else torch.is_autocast_enabled("cpu"))
+        return original(self, x)
+
+    monkeypatch.setattr(torch.nn.Linear, "forward", spy)
+    fp32, _, _ = train_ppo("Hopper-v5", SMALL, 128, seed=3, out=tmp_path / "a")
+    assert seen and not any(seen) and type(fp32) is not AutocastPPO
+    seen.clear()
+    bf16, _, _ = train_ppo("Hopper-v5", dataclasses.replace(SMALL, precision="bfloat16"), 128, seed=3,
+                           out=tmp_path / "b")
+    assert isinstance(bf16, AutocastPPO) and seen and all(seen)
+    for a, b in zip(fp32.policy.parameters(), bf16.policy.parameters(), strict=True):
+        assert b.dtype == torch.float32
+        torch.testing.assert_close(a, b, rtol=0, atol=0.02)

@@ -97,6 +97,11 @@ def test_fingerprint_carries_the_code_version_and_every_setting_read(tmp_path):
     assert fp(stage, more_demos) == base  # the number of demonstrations is not the demonstrator's business
     demos = get_stage("demos")
     assert demos.record(more_demos, RunOptions())[0] != demos.record(cfg, RunOptions())[0]
+    # a setting added later (ppo.precision) is out of the record at its default, so folders made before it
+    # stay valid, and in it as soon as it is set
+    assert "precision" not in stage.record(cfg, RunOptions())[0]["ppo"]
+    bf16 = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, precision="bfloat16"))
+    assert fp(stage, bf16) != base and stage.record(bf16, RunOptions())[0]["ppo"]["precision"] == "bfloat16"
 
 
 def test_refused_command_leaves_the_folder_untouched(tmp_path):

@@ -15,10 +15,14 @@ from lerp.envs import get_task
 from lerp.errors import LerpError
 
 
-def setting(default: Any, help: str) -> Any:  # noqa: A002 - 'help' mirrors argparse
+def setting(default: Any, help: str, added: bool = False) -> Any:  # noqa: A002 - 'help' mirrors argparse
     """A config field that documents itself: its ``help`` becomes the CLI option's help (sections here and a
-    method's own ``options`` dataclass alike)."""
-    return field(default=default, metadata={"help": help})
+    method's own ``options`` dataclass alike).
+
+    ``added=True`` marks a setting added after run folders already existed: it enters a stage's fingerprint
+    only when set away from its default (:func:`fingerprint_view`), so adding it leaves every finished stage
+    made before it valid. Its default must then be what the code did before the setting existed."""
+    return field(default=default, metadata={"help": help, "added": added})
 
 
 _f = setting
@@ -41,6 +45,9 @@ class PPOConfig:
     net_arch: tuple[int, ...] = _f((64, 64), "hidden sizes of policy and value MLPs")
     norm_obs: bool = _f(True, "VecNormalize observations")
     norm_reward: bool = _f(True, "VecNormalize rewards (scaling by the running return std)")
+    precision: str = setting("float32", "arithmetic of PPO's updates: float32, bfloat16 (torch autocast around the "
+                             "gradient steps; about 3x faster CNN updates on CPUs with AMX), or auto (bfloat16 where "
+                             "the CPU supports it); rollouts and evaluation stay float32", added=True)
 
 
 @dataclass(frozen=True)
@@ -309,8 +316,9 @@ def validate(cfg: Config) -> None:
         raise LerpError("at least two distinct noise levels are needed to rank rollouts")
     if cfg.rl.reward_norm not in NORMALIZERS:
         raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose one of {', '.join(NORMALIZERS)}")
-    if cfg.reward.precision not in ("auto", "float32", "bfloat16"):
-        raise LerpError(f"unknown reward.precision {cfg.reward.precision!r}; choose auto, float32 or bfloat16")
+    for name, value in (("reward.precision", cfg.reward.precision), ("ppo.precision", cfg.ppo.precision)):
+        if value not in ("auto", "float32", "bfloat16"):
+            raise LerpError(f"unknown {name} {value!r}; choose auto, float32 or bfloat16")
     if not 0.0 < cfg.reward.eta_floor < 1.0:
         raise LerpError(f"eta_floor must lie in (0, 1), got {cfg.reward.eta_floor}")
     if not 0.0 < cfg.bc.val_fraction < 1.0:
@@ -371,3 +379,13 @@ def from_dict(d: dict[str, Any]) -> Config:
 def to_dict(obj: Any) -> Any:
     """A JSON-ready view of a config (tuples become lists)."""
     return dataclasses.asdict(obj)
+
+
+def fingerprint_view(section: Any) -> dict[str, Any]:
+    """What of a config section enters a stage's fingerprint: every field, except settings marked ``added``
+    (:func:`setting`) that are at their default."""
+    out = to_dict(section)
+    for f in fields(section):
+        if f.metadata.get("added") and getattr(section, f.name) == f.default:
+            del out[f.name]
+    return out

@@ -24,7 +24,7 @@ from lerp.config import PPOConfig
 from lerp.data.rollouts import collect
 from lerp.envs import make_env
 from lerp.io import write_json
-from lerp.nets import sb3_policy_for
+from lerp.nets import resolve_precision, sb3_policy_for
 from lerp.policies import PPOPolicy
 from lerp.progress import progress
 from lerp.rewards.model import RewardModel
@@ -62,10 +62,21 @@ def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = 
     return VecNormalize(wrapped, norm_obs=cfg.norm_obs, norm_reward=cfg.norm_reward, gamma=cfg.gamma)
 
 
+class AutocastPPO(PPO):
+    """SB3's PPO with its gradient steps (``train``) under CPU bfloat16 autocast: convolutions and matmuls in
+    bfloat16, the losses, log-softmax and the optimiser's state in float32 (autocast's rules). Rollouts,
+    advantages and evaluation are untouched (float32)."""
+
+    def train(self) -> None:
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            super().train()
+
+
 def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None) -> PPO:
     lr = cfg.learning_rate
     arch = list(cfg.net_arch)
-    return PPO(sb3_policy_for(venv.observation_space), venv, learning_rate=lambda remaining: lr * remaining,
+    algo = AutocastPPO if resolve_precision(cfg.precision) == "bfloat16" else PPO
+    return algo(sb3_policy_for(venv.observation_space), venv, learning_rate=lambda remaining: lr * remaining,
                n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma,
                gae_lambda=cfg.gae_lambda,
                clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, seed=seed, device="cpu", verbose=0,

@@ -93,9 +93,12 @@ def make(spec: TaskSpec) -> gym.Env:
 
 
 ATARI_PPO: dict[str, Any] = {"n_envs": 8, "n_steps": 128, "batch_size": 256, "n_epochs": 4, "learning_rate": 2.5e-4,
-                             "clip_range": 0.1, "ent_coef": 0.01, "net_arch": (), "norm_obs": False}
+                             "clip_range": 0.1, "ent_coef": 0.01, "net_arch": (), "norm_obs": False,
+                             "precision": "auto"}
 """PPO on Atari as the D-REX reference (and RL Zoo): 8 envs x 128 steps, 4 minibatches, 4 epochs, lr 2.5e-4
-decayed, clip 0.1, entropy 0.01; the Nature CNN with linear heads; no observation normalisation."""
+decayed, clip 0.1, entropy 0.01; the Nature CNN with linear heads; no observation normalisation. Its
+gradient steps run in bfloat16 where the CPU does it natively (2x the agent steps/s here,
+``benchmarks/atari_ppo.py``; what it does to learning on Atari is not measured yet)."""
 
 ATARI_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "smoke": {

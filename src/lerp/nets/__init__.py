@@ -89,3 +89,14 @@ def load_module(folder: Path, name: str, kind: str) -> tuple[dict[str, torch.Ten
     except (SafetensorError, OSError, ValueError) as exc:
         raise LerpError(f"{tensor_path} is not a readable safetensors file ({exc})") from None
     return state, meta
+
+
+def resolve_precision(precision: str) -> str:
+    """``auto`` -> bfloat16 where this CPU does bfloat16 matmuls natively (oneDNN's check), else float32."""
+    if precision != "auto":
+        return precision
+    try:
+        native = bool(torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        native = False
+    return "bfloat16" if native else "float32"

@@ -244,6 +244,7 @@ def _known_stage_dirs(root: Path) -> list[str]:
 
 
 def _diff(old: dict[str, Any], new: dict[str, Any]) -> str:
+    new = json.loads(json.dumps(new))  # as it would read back (tuples as lists)
     parts = []
     for key, value in new["config"].items():
         before = old.get("config", {}).get(key)

@@ -21,7 +21,7 @@ from typing import Any
 import torch
 from threadpoolctl import threadpool_limits
 
-from lerp.config import Config, to_dict
+from lerp.config import Config, fingerprint_view, to_dict
 from lerp.pipeline.runs import RunFolder, copy_finished_stage
 
 
@@ -101,7 +101,7 @@ class Stage:
             if field_name:
                 conf[key] = to_dict(value)[field_name] if dataclasses.is_dataclass(value) else value
             else:
-                conf[key] = to_dict(value) if dataclasses.is_dataclass(value) else value
+                conf[key] = fingerprint_view(value) if dataclasses.is_dataclass(value) else value
         return conf, self.inputs_of(cfg)
 
     def inputs_of(self, cfg: Config) -> tuple[str, ...]:

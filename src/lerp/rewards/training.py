@@ -21,7 +21,7 @@ from lerp.data.pairs import PairSet
 from lerp.data.trajectories import Trajectory
 from lerp.envs.base import action_dim, action_features, is_discrete
 from lerp.errors import LerpError
-from lerp.nets import is_image
+from lerp.nets import is_image, resolve_precision
 from lerp.progress import progress
 from lerp.rewards.model import RewardModel
 from lerp.rewards.objectives import get_objective, preference_loss
@@ -95,17 +95,6 @@ class SnippetIndex:
 
 IMAGE_PAIRS = 32
 """Pairs of image snippets per forward pass outside training."""
-
-
-def resolve_precision(precision: str) -> str:
-    """``auto`` -> bfloat16 where this CPU does bfloat16 matmuls natively (oneDNN's check), else float32."""
-    if precision != "auto":
-        return precision
-    try:
-        native = bool(torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported())
-    except (AttributeError, RuntimeError):
-        native = False
-    return "bfloat16" if native else "float32"
 
 
 def snippet_returns(model: RewardModel, m: int, index: SnippetIndex, pairs: PairSet,
