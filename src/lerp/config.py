@@ -316,9 +316,9 @@ def validate(cfg: Config) -> None:
         raise LerpError("at least two distinct noise levels are needed to rank rollouts")
     if cfg.rl.reward_norm not in NORMALIZERS:
         raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose one of {', '.join(NORMALIZERS)}")
-    for name, value in (("reward.precision", cfg.reward.precision), ("ppo.precision", cfg.ppo.precision)):
-        if value not in ("auto", "float32", "bfloat16"):
-            raise LerpError(f"unknown {name} {value!r}; choose auto, float32 or bfloat16")
+    for name, precision in (("reward.precision", cfg.reward.precision), ("ppo.precision", cfg.ppo.precision)):
+        if precision not in ("auto", "float32", "bfloat16"):
+            raise LerpError(f"unknown {name} {precision!r}; choose auto, float32 or bfloat16")
     if not 0.0 < cfg.reward.eta_floor < 1.0:
         raise LerpError(f"eta_floor must lie in (0, 1), got {cfg.reward.eta_floor}")
     if not 0.0 < cfg.bc.val_fraction < 1.0:
