@@ -2,8 +2,8 @@
 
 Both sides run :func:`lerp.algorithms.ppo.train_ppo` with the Atari preset's PPO (8 envs x 128 steps, the
 Nature CNN policy, its precision) and seed; the learned side adds the CNN reward ensemble (3 members, the
-D-REX reference's network, score rows masked) and its sigmoid. Prints agent steps/s and frames/s of each and ``ratio: X``
-(learned / true score) as its last line. Goal: ratio >= 0.9.
+D-REX reference's network, score rows masked) and its sigmoid. Prints agent steps/s and frames/s of each
+and ``ratio: X`` (learned / true score) as its last line. Goal: ratio >= 0.9.
 
     python benchmarks/atari_ppo.py [--game Pong] [--steps 4096]
 """
