@@ -2,7 +2,8 @@
 
 Both sides run :func:`lerp.algorithms.ppo.train_ppo` with the Atari preset's PPO (8 envs x 128 steps, the
 Nature CNN policy, its precision) and seed; the learned side adds the CNN reward ensemble (3 members, the
-D-REX reference's network, score rows masked) and its sigmoid. Prints agent steps/s and frames/s of each
+D-REX reference's network, score rows masked, in the arithmetic the reward stage trains it in) and its
+sigmoid. Prints agent steps/s and frames/s of each
 and ``ratio: X`` (learned / true score) as its last line. Goal: ratio >= 0.9.
 
     python benchmarks/atari_ppo.py [--game Pong] [--steps 4096]
@@ -21,6 +22,7 @@ import torch
 from lerp.algorithms.ppo import train_ppo
 from lerp.config import resolve
 from lerp.envs import get_task, task_spaces
+from lerp.nets import resolve_precision
 from lerp.rewards.model import RewardModel
 
 
@@ -45,6 +47,7 @@ def main() -> None:
     torch.manual_seed(0)
     model = RewardModel(tuple(obs_space.shape), int(act_space.n), ensemble=3,
                         frame_mask=get_task(task).frame_mask).eval()
+    model.meta["precision"] = resolve_precision(resolve(task, "quick").reward.precision)  # as trained
     truth = steps_per_second(task, args.steps, None)
     learned = steps_per_second(task, args.steps, model)
     truth = (truth + steps_per_second(task, args.steps, None)) / 2  # bracket the learned run against drift

@@ -97,6 +97,14 @@ def test_the_reward_model_of_image_stacks_masks_scales_and_reloads(tmp_path):
     np.testing.assert_allclose(again.predict(obs), model.predict(obs), rtol=1e-6)
     with pytest.raises(Exception, match="shape"):
         again.predict(obs[:, :3])
+    # the RL hot path evaluates a CNN in the arithmetic it was trained in
+    from lerp.rewards.model import fast_ensemble
+
+    np.testing.assert_allclose(fast_ensemble(again)(obs), again.predict_members(obs), rtol=1e-5, atol=1e-6)
+    again.meta["precision"] = "bfloat16"
+    fast = fast_ensemble(again)(obs)
+    assert fast.dtype == np.float32 and not np.array_equal(fast, again.predict_members(obs))
+    np.testing.assert_allclose(fast, again.predict_members(obs), rtol=0.05, atol=0.01)
 
 
 def test_pong_runs_every_stage_at_the_smoke_preset(tmp_path):

@@ -221,5 +221,5 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
                         "updates": update, "pairs": int(len(rows_m))})
     bar.close()
     output_statistics(model, trajs, index)
-    model.meta = {"objective": cfg.objective, "eta_floor": cfg.eta_floor}
+    model.meta = {"objective": cfg.objective, "eta_floor": cfg.eta_floor, "precision": precision}
     return model.eval(), {"members": summary, "history": history, "precision": precision}
