@@ -136,3 +136,25 @@ def test_every_game_runs_at_the_smoke_preset(tmp_path, game):
     assert main(["run", "--task", f"ALE/{game}-v5", "--preset", "smoke", "--seed", "1",
                  "--out", str(tmp_path / game)]) == 0
     assert (tmp_path / game / "report.json").exists()
+
+
+def test_gail_and_airl_run_on_frames_and_giril_is_refused_up_front(tmp_path):
+    """The adversarial baselines on an Atari game: a state-only CNN discriminator with the score masked (and
+    AIRL's CNN potential); GIRIL, whose VAE is an MLP here, is refused before anything runs."""
+    import json
+
+    from lerp.cli import main
+
+    base = tmp_path / "lerp"
+    assert main(["run", "--task", "ALE/Pong-v5", "--preset", "smoke", "--out", str(base), "--until", "pairs"]) == 0
+    for method in ("gail", "airl"):
+        out = tmp_path / method
+        assert main(["run", "--task", "ALE/Pong-v5", "--method", method, "--preset", "smoke", "--out", str(out),
+                     "--reuse", str(base)]) == 0
+        meta = json.loads((out / method / "model.json").read_text())
+        assert meta["network"] == "drex-cnn" and meta["frame_mask"] == [[0, 10]] and not meta["use_actions"]
+        assert json.loads((out / "report.json").read_text())["rl"]["episodes"] == 2
+    assert (tmp_path / "airl" / "airl" / "potential.safetensors").exists()
+    assert main(["run", "--task", "ALE/Pong-v5", "--method", "giril", "--preset", "smoke",
+                 "--out", str(tmp_path / "giril")]) == 2
+    assert not (tmp_path / "giril").exists()

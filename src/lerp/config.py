@@ -11,7 +11,7 @@ import dataclasses
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from lerp.envs import get_task
+from lerp.envs import families, get_task
 from lerp.errors import LerpError
 
 
@@ -251,6 +251,8 @@ def resolve(task: str = "HalfCheetah-v5", preset: str = "quick", seed: int = 0,
                         f"sections: {', '.join((*SECTIONS, *method_sections))}")
     objective = overrides.get("reward", {}).get("objective")
     m = get_method(method if method is not None else (objective or "lerp"))
+    if m.vector_only and families()[spec.family].image_observations:
+        raise LerpError(f"method {m.name!r} does not run on {spec.name}'s image observations: {m.vector_only}")
     for section in set(overrides) & set(method_sections):
         if section != m.section and overrides[section]:
             raise LerpError(f"--{section.replace('_', '-')}-... options belong to method "

@@ -37,6 +37,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
@@ -44,9 +45,9 @@ from torch import nn
 from torch.nn import functional as F
 
 from lerp.data.trajectories import Trajectory
-from lerp.data.transitions import Transitions
+from lerp.data.transitions import Transitions, states
 from lerp.envs.base import action_dim, action_features, is_discrete, pays_control_cost
-from lerp.nets import mlp
+from lerp.nets import body_for, is_image, mlp
 from lerp.rewards.model import RewardModel
 
 KINDS = ("gail", "airl", "me-irl")
@@ -62,19 +63,27 @@ class Discriminator(nn.Module):
     """The logit of D: ``f`` (a one-member RewardModel on s_{t+1}[, a_t]) and, for AIRL, the shaping
     potential ``h`` on s_t (an MLP of the same hidden sizes on standardised states)."""
 
-    def __init__(self, kind: str, obs_dim: int, act_dim: int, hidden: Sequence[int], use_actions: bool,
-                 gamma: float, in_mean: np.ndarray, in_std: np.ndarray, discrete_actions: bool = False) -> None:
+    def __init__(self, kind: str, obs_dim: int | Sequence[int], act_dim: int, hidden: Sequence[int],
+                 use_actions: bool, gamma: float, in_mean: np.ndarray | None, in_std: np.ndarray | None,
+                 discrete_actions: bool = False, frame_mask: Sequence[Sequence[int]] = ()) -> None:
         super().__init__()
         if kind not in KINDS:
             raise ValueError(f"unknown adversarial kind {kind!r}")
         self.kind, self.gamma = kind, gamma
+        self.use_actions = use_actions
+        if not isinstance(obs_dim, int | np.integer):  # image stacks: the reward model's CNN, scaled and masked
+            self.reward = RewardModel(tuple(obs_dim), act_dim, hidden, 1, use_actions,
+                                      discrete_actions=discrete_actions, frame_mask=frame_mask)
+            space = gym.spaces.Box(0, 255, tuple(obs_dim), np.uint8)
+            self.potential = body_for(space, 0, hidden, 1, cnn="drex") if kind == "airl" else None
+            return
+        assert in_mean is not None and in_std is not None
         n_in = obs_dim + (act_dim if use_actions else 0)
         mean = np.zeros(n_in, np.float32)
         std = np.ones(n_in, np.float32)
         mean[:obs_dim], std[:obs_dim] = in_mean, in_std
         self.reward = RewardModel(obs_dim, act_dim, hidden, 1, use_actions, mean, std,
                                   discrete_actions=discrete_actions)
-        self.use_actions = use_actions
         self.obs_mean = torch.as_tensor(in_mean, dtype=torch.float32)
         self.obs_std = torch.as_tensor(in_std, dtype=torch.float32)
         self.potential = mlp(obs_dim, hidden, 1) if kind == "airl" else None
@@ -90,8 +99,11 @@ class Discriminator(nn.Module):
         return out
 
     def h(self, states: np.ndarray) -> torch.Tensor:
-        """AIRL's shaping potential of raw states [N, D] -> [N]."""
+        """AIRL's shaping potential of raw states [N, D] (or image stacks) -> [N]."""
         assert self.potential is not None
+        if self.reward.is_image:
+            r = self.reward
+            return self.potential((torch.as_tensor(states).float() - r.in_mean) / r.in_std * r.pixel_keep).squeeze(-1)
         return self.potential((torch.as_tensor(states) - self.obs_mean) / self.obs_std).squeeze(-1)
 
     def logit(self, tr: Transitions, log_pi: torch.Tensor | None) -> torch.Tensor:
@@ -124,8 +136,8 @@ class AdversarialReward:
     log_prob: Any = None
 
     def __call__(self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray) -> np.ndarray:
-        tr = Transitions(obs.reshape(len(obs), -1), action_features(self.act_space, acts).astype(np.float32),
-                         next_obs.reshape(len(next_obs), -1), dones)
+        tr = Transitions(states(obs), action_features(self.act_space, acts).astype(np.float32), states(next_obs),
+                         dones)
         with torch.no_grad():
             kind = self.disc.kind
             if kind == "gail":
@@ -251,8 +263,13 @@ def maxent_step(disc: Discriminator, opt: torch.optim.Optimizer, gen: Transition
 
 
 def make_discriminator(kind: str, demos: Sequence[Trajectory], obs_space: Any, act_space: Any,
-                       hidden: Sequence[int], use_actions: bool, gamma: float) -> Discriminator:
-    """A discriminator whose inputs are standardised with the demonstrations' state statistics."""
-    states = np.concatenate([t.obs.reshape(len(t.obs), -1) for t in demos]).astype(np.float32)
+                       hidden: Sequence[int], use_actions: bool, gamma: float,
+                       frame_mask: Sequence[Sequence[int]] = ()) -> Discriminator:
+    """A discriminator whose inputs are standardised with the demonstrations' state statistics (image
+    stacks: scaled to [0, 1], ``frame_mask`` rows zeroed, through the reward CNN)."""
+    if is_image(obs_space):
+        return Discriminator(kind, tuple(obs_space.shape), action_dim(act_space), hidden, use_actions, gamma,
+                             None, None, discrete_actions=is_discrete(act_space), frame_mask=frame_mask)
+    flat = np.concatenate([t.obs.reshape(len(t.obs), -1) for t in demos]).astype(np.float32)
     return Discriminator(kind, int(np.prod(obs_space.shape)), action_dim(act_space), hidden, use_actions, gamma,
-                         states.mean(0), states.std(0) + 1e-6, discrete_actions=is_discrete(act_space))
+                         flat.mean(0), flat.std(0) + 1e-6, discrete_actions=is_discrete(act_space))

@@ -1,5 +1,6 @@
 """Raw transitions (s_t, a_t, s_{t+1}, done) in flat arrays: what the adversarial methods' discriminators and
-GIRIL's model train on, from trajectories or from the learner's recorded steps."""
+GIRIL's model train on, from trajectories or from the learner's recorded steps. Vector states are float32
+[N, D]; image stacks stay uint8 [N, C, H, W] (the networks scale them)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,14 @@ import numpy as np
 
 from lerp.data.trajectories import Trajectory
 from lerp.envs.base import action_features
+
+
+def states(a: np.ndarray) -> np.ndarray:
+    """States as the networks take them: image stacks unchanged (uint8), anything else flat float32."""
+    a = np.asarray(a)
+    if a.ndim == 4 and a.dtype == np.uint8:
+        return a
+    return a.reshape(len(a), -1).astype(np.float32, copy=False)
 
 
 @dataclass
@@ -35,19 +44,19 @@ class Transitions:
         obs, acts, nxt, dones = [], [], [], []
         for t in trajs:
             n = len(t)
-            obs.append(t.obs[:-1].reshape(n, -1))
-            nxt.append(t.obs[1:].reshape(n, -1))
+            obs.append(states(t.obs[:-1]))
+            nxt.append(states(t.obs[1:]))
             acts.append(action_features(act_space, t.acts))
             d = np.zeros(n, dtype=bool)
             d[-1] = bool(t.terminated)
             dones.append(d)
-        return Transitions(np.concatenate(obs).astype(np.float32), np.concatenate(acts).astype(np.float32),
-                           np.concatenate(nxt).astype(np.float32), np.concatenate(dones))
+        return Transitions(np.concatenate(obs), np.concatenate(acts).astype(np.float32), np.concatenate(nxt),
+                           np.concatenate(dones))
 
     @staticmethod
     def concat(parts: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]], act_space: Any
                ) -> Transitions:
         """From :class:`RewardVecEnv`'s recorded steps (each [n_envs, ...])."""
         obs, acts, nxt, dones = (np.concatenate([p[i] for p in parts]) for i in range(4))
-        return Transitions(obs.reshape(len(obs), -1), action_features(act_space, acts).astype(np.float32),
-                           nxt.reshape(len(nxt), -1), dones.astype(bool))
+        return Transitions(states(obs), action_features(act_space, acts).astype(np.float32), states(nxt),
+                           dones.astype(bool))

@@ -150,4 +150,4 @@ def _spec(game: str) -> TaskSpec:
 
 
 FAMILY = TaskFamily(name="atari", tasks={s.name: s for s in map(_spec, GAMES)}, make=make,
-                    progress_label="game score", progress_is_return=True)
+                    progress_label="game score", progress_is_return=True, image_observations=True)

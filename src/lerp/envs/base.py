@@ -62,6 +62,8 @@ class TaskFamily:
     survival_counts_as_progress: bool = False
     """True where staying alive is the task (CartPole): then a long episode is never flagged as
     'beating the demonstrations only by surviving'."""
+    image_observations: bool = False
+    """Observations are image stacks (methods that need vectors refuse these tasks up front)."""
     progress_is_return: bool = False
     """True where the progress measure is the return itself (the Atari score): a higher return is never
     'only by surviving' there."""

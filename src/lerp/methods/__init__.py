@@ -49,6 +49,9 @@ class Method:
     defaults: tuple[tuple[str, str, Any], ...] = ()
     """(section, field, value): the method's values of core settings, above the preset's and below the
     user's (GAIL's learner is rewarded with the softplus of the discriminator's logit)."""
+    vector_only: str = ""
+    """Why the method cannot run on image observations (empty: it can); a run on such a task is refused
+    before anything starts, with this reason."""
 
     @property
     def section(self) -> str:

@@ -20,7 +20,7 @@ import torch
 from lerp.algorithms.adversarial import AdversarialReward, DiscriminatorUpdates, make_discriminator
 from lerp.config import require_at_least_one, setting
 from lerp.data.transitions import Transitions
-from lerp.envs import task_spaces
+from lerp.envs import get_task, task_spaces
 from lerp.errors import LerpError
 from lerp.io import write_json
 from lerp.methods import Method
@@ -61,7 +61,14 @@ class AIRLOptions(AdversarialOptions):
 
 
 def smoke_options(preset: str, spec: Any) -> dict[str, Any]:
-    return {"batch_size": 64, "updates": 2} if preset == "smoke" else {}
+    """Smaller discriminator steps at the smoke preset; on image observations a discriminator of states
+    (the reward CNN reads frames only)."""
+    out: dict[str, Any] = {"batch_size": 64, "updates": 2} if preset == "smoke" else {}
+    from lerp.envs import families
+
+    if families()[spec.family].image_observations:
+        out["use_actions"] = False
+    return out
 
 
 def adversarial_stage(kind: str) -> Stage:
@@ -77,7 +84,7 @@ def adversarial_stage(kind: str) -> Stage:
         obs_space, act_space = task_spaces(cfg.task)
         demos = load_demos(ctx.run)
         disc = make_discriminator(kind, demos, obs_space, act_space, cfg.reward.hidden, opt.use_actions,
-                                  cfg.ppo.gamma)
+                                  cfg.ppo.gamma, frame_mask=get_task(cfg.task).frame_mask)
         reward = AdversarialReward(disc, act_space, ctrl_cost(cfg), getattr(opt, "learner_reward", "softplus"))
         updates = DiscriminatorUpdates(disc, Transitions.of(demos, act_space), act_space, opt.updates,
                                        opt.batch_size, opt.learning_rate, seed=ctx.seed, reward=reward)

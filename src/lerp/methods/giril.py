@@ -66,4 +66,6 @@ register(Stage("giril", "GIRIL: a conditional VAE of the demonstrations, then PP
                inputs=("demos",), version=1))
 METHOD = Method("giril", "GIRIL (Yu et al. 2020): PPO on the curiosity reward of a conditional VAE of the "
                 "demonstrations", ("demonstrator", "demos", "unseen", "bc", "giril", "eval"),
-                policy_stage="giril", reward_stage=None, options=GIRILOptions, preset_options=preset_options)
+                policy_stage="giril", reward_stage=None, options=GIRILOptions, preset_options=preset_options,
+                vector_only="its conditional VAE here is an MLP (GIRIL's convolutional VAE for frames is not "
+                            "implemented yet)")

@@ -115,4 +115,6 @@ register(Stage("ssrr_reward", "SSRR: the reward ensemble regressed on the fitted
 METHOD = Method("ssrr", "SSRR (Chen et al. 2020): AIRL, noise into its policy, a sigmoid of AIRL's score against "
                 "noise, a reward regressed on it", ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs",
                                                     "airl", "ssrr_noise", "ssrr_reward", "rl", "eval"),
-                reward_stage="ssrr_reward", options=SSRROptions, preset_options=preset_options)
+                reward_stage="ssrr_reward", options=SSRROptions, preset_options=preset_options,
+                vector_only="its regression reward here is an MLP on flat states (the paper runs SSRR on MuJoCo "
+                            "only)")

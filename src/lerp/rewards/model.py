@@ -114,7 +114,7 @@ class RewardModel(nn.Module):
             if obs.ndim != 4 or obs.shape[1:] != self.obs_shape:
                 raise LerpError(f"obs must have shape [T, {', '.join(map(str, self.obs_shape))}], "
                                 f"got {list(obs.shape)}")
-            return torch.as_tensor(obs)
+            return torch.as_tensor(obs if obs.flags.writeable else obs.copy())  # stacks may be read-only views
         obs = np.asarray(obs, dtype=np.float32)
         if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
             raise LerpError(f"obs must have shape [T, {self.obs_dim}], got {list(obs.shape)}")
@@ -194,7 +194,7 @@ def fast_ensemble(model: RewardModel) -> Callable[[np.ndarray], np.ndarray]:
 
     def cnn(x: np.ndarray) -> np.ndarray:
         with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            out: np.ndarray = model(torch.as_tensor(np.asarray(x))).float().numpy()
+            out: np.ndarray = model(model._inputs(x, None)).float().numpy()
         return out
     return cnn
 

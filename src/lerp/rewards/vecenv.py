@@ -24,6 +24,14 @@ from lerp.rewards.model import RewardModel
 from lerp.rewards.normalizers import LearnedReward
 
 
+def _states(obs: Any, copy: bool = True) -> np.ndarray:
+    """Observations as the reward networks take them: float32 vectors, or uint8 image stacks as they are
+    (a quarter of the memory of float32 for recorded transitions)."""
+    a = np.asarray(obs)
+    dtype = np.uint8 if a.dtype == np.uint8 and a.ndim == 4 else np.float32
+    return np.array(a, dtype=dtype) if copy else np.asarray(a, dtype=dtype)
+
+
 class RewardVecEnv(VecEnvWrapper):
     """Swap the true reward for a learned one (or keep it, with ``model=None``) and log both."""
 
@@ -51,7 +59,7 @@ class RewardVecEnv(VecEnvWrapper):
         self._len[:] = 0
         obs = self.venv.reset()
         if self.reward_fn is not None or self.record:  # the transitions' s_t
-            self._obs = np.array(obs, dtype=np.float32)
+            self._obs = _states(obs)
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -63,7 +71,7 @@ class RewardVecEnv(VecEnvWrapper):
         if self.reward is None and self.reward_fn is None and not self.record:
             rews = true_rews
         else:
-            next_obs = np.asarray(obs, dtype=np.float32)
+            next_obs = _states(obs, copy=False)
             if dones.any():  # the reward is for s_{t+1}: the true last state, not the reset one
                 next_obs = next_obs.copy()
                 for k in np.flatnonzero(dones):
@@ -81,7 +89,7 @@ class RewardVecEnv(VecEnvWrapper):
             if self.record:
                 assert self._obs is not None, "reset() first"
                 self.recorded.append((self._obs, np.array(self._actions, dtype=np.float32), next_obs, ended))
-            self._obs = np.array(obs, dtype=np.float32)
+            self._obs = _states(obs)
         self._true += true_rews
         self._learned += rews
         self._len += 1
