@@ -2,9 +2,9 @@
 
 ``nature``: the Nature-DQN CNN (Mnih et al. 2015), BC's classifier in the D-REX Atari reference and SB3's
 ``NatureCNN``; ``drex``: the D-REX reference's reward network (4 convolutions with leaky ReLU, then
-784 -> 64 -> 1). Both take [N, C, 84, 84] float tensors and return [N, n_out]. They convolve in the
-channels-last memory layout (the same numbers to float32 rounding), 1.6x faster than the default layout on
-this machine's CPU for inference and training alike.
+784 -> 64 -> 1). Both take [N, C, 84, 84] float tensors and return [N, n_out]. When training (autograd on)
+they convolve in the channels-last memory layout (the same numbers to float32 rounding), 1.2-1.6x faster
+than the default layout on this machine's CPU; for inference the default layout is as fast or faster.
 """
 
 from __future__ import annotations
@@ -13,6 +13,10 @@ from collections.abc import Callable
 
 import torch
 from torch import nn
+
+
+def _layout(x: torch.Tensor) -> torch.Tensor:
+    return x.contiguous(memory_format=torch.channels_last) if torch.is_grad_enabled() else x
 
 
 class NatureCNN(nn.Module):
@@ -27,7 +31,7 @@ class NatureCNN(nn.Module):
         self.head = nn.Sequential(nn.Linear(64 * 7 * 7, 512), nn.ReLU(), nn.Linear(512, n_out))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.head(self.features(x.contiguous(memory_format=torch.channels_last)))
+        return self.head(self.features(_layout(x)))
 
 
 class DrexRewardCNN(nn.Module):
@@ -43,7 +47,7 @@ class DrexRewardCNN(nn.Module):
         self.head = nn.Sequential(nn.Linear(16 * 7 * 7, 64), act(), nn.Linear(64, n_out))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.head(self.features(x.contiguous(memory_format=torch.channels_last)))
+        return self.head(self.features(_layout(x)))
 
 
 CNNS: dict[str, Callable[[int, int], nn.Module]] = {"nature": NatureCNN, "drex": DrexRewardCNN}
