@@ -158,3 +158,25 @@ def test_gail_and_airl_run_on_frames_and_giril_is_refused_up_front(tmp_path):
     assert main(["run", "--task", "ALE/Pong-v5", "--method", "giril", "--preset", "smoke",
                  "--out", str(tmp_path / "giril")]) == 2
     assert not (tmp_path / "giril").exists()
+
+
+@pytest.mark.parametrize("game", GAMES)
+def test_a_seeded_reset_without_reloading_the_rom_replays_the_same_episode(game):
+    """SoftSeededReset: after other episodes in the same environment, reset(seed=7) gives frame for frame
+    the episode of a fresh environment's reset(seed=7) (the same no-op start, the same game)."""
+    def episode(env, seed):
+        obs, _ = env.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        out = [obs]
+        for _ in range(200):
+            obs, _, term, _, _ = env.step(int(rng.integers(env.action_space.n)))
+            out.append(obs)
+            if term:
+                break
+        return np.array(out)
+
+    fresh = episode(make(spec(game)), 7)
+    used = make(spec(game))
+    episode(used, 3)
+    episode(used, 5)
+    np.testing.assert_array_equal(episode(used, 7), fresh)

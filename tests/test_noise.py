@@ -63,3 +63,20 @@ def test_rollouts_are_deterministic_given_the_seed():
         np.testing.assert_array_equal(x.acts, y.acts)
     c = collect("Hopper-v5", Still(), 2, seed=12, max_steps=50, eta=0.5, noise=True)
     assert not np.array_equal(a[0].obs, c[0].obs)
+
+
+def test_reused_environments_change_nothing():
+    """collect() keeps its environments for later calls (making them is the cost); an episode is the same
+    whether its environment is fresh or ran other episodes before, in whatever order."""
+    from lerp.data import rollouts
+
+    rollouts._POOL.pop("Hopper-v5", None)
+    fresh = collect("Hopper-v5", Still(), 3, seed=21, max_steps=40, eta=0.7, noise=True)
+    pool = list(rollouts._POOL["Hopper-v5"])
+    collect("Hopper-v5", Still(), 5, seed=4, max_steps=60, eta=0.3, noise=True)  # other episodes, more envs
+    again = collect("Hopper-v5", Still(), 3, seed=21, max_steps=40, eta=0.7, noise=True)
+    assert rollouts._POOL["Hopper-v5"][:3] == pool  # the same environment objects were used again
+    for x, y in zip(fresh, again, strict=True):
+        np.testing.assert_array_equal(x.obs, y.obs)
+        np.testing.assert_array_equal(x.acts, y.acts)
+        np.testing.assert_array_equal(x.rews, y.rews)

@@ -14,6 +14,19 @@ from lerp.errors import LerpError
 from lerp.policies import Policy, inject_noise
 from lerp.progress import progress
 
+_POOL: dict[str, list[Any]] = {}
+
+
+def _borrow(task: str, n: int) -> list[Any]:
+    """``n`` environments of ``task``, made once per process and reused by every later call: making one costs
+    a MuJoCo model compile (about 4 ms) or an Atari ROM load (about 0.1 s), and the learning curve and the
+    demonstrator's checkpoints collect a few episodes many times. Every episode resets its environment with
+    its own seed, so which environment ran what before changes nothing (tested)."""
+    pool = _POOL.setdefault(task, [])
+    while len(pool) < n:
+        pool.append(make_env(task))
+    return pool[:n]
+
 
 def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int = 1000,
             eta: float | Sequence[float] = float("nan"), batch: int = 16, bar: Any | None = None,
@@ -31,7 +44,7 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
     etas = np.broadcast_to(np.asarray(eta, dtype=np.float64), (episodes,))
     act_space = task_spaces(task)[1]
     out: list[Trajectory] = []
-    envs = [make_env(task) for _ in range(min(batch, episodes))]
+    envs = _borrow(task, min(batch, episodes))
     for start in range(0, episodes, len(envs)):
         n = min(len(envs), episodes - start)
         obs = [ObsBuffer(envs[k].reset(seed=seed + start + k)[0]) for k in range(n)]
@@ -66,8 +79,6 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
             out.append(Trajectory(obs=o_arr if o_arr.dtype == np.uint8 else o_arr.astype(np.float32),
                                   acts=np.asarray(acts[k]), rews=np.asarray(rews[k]), terminated=terminated[k],
                                   eta=float(etas[start + k]), progress=progress_x[k]))
-    for env in envs:
-        env.close()
     return out
 
 

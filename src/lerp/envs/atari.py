@@ -70,6 +70,31 @@ class ScoreProgress(gym.Wrapper):
         return obs, rew, term, trunc, info
 
 
+class SoftSeededReset(gym.Wrapper):
+    """``reset(seed=s)`` without reloading the ROM after the first one.
+
+    ale-py reloads the game at every seeded reset (about 0.1-0.16 s here, as long as a few hundred agent
+    steps) to reseed ALE's own generator, which only sticky actions use, and there are none here. This
+    wrapper seeds the environment's numpy generator exactly as ale-py does (what the no-op starts draw
+    from) and resets the game in place: the same episode as a fresh seeded reset, frame for frame (tested on
+    all seven games, after other episodes in the same environment)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self._loaded = False
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        if seed is None or not self._loaded:
+            self._loaded = True
+            return self.env.reset(seed=seed, options=options)
+        from gymnasium.utils import seeding
+
+        np_seed, _ = np.random.SeedSequence(seed).generate_state(n_words=2)  # as AtariEnv.seed_game
+        unwrapped: Any = self.env.unwrapped
+        unwrapped._np_random, _ = seeding.np_random(int(np_seed))
+        return self.env.reset(options=options)
+
+
 def raw_env(game: str) -> gym.Env:
     """The game before preprocessing (frameskip 1, no sticky actions, minimal action set)."""
     try:
@@ -87,7 +112,7 @@ def make(spec: TaskSpec) -> gym.Env:
         raise LerpError("Atari preprocessing needs OpenCV: pip install 'lerp[atari]'") from None
     from gymnasium.wrappers import AtariPreprocessing, FrameStackObservation
 
-    env = AtariPreprocessing(raw_env(game_of(spec.name)), noop_max=30, frame_skip=4, screen_size=84,
+    env = AtariPreprocessing(SoftSeededReset(raw_env(game_of(spec.name))), noop_max=30, frame_skip=4, screen_size=84,
                              terminal_on_life_loss=False, grayscale_obs=True, scale_obs=False)
     return ScoreProgress(FrameStackObservation(env, 4))
 
