@@ -138,9 +138,10 @@ def test_every_game_runs_at_the_smoke_preset(tmp_path, game):
     assert (tmp_path / game / "report.json").exists()
 
 
-def test_gail_and_airl_run_on_frames_and_giril_is_refused_up_front(tmp_path):
-    """The adversarial baselines on an Atari game: a state-only CNN discriminator with the score masked (and
-    AIRL's CNN potential); GIRIL, whose VAE is an MLP here, is refused before anything runs."""
+def test_gail_airl_and_giril_run_on_frames_and_ssrr_is_refused_up_front(tmp_path):
+    """The baselines on an Atari game: GAIL's and AIRL's state-only CNN discriminators with the score masked
+    (and AIRL's CNN potential), GIRIL's convolutional VAE; SSRR, whose regression reward is an MLP here, is
+    refused before anything runs."""
     import json
 
     from lerp.cli import main
@@ -155,9 +156,33 @@ def test_gail_and_airl_run_on_frames_and_giril_is_refused_up_front(tmp_path):
         assert meta["network"] == "drex-cnn" and meta["frame_mask"] == [[0, 10]] and not meta["use_actions"]
         assert json.loads((out / "report.json").read_text())["rl"]["episodes"] == 2
     assert (tmp_path / "airl" / "airl" / "potential.safetensors").exists()
-    assert main(["run", "--task", "ALE/Pong-v5", "--method", "giril", "--preset", "smoke",
-                 "--out", str(tmp_path / "giril")]) == 2
-    assert not (tmp_path / "giril").exists()
+    out = tmp_path / "giril"
+    assert main(["run", "--task", "ALE/Pong-v5", "--method", "giril", "--preset", "smoke", "--out", str(out),
+                 "--reuse", str(base)]) == 0
+    meta = json.loads((out / "giril" / "cvae.json").read_text())
+    assert meta["network"] == "frame-cvae" and meta["frame_mask"] == [[0, 10]]
+    assert main(["run", "--task", "ALE/Pong-v5", "--method", "ssrr", "--preset", "smoke",
+                 "--out", str(tmp_path / "ssrr")]) == 2
+    assert not (tmp_path / "ssrr").exists()
+
+
+def test_giril_on_frames_is_more_surprised_by_frames_unlike_the_demonstrations():
+    from lerp.rewards.giril import train_cvae
+
+    rng = np.random.default_rng(0)
+    frames = np.zeros((200, 4, 84, 84), np.uint8)
+    frames[:, :, 40:50, 30:60] = 200  # a still scene
+    acts = rng.integers(0, 3, size=200)
+    space = FAMILY.tasks["ALE/Pong-v5"]  # only for the action space below
+    from gymnasium import spaces as gspaces
+
+    model, _ = train_cvae(frames, acts, frames, gspaces.Discrete(3), (), updates=60, batch_size=16,
+                          learning_rate=1e-3, kl_weight=1.0, action_weight=1.0, seed=0, show_progress=False,
+                          frame_mask=space.frame_mask)
+    feats = np.eye(3, dtype=np.float32)[acts[:20]]
+    unlike = rng.integers(0, 256, size=(20, 4, 84, 84), dtype=np.uint8)
+    surprise = model.intrinsic(frames[:20], feats, unlike).mean()
+    assert surprise > 3 * model.intrinsic(frames[:20], feats, frames[:20]).mean()
 
 
 @pytest.mark.parametrize("game", GAMES)

@@ -14,14 +14,14 @@ import torch
 
 from lerp.config import require_at_least_one, setting
 from lerp.data.transitions import Transitions
-from lerp.envs import task_spaces
+from lerp.envs import get_task, task_spaces
 from lerp.errors import LerpError
 from lerp.io import write_json
 from lerp.methods import Method
 from lerp.nets import save_module
 from lerp.pipeline.stage import Stage, StageContext
 from lerp.pipeline.stages import ctrl_cost, load_demos, register, train_learner
-from lerp.rewards.giril import IntrinsicReward, train_cvae
+from lerp.rewards.giril import FrameCVAE, IntrinsicReward, train_cvae
 
 
 @dataclass(frozen=True)
@@ -30,7 +30,7 @@ class GIRILOptions:
 
     updates: int = setting(5000, "Adam steps of the CVAE on the demonstrations")
     batch_size: int = setting(256, "transitions per step")
-    learning_rate: float = setting(1e-3, "Adam learning rate (reference, on images: 3e-5)")
+    learning_rate: float = setting(1e-3, "Adam learning rate (reference, on images: 3e-5; Atari presets: 1e-4)")
     kl_weight: float = setting(1.0, "weight of the KL term (reference: 1)")
     action_weight: float = setting(100.0, "weight of the latent-is-the-action term (reference: 100)")
 
@@ -39,7 +39,14 @@ class GIRILOptions:
 
 
 def preset_options(preset: str, spec: Any) -> dict[str, Any]:
-    return {"updates": 50, "batch_size": 64} if preset == "smoke" else {}
+    from lerp.envs import families
+
+    out: dict[str, Any] = {}
+    if families()[spec.family].image_observations:  # a convolutional VAE: smaller steps, smaller batches
+        out = {"learning_rate": 1e-4, "batch_size": 32}
+    if preset == "smoke":
+        out.update(updates=20 if out else 50, batch_size=16 if out else 64)
+    return out
 
 
 def _giril(ctx: StageContext) -> None:
@@ -49,13 +56,18 @@ def _giril(ctx: StageContext) -> None:
     tr = Transitions.of(demos, act_space)
     acts = np.concatenate([t.acts for t in demos])
     model, history = train_cvae(tr.obs, acts, tr.next_obs, act_space, cfg.reward.hidden, opt.updates,
-                                opt.batch_size, opt.learning_rate, opt.kl_weight, opt.action_weight, ctx.seed)
+                                opt.batch_size, opt.learning_rate, opt.kl_weight, opt.action_weight, ctx.seed,
+                                frame_mask=get_task(cfg.task).frame_mask)
     if not all(torch.isfinite(p).all() for p in model.parameters()):
         raise LerpError("giril: the CVAE diverged (non-finite weights); not storing it")
-    save_module(ctx.out, "cvae", model.state_dict(), {"kind": "giril-cvae", "hidden": list(cfg.reward.hidden),
-                                                     "latent": model.latent, "mean": model.mean.tolist(),
-                                                     "std": model.std.tolist()})
-    write_json(ctx.out / "cvae.json", {"history": history})
+    if isinstance(model, FrameCVAE):
+        meta: dict[str, Any] = {"kind": "giril-cvae", "network": "frame-cvae", "latent": model.latent,
+                                "frame_mask": [list(r) for r in model.frame_mask]}
+    else:
+        meta = {"kind": "giril-cvae", "hidden": list(cfg.reward.hidden), "latent": model.latent,
+                "mean": model.mean.tolist(), "std": model.std.tolist()}
+    save_module(ctx.out, "cvae", model.state_dict(), meta)
+    write_json(ctx.out / "training.json", {"history": history})  # cvae.json is the network's description
     ctx.log(f"CVAE: {history[-1]}; PPO for {cfg.rl.steps} steps on its prediction error")
     train_learner(ctx, "giril", reward_fn=IntrinsicReward(model, act_space, ctrl_cost(cfg)))
 
@@ -63,9 +75,7 @@ def _giril(ctx: StageContext) -> None:
 register(Stage("giril", "GIRIL: a conditional VAE of the demonstrations, then PPO on its prediction error (the "
                "ground truth hidden)", _giril, reads=("ppo", "rl", "reward.hidden", "method_options",
                                                      "eval.deterministic", "eval.max_steps"),
-               inputs=("demos",), version=1))
+               inputs=("demos",), version=2))
 METHOD = Method("giril", "GIRIL (Yu et al. 2020): PPO on the curiosity reward of a conditional VAE of the "
                 "demonstrations", ("demonstrator", "demos", "unseen", "bc", "giril", "eval"),
-                policy_stage="giril", reward_stage=None, options=GIRILOptions, preset_options=preset_options,
-                vector_only="its conditional VAE here is an MLP (GIRIL's convolutional VAE for frames is not "
-                            "implemented yet)")
+                policy_stage="giril", reward_stage=None, options=GIRILOptions, preset_options=preset_options)
