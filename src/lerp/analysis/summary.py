@@ -78,8 +78,10 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
     modes = {(r.get("rl") or {}).get("policy_mode", "") for r in reports} - {""}
     mode = modes.pop() if len(modes) == 1 else "stated"
     other = {"stochastic": "deterministic", "deterministic": "stochastic"}.get(mode, "other mode")
+    labels = {r.get("progress_label", "forward progress (m)") for r in reports}
+    prog = "progress (m)" if labels == {"forward progress (m)"} else "progress"  # Atari: the score, CartPole: steps
     lines = [f"| task | method | seeds | demos mean | demos best | BC | random | learned policy ({mode}) | length | "
-             f"progress (m) | demos progress (m) | beats demos | learned policy ({other}) | progress (m) | beats demos "
+             f"{prog} | demos {prog} | beats demos | learned policy ({other}) | {prog} | beats demos "
              "| wall time (min) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rows = []
@@ -107,7 +109,7 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
                      f"{_ms(row['rl_other_mode'])} | {_ms(row['rl_other_mode_progress'])} | "
                      f"{row['wins_other_mode']}/{len(ok)} | {_ms(wall)} |")
     lines += ["", "Per run:", "",
-              f"| run | demos mean | learned policy ({mode}) | length | progress (m) | verdict | "
+              f"| run | demos mean | learned policy ({mode}) | length | {prog} | verdict | "
               f"learned policy ({other}) | verdict |", "|---|---|---|---|---|---|---|---|"]
     for r in sorted(reports, key=lambda r: (r["task"], r.get("method") or r["objective"], r["seed"])):
         if r.get("rl") and r.get("demos"):
@@ -116,7 +118,7 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
             lines.append(f"| {Path(r['_path']).name} | {r['demos']['mean']:.1f} | "
                          f"{r['rl']['mean']:.1f} +- {r['rl']['std']:.1f} | {r['rl']['mean_length']:.0f} | "
                          f"{r['rl']['mean_progress']:.1f} | {verdict(r)} | "
-                         + (f"{o['mean']:.1f} +- {o['std']:.1f}, {o['mean_progress']:.1f} m | {verdict(alt)} |"
+                         + (f"{o['mean']:.1f} +- {o['std']:.1f}, {o['mean_progress']:.1f}{' m' if prog.endswith('(m)') else ''} | {verdict(alt)} |"
                             if o and alt else "n/a | |"))
     return "\n".join(lines) + "\n", {"groups": rows}
 
