@@ -111,6 +111,7 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
     lines += ["", "Per run:", "",
               f"| run | demos mean | learned policy ({mode}) | length | {prog} | verdict | "
               f"learned policy ({other}) | verdict |", "|---|---|---|---|---|---|---|---|"]
+    unit = " m" if prog.endswith("(m)") else ""
     for r in sorted(reports, key=lambda r: (r["task"], r.get("method") or r["objective"], r["seed"])):
         if r.get("rl") and r.get("demos"):
             o = r["rl"].get("other_mode")
@@ -118,7 +119,7 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
             lines.append(f"| {Path(r['_path']).name} | {r['demos']['mean']:.1f} | "
                          f"{r['rl']['mean']:.1f} +- {r['rl']['std']:.1f} | {r['rl']['mean_length']:.0f} | "
                          f"{r['rl']['mean_progress']:.1f} | {verdict(r)} | "
-                         + (f"{o['mean']:.1f} +- {o['std']:.1f}, {o['mean_progress']:.1f}{' m' if prog.endswith('(m)') else ''} | {verdict(alt)} |"
+                         + (f"{o['mean']:.1f} +- {o['std']:.1f}, {o['mean_progress']:.1f}{unit} | {verdict(alt)} |"
                             if o and alt else "n/a | |"))
     return "\n".join(lines) + "\n", {"groups": rows}
 
