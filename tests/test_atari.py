@@ -205,3 +205,21 @@ def test_a_seeded_reset_without_reloading_the_rom_replays_the_same_episode(game)
     episode(used, 3)
     episode(used, 5)
     np.testing.assert_array_equal(episode(used, 7), fresh)
+
+
+@pytest.mark.slow
+def test_every_method_that_takes_frames_runs_on_pong_at_the_smoke_preset(tmp_path):
+    import json
+
+    from lerp.cli import main
+    from lerp.methods import methods
+
+    base = tmp_path / "base"
+    assert main(["run", "--task", "ALE/Pong-v5", "--preset", "smoke", "--out", str(base), "--until", "pairs"]) == 0
+    for name, m in methods().items():
+        out = tmp_path / name
+        rc = main(["run", "--task", "ALE/Pong-v5", "--method", name, "--preset", "smoke", "--out", str(out),
+                   "--reuse", str(base)])
+        assert rc == (2 if m.vector_only else 0), name
+        if not m.vector_only:
+            assert json.loads((out / "report.json").read_text())["rl"]["episodes"] == 2, name
