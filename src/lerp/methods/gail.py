@@ -99,8 +99,9 @@ def adversarial_stage(kind: str) -> Stage:
         output_statistics(model, load_rollouts(ctx.run), act_space=act_space)
         model.save(ctx.out)
         if disc.potential is not None:
-            save_module(ctx.out, "potential", disc.potential.state_dict(), {"kind": "airl-potential",
-                                                                            "hidden": list(cfg.reward.hidden)})
+            network = {"network": "drex-cnn", "frame_mask": [list(r) for r in model.frame_mask]} if model.is_image \
+                else {"hidden": list(cfg.reward.hidden)}
+            save_module(ctx.out, "potential", disc.potential.state_dict(), {"kind": "airl-potential", **network})
         write_json(ctx.out / "discriminator.json", {"history": updates.history})
         metrics = run_reward_metrics(ctx.run, cfg, model)
         write_json(ctx.out / "metrics.json", metrics)
