@@ -21,6 +21,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.utils import seeding
 
 from lerp.envs.base import TaskFamily, TaskSpec
 from lerp.errors import LerpError
@@ -87,8 +88,6 @@ class SoftSeededReset(gym.Wrapper):
         if seed is None or not self._loaded:
             self._loaded = True
             return self.env.reset(seed=seed, options=options)
-        from gymnasium.utils import seeding
-
         np_seed, _ = np.random.SeedSequence(seed).generate_state(n_words=2)  # as AtariEnv.seed_game
         unwrapped: Any = self.env.unwrapped
         unwrapped._np_random, _ = seeding.np_random(int(np_seed))

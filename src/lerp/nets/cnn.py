@@ -9,10 +9,19 @@ than the default layout on this machine's CPU; for inference the default layout 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import torch
 from torch import nn
+
+
+def kept_rows(shape: tuple[int, ...], rows: Sequence[Sequence[int]]) -> torch.Tensor:
+    """A [H, W] multiplier that zeroes the [start, stop) ``rows`` of a frame (a game's score and lives) and
+    keeps the rest."""
+    keep = torch.ones(shape)
+    for start, stop in rows:
+        keep[start:stop] = 0.0
+    return keep
 
 
 def _layout(x: torch.Tensor) -> torch.Tensor:

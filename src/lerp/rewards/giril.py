@@ -33,10 +33,44 @@ from torch.nn import functional as F
 from lerp.data.transitions import states
 from lerp.envs.base import action_features, is_discrete, pays_control_cost
 from lerp.nets import mlp
+from lerp.nets.cnn import kept_rows
 from lerp.progress import progress
 
 
-class CVAE(nn.Module):
+class _CVAEObjective(nn.Module):
+    """The loss and the intrinsic reward of the module docstring, for a network that provides ``encode``,
+    ``decode`` and ``_target`` (what ``decode`` predicts of s'), and ``discrete``."""
+
+    discrete: bool
+
+    def encode(self, s: Any, s_next: Any) -> tuple[torch.Tensor, torch.Tensor]:
+        raise NotImplementedError
+
+    def decode(self, code: torch.Tensor, s: Any) -> torch.Tensor:
+        raise NotImplementedError
+
+    def _target(self, s_next: Any) -> torch.Tensor:
+        raise NotImplementedError
+
+    def loss(self, s: np.ndarray, acts: np.ndarray, s_next: np.ndarray, kl_weight: float, action_weight: float
+             ) -> tuple[torch.Tensor, dict[str, float]]:
+        mu, logvar = self.encode(s, s_next)
+        z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()
+        recon = F.mse_loss(self.decode(z, s), self._target(s_next))
+        kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(1)).mean()
+        a = torch.as_tensor(acts, dtype=torch.float32)
+        act = F.cross_entropy(mu, a.argmax(1)) if self.discrete else F.mse_loss(mu, a)
+        total = recon + kl_weight * kl + action_weight * act
+        return total, {"recon": float(recon.detach()), "kl": float(kl.detach()), "action": float(act.detach())}
+
+    def intrinsic(self, s: np.ndarray, act_features: np.ndarray, s_next: np.ndarray) -> np.ndarray:
+        """r(s, a, s'): the prediction error of s' from the action taken, per transition [N]."""
+        with torch.no_grad():
+            pred = self.decode(torch.as_tensor(act_features, dtype=torch.float32), s)
+            return ((pred - self._target(s_next)) ** 2).mean(1).numpy().astype(np.float64)
+
+
+class CVAE(_CVAEObjective):
     """q(z | s, s') and p(s' | z, s) on standardised states; z has ``latent`` dimensions."""
 
     def __init__(self, obs_dim: int, latent: int, hidden: Sequence[int], mean: np.ndarray, std: np.ndarray,
@@ -59,22 +93,8 @@ class CVAE(nn.Module):
         """The predicted standardised s' of a latent (or an action's code) and a state."""
         return self.decoder(torch.cat([self._z(s), code], dim=1))
 
-    def loss(self, s: np.ndarray, acts: np.ndarray, s_next: np.ndarray, kl_weight: float, action_weight: float
-             ) -> tuple[torch.Tensor, dict[str, float]]:
-        mu, logvar = self.encode(s, s_next)
-        z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()
-        recon = F.mse_loss(self.decode(z, s), self._z(s_next))
-        kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(1)).mean()
-        a = torch.as_tensor(acts, dtype=torch.float32)
-        act = F.cross_entropy(mu, a.argmax(1)) if self.discrete else F.mse_loss(mu, a)
-        total = recon + kl_weight * kl + action_weight * act
-        return total, {"recon": float(recon.detach()), "kl": float(kl.detach()), "action": float(act.detach())}
-
-    def intrinsic(self, s: np.ndarray, act_features: np.ndarray, s_next: np.ndarray) -> np.ndarray:
-        """r(s, a, s'): the prediction error of s' from the action taken, per transition [N]."""
-        with torch.no_grad():
-            pred = self.decode(torch.as_tensor(act_features, dtype=torch.float32), s)
-            return ((pred - self._z(s_next)) ** 2).mean(1).numpy().astype(np.float64)
+    def _target(self, s_next: Any) -> torch.Tensor:
+        return self._z(s_next)
 
 
 def train_cvae(s: np.ndarray, acts: np.ndarray, s_next: np.ndarray, act_space: Any, hidden: Sequence[int],
@@ -106,7 +126,7 @@ def train_cvae(s: np.ndarray, acts: np.ndarray, s_next: np.ndarray, act_space: A
     return model.eval(), history
 
 
-class FrameCVAE(nn.Module):
+class FrameCVAE(_CVAEObjective):
     """The CVAE on frame stacks [N, C, 84, 84] (uint8): q(z | s, newest frame of s') and p(newest frame of
     s' | z, s); the same interface as :class:`CVAE`."""
 
@@ -115,10 +135,7 @@ class FrameCVAE(nn.Module):
         super().__init__()
         self.latent, self.discrete = latent, discrete
         self.frame_mask = tuple((int(a), int(b)) for a, b in frame_mask)
-        keep = torch.ones(84, 84)
-        for start, stop in self.frame_mask:
-            keep[start:stop] = 0.0
-        self.keep = keep
+        self.keep = kept_rows((84, 84), self.frame_mask)
 
         def trunk(c: int) -> nn.Sequential:  # the Nature CNN's convolutions: 84x84 -> 64 x 7 x 7
             return nn.Sequential(nn.Conv2d(c, 32, 8, stride=4), nn.ReLU(), nn.Conv2d(32, 64, 4, stride=2), nn.ReLU(),
@@ -145,22 +162,6 @@ class FrameCVAE(nn.Module):
 
     def _target(self, s_next: Any) -> torch.Tensor:
         return self._z(s_next)[:, -1].flatten(1)
-
-    def loss(self, s: np.ndarray, acts: np.ndarray, s_next: np.ndarray, kl_weight: float, action_weight: float
-             ) -> tuple[torch.Tensor, dict[str, float]]:
-        mu, logvar = self.encode(s, s_next)
-        z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()
-        recon = F.mse_loss(self.decode(z, s), self._target(s_next))
-        kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(1)).mean()
-        a = torch.as_tensor(acts, dtype=torch.float32)
-        act = F.cross_entropy(mu, a.argmax(1)) if self.discrete else F.mse_loss(mu, a)
-        total = recon + kl_weight * kl + action_weight * act
-        return total, {"recon": float(recon.detach()), "kl": float(kl.detach()), "action": float(act.detach())}
-
-    def intrinsic(self, s: np.ndarray, act_features: np.ndarray, s_next: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            pred = self.decode(torch.as_tensor(act_features, dtype=torch.float32), s)
-            return ((pred - self._target(s_next)) ** 2).mean(1).numpy().astype(np.float64)
 
 
 class IntrinsicReward:

@@ -24,6 +24,7 @@ from torch import nn
 from lerp.data.trajectories import Trajectory
 from lerp.errors import LerpError
 from lerp.nets import body_for, load_module, mlp, save_module
+from lerp.nets.cnn import kept_rows
 
 IMAGE_CHUNK = 512
 """Image stacks per CNN forward pass outside training (bounds the memory of long trajectories)."""
@@ -64,10 +65,7 @@ class RewardModel(nn.Module):
             self.members = nn.ModuleList([body_for(space, 0, hidden, 1, cnn="drex") for _ in range(ensemble)])
             n_in = 1  # one scale for every pixel: [0, 255] -> [0, 1]
             in_mean, in_std = np.zeros(1), np.full(1, 255.0)
-            keep = torch.ones(self.obs_shape[1:])
-            for start, stop in self.frame_mask:
-                keep[start:stop] = 0.0
-            self.register_buffer("pixel_keep", keep)
+            self.register_buffer("pixel_keep", kept_rows(self.obs_shape[1:], self.frame_mask))
         else:
             n_in = self.obs_dim + (act_dim if use_actions else 0)
             self.members = nn.ModuleList([mlp(n_in, hidden, 1) for _ in range(ensemble)])

@@ -23,7 +23,7 @@ from lerp.envs.base import action_dim, action_features, is_discrete
 from lerp.errors import LerpError
 from lerp.nets import is_image, resolve_precision
 from lerp.progress import progress
-from lerp.rewards.model import RewardModel
+from lerp.rewards.model import IMAGE_CHUNK, RewardModel
 from lerp.rewards.objectives import get_objective, preference_loss
 
 
@@ -78,7 +78,7 @@ class SnippetIndex:
         """Every member's raw output on every transition, [M, n] (image stacks a chunk at a time)."""
         if self.frames is None:
             return model(self.x)
-        chunk = 512
+        chunk = IMAGE_CHUNK
         return torch.cat([model(self.rows(np.arange(i, min(i + chunk, self.n)))) for i in range(0, self.n, chunk)],
                          dim=1)
 
