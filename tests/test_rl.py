@@ -233,3 +233,43 @@ def test_bfloat16_updates_run_under_autocast_and_stay_close_to_float32(tmp_path,
     for a, b in zip(fp32.policy.parameters(), bf16.policy.parameters(), strict=True):
         assert b.dtype == torch.float32
         torch.testing.assert_close(a, b, rtol=0, atol=0.02)
+
+
+def test_actor_init_makes_the_learner_act_as_the_given_policy(tmp_path):
+    """``ActorInit`` (``--learner-init bc``): the saved learner's mean action is the given policy's on its
+    states, through the observation normaliser it starts, and its std is the one asked for."""
+    from lerp.algorithms.ppo import ActorInit, current_policy, make_ppo
+
+    rng = np.random.default_rng(0)
+    states = (rng.normal(size=(600, 11)) * rng.uniform(0.1, 5.0, size=11) + 3.0).astype(np.float32)
+    w = rng.normal(size=(11, 3)).astype(np.float32) / 4
+    actions = np.tanh((states - 3.0) @ w).astype(np.float32)
+    venv = make_venv("Hopper-v5", SMALL, 0)
+    ppo = make_ppo(SMALL, venv, 0, None)
+    before = current_policy(ppo, venv, deterministic=True).act(states, rng)
+    mse = ActorInit(states, actions, log_std=-1.5, updates=1500).apply(ppo, venv, seed=0)
+    policy = current_policy(ppo, venv, deterministic=True)
+    after = policy.act(states, rng)
+    assert mse < 0.01 and np.mean((after - actions) ** 2) < 0.01 < np.mean((before - actions) ** 2)
+    np.testing.assert_allclose(policy.obs_mean, states.mean(0), rtol=1e-5)
+    np.testing.assert_allclose(ppo.policy.log_std.detach().numpy(), -1.5)
+
+
+def test_learner_starts_from_bc_end_to_end(tmp_path):
+    """``--learner-init bc`` in a run: BC's stage enters the learner's inputs (so its fingerprint), the fit is
+    written beside the curve; the default leaves the learner's inputs as they were; discrete actions refused."""
+    import json
+
+    from lerp.cli import main
+
+    out = tmp_path / "bc-init"
+    assert main(["run", "--task", "Hopper-v5", "--preset", "smoke", "--out", str(out), "--learner-init", "bc"]) == 0
+    assert set(json.loads((out / "rl" / "config.json").read_text())["inputs"]) == {"reward", "bc"}
+    assert json.loads((out / "rl" / "init.json").read_text())["mse"] < 0.05
+    scratch = tmp_path / "scratch"
+    assert main(["run", "--task", "Hopper-v5", "--preset", "smoke", "--out", str(scratch), "--reuse", str(out),
+                 "--until", "rl"]) == 0
+    assert set(json.loads((scratch / "rl" / "config.json").read_text())["inputs"]) == {"reward"}
+    assert not (scratch / "rl" / "init.json").exists()
+    assert main(["run", "--task", "CartPole-v1", "--preset", "smoke", "--out", str(tmp_path / "cp"),
+                 "--learner-init", "bc"]) == 2

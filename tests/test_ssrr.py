@@ -67,3 +67,19 @@ def test_ssrr_end_to_end(tmp_path):
     assert len(fit["levels"]) == 5 and set(fit["params"]) == {"x0", "y0", "c", "k"}
     cfg = json.loads((out / "rl" / "config.json").read_text())
     assert "ssrr_reward" in cfg["inputs"]  # PPO ran on SSRR's reward, not on a preference stage's
+
+
+def test_ssrr_reuses_a_finished_airl_run(tmp_path, capsys):
+    """SSRR's first step is AIRL: its ``airl`` stage reads AIRL's options only, so an AIRL run of the same seed
+    gives it (with its PPO budget) to ``--reuse``; an AIRL option set differently does not."""
+    airl = tmp_path / "airl"
+    assert main(["run", "--task", "Hopper-v5", "--method", "airl", "--preset", "smoke", "--out", str(airl),
+                 "--until", "airl"]) == 0
+    capsys.readouterr()
+    assert main(["run", "--task", "Hopper-v5", "--method", "ssrr", "--preset", "smoke", "--out",
+                 str(tmp_path / "ssrr"), "--reuse", str(airl), "--until", "airl"]) == 0
+    assert "airl: reused" in capsys.readouterr().out
+    assert main(["run", "--task", "Hopper-v5", "--method", "ssrr", "--preset", "smoke", "--out",
+                 str(tmp_path / "ssrr-other"), "--reuse", str(airl), "--until", "airl", "--ssrr-updates", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "pairs: reused" in out and "airl: reused" not in out

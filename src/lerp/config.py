@@ -153,6 +153,12 @@ class RLConfig:
     ctrl_cost: float = _f(-1.0, "control penalty c * sum(a^2); negative = the task's preset value")
     curve_every: int = _f(50_000, "steps between ground-truth evaluations (learning curve)")
     curve_episodes: int = _f(3, "episodes per learning-curve point")
+    learner_init: str = _f("scratch", "the learner's starting policy: scratch (PPO's own initialisation) or bc "
+                           "(the PPO actor regressed on BC's actions at the demonstrations' states, the observation "
+                           "normaliser started from those states; the critic is untouched)", added=True)
+    learner_log_std: float = _f(-1.0, "with learner_init bc: the log std the learner's Gaussian starts from (PPO's "
+                                "own initialisation is 0: a std of 1 on actions in [-1, 1] hides the BC policy)",
+                                added=True)
 
 
 @dataclass(frozen=True)
@@ -318,6 +324,16 @@ def validate(cfg: Config) -> None:
         raise LerpError("at least two distinct noise levels are needed to rank rollouts")
     if cfg.rl.reward_norm not in NORMALIZERS:
         raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose one of {', '.join(NORMALIZERS)}")
+    if cfg.rl.learner_init not in ("scratch", "bc"):
+        raise LerpError(f"unknown rl.learner_init {cfg.rl.learner_init!r}; choose scratch or bc")
+    if cfg.rl.learner_init == "bc":
+        from lerp.envs import task_spaces
+        from lerp.envs.base import is_discrete
+
+        obs_space, act_space = task_spaces(cfg.task)
+        if is_discrete(act_space) or len(obs_space.shape or ()) != 1:
+            raise LerpError(f"learner_init bc starts a Gaussian actor on vector observations; {cfg.task} has "
+                            f"{'discrete actions' if is_discrete(act_space) else 'image observations'}")
     for name, precision in (("reward.precision", cfg.reward.precision), ("ppo.precision", cfg.ppo.precision)):
         if precision not in ("auto", "float32", "bfloat16"):
             raise LerpError(f"unknown {name} {precision!r}; choose auto, float32 or bfloat16")

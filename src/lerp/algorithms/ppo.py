@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -223,17 +224,63 @@ def no_distribution_checks() -> Iterator[None]:
         Distribution.set_default_validate_args(before)
 
 
+@dataclass(frozen=True)
+class ActorInit:
+    """Start PPO's actor from a given policy: its mean action regressed (MSE) on ``actions`` at ``states``
+    (raw observations; VecNormalize's observation statistics are started from them, as if PPO had seen
+    them), its log std set to ``log_std``. The critic keeps PPO's initialisation."""
+
+    states: np.ndarray
+    actions: np.ndarray
+    log_std: float = -1.0
+    updates: int = 2000
+    batch_size: int = 256
+    learning_rate: float = 1e-3
+
+    def apply(self, ppo: PPO, venv: VecNormalize, seed: int) -> float:
+        """Fit the actor; returns the final mean squared error on all ``states``."""
+        policy: Any = ppo.policy
+        x_np = self.states
+        if venv.norm_obs:
+            rms: Any = venv.obs_rms
+            rms.mean, rms.var = self.states.mean(0).astype(np.float64), self.states.var(0).astype(np.float64)
+            rms.count = float(len(self.states))
+            x_np = np.asarray(venv.normalize_obs(self.states))
+        x = torch.as_tensor(x_np, dtype=torch.float32)
+        y = torch.as_tensor(self.actions, dtype=torch.float32)
+        params = [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters()]
+        opt = torch.optim.Adam(params, lr=self.learning_rate)
+        rng = np.random.default_rng(seed)
+
+        def mean_action(obs: torch.Tensor) -> torch.Tensor:
+            return policy.action_net(policy.mlp_extractor.forward_actor(policy.extract_features(obs)))
+
+        for _ in range(self.updates):
+            idx = torch.as_tensor(rng.integers(0, len(x), size=self.batch_size))
+            loss = torch.nn.functional.mse_loss(mean_action(x[idx]), y[idx])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        with torch.no_grad():
+            policy.log_std.fill_(self.log_std)
+            return float(torch.nn.functional.mse_loss(mean_action(x), y))
+
+
 def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threads: int = 1,
               model: RewardModel | None = None, reward_norm: str = "scale", ctrl_cost: float = 0.0,
               ensemble_penalty: float = 0.0, eval_every: int = 0, eval_episodes: int = 3, desc: str = "ppo",
               deterministic_eval: bool = True, extra_callbacks: list[BaseCallback] | None = None,
-              max_steps: int = 1000, reward_fn: Any = None, record: bool = False
+              max_steps: int = 1000, reward_fn: Any = None, record: bool = False, init: ActorInit | None = None
               ) -> tuple[PPO, VecNormalize, Progress]:
     """Train PPO for ``steps`` steps on the true reward (``model=None``), on ``model``'s reward, or on
-    ``reward_fn``'s (see :class:`~lerp.rewards.vecenv.RewardVecEnv`; ``record`` keeps the raw transitions)."""
+    ``reward_fn``'s (see :class:`~lerp.rewards.vecenv.RewardVecEnv`; ``record`` keeps the raw transitions),
+    from PPO's own initialisation or from ``init``'s actor."""
     torch.set_num_threads(threads)
     venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost, ensemble_penalty, reward_fn, record)
     ppo = make_ppo(cfg, venv, seed, out / "tensorboard")
+    if init is not None:  # what the learner starts from, beside its curve
+        write_json(out / "init.json", {"from": "actor regressed on given actions", "states": len(init.states),
+                                       "mse": init.apply(ppo, venv, seed), "log_std": init.log_std})
     cb = Progress(steps, task, desc, seed, eval_every, eval_episodes, out / "curve.json" if eval_every else None,
                   deterministic_eval, max_steps)
     with no_distribution_checks():

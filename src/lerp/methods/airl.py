@@ -8,7 +8,7 @@ from __future__ import annotations
 from lerp.methods import Method
 from lerp.methods.gail import AIRLOptions, adversarial_stage, smoke_options
 
-adversarial_stage("airl")
+adversarial_stage("airl", AIRLOptions)
 METHOD = Method("airl", "AIRL (Fu et al. 2018): adversarial IRL, the shaping-free reward g(s') recovered; its "
                 "policy trained with f", ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "airl", "eval"),
                 policy_stage="airl", reward_stage="airl", options=AIRLOptions, preset_options=smoke_options)

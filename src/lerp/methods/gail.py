@@ -71,9 +71,10 @@ def smoke_options(preset: str, spec: Any) -> dict[str, Any]:
     return out
 
 
-def adversarial_stage(kind: str) -> Stage:
-    """The stage that trains the discriminator and PPO together (``kind``: gail or airl), registered once
-    (AIRL's stage is SSRR's first step too)."""
+def adversarial_stage(kind: str, options: type | None = None) -> Stage:
+    """The stage that trains the discriminator and PPO together (``kind``: gail, airl or me-irl), registered
+    once; it reads the method options of ``options`` only (AIRL's stage is SSRR's first step too: an SSRR run
+    reuses a finished AIRL run's ``airl`` stage with ``--reuse``)."""
     from lerp.pipeline.stages import STAGES
 
     if kind in STAGES:
@@ -113,11 +114,12 @@ def adversarial_stage(kind: str) -> Stage:
     what = "a reward trained by max-entropy IRL" if kind == "me-irl" else "a discriminator of the demonstrations"
     return register(Stage(kind, f"{kind.upper()}: PPO against {what} (the ground truth hidden)", run,
                           reads=("ppo", "rl", "reward.hidden", "method_options", "eval.deterministic",
-                                 "eval.max_steps"), inputs=("demos", "pairs"), version=1))
+                                 "eval.max_steps"), inputs=("demos", "pairs", "@init"), version=1,
+                          option_fields=options))
 
 
 STAGES = ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "gail", "eval")
-adversarial_stage("gail")
+adversarial_stage("gail", AdversarialOptions)
 METHOD = Method("gail", "GAIL (Ho and Ermon 2016): PPO against a discriminator of demonstration transitions, "
                 "reward -log(1 - D)", STAGES, policy_stage="gail", reward_stage="gail", options=AdversarialOptions,
                 preset_options=smoke_options, defaults=(("rl", "reward_norm", "softplus"),))

@@ -75,7 +75,7 @@ def _giril(ctx: StageContext) -> None:
 register(Stage("giril", "GIRIL: a conditional VAE of the demonstrations, then PPO on its prediction error (the "
                "ground truth hidden)", _giril, reads=("ppo", "rl", "reward.hidden", "method_options",
                                                      "eval.deterministic", "eval.max_steps"),
-               inputs=("demos",), version=2))
+               inputs=("demos", "@init"), version=2))
 METHOD = Method("giril", "GIRIL (Yu et al. 2020): PPO on the curiosity reward of a conditional VAE of the "
                 "demonstrations", ("demonstrator", "demos", "unseen", "bc", "giril", "eval"),
                 policy_stage="giril", reward_stage=None, options=GIRILOptions, preset_options=preset_options)

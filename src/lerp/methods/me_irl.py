@@ -20,7 +20,7 @@ class MaxEntOptions(AdversarialOptions):
     learning_rate: float = setting(1e-4, "reward Adam learning rate (LERP's reward: 1e-4)")
 
 
-adversarial_stage("me-irl")
+adversarial_stage("me-irl", MaxEntOptions)
 METHOD = Method("me-irl", "ME-IRL (Ziebart et al. 2008), deep and sample-based: the max-entropy likelihood with "
                 "the partition function importance-sampled from the policy", ("demonstrator", "demos", "unseen",
                                                                               "bc", "rollouts", "pairs", "me-irl",

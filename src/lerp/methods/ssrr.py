@@ -106,7 +106,7 @@ def _reward(ctx: StageContext) -> None:
     ctx.log(", ".join(f"{k} {v:.3f}" for k, v in metrics.items() if isinstance(v, float)))
 
 
-adversarial_stage("airl")
+adversarial_stage("airl", AIRLOptions)
 register(Stage("ssrr_noise", "SSRR: noise-injected rollouts of the AIRL policy, scored by AIRL's reward, and the "
                "sigmoid fitted to score against noise", _noise, reads=("rollouts",), inputs=("airl",), version=1))
 register(Stage("ssrr_reward", "SSRR: the reward ensemble regressed on the fitted sigmoid", _reward,

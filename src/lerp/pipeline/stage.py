@@ -81,13 +81,18 @@ class Stage:
     """Config it depends on: sections (``"bc"``) or single fields (``"demos.deterministic"``)."""
     inputs: tuple[str, ...] = ()
     """Stages whose outputs it reads (their fingerprints enter this one's); ``"@reward"`` and ``"@policy"``
-    stand for the run's method's reward and policy stages (``Method.reward_stage``, ``.policy_stage``)."""
+    stand for the run's method's reward and policy stages (``Method.reward_stage``, ``.policy_stage``),
+    ``"@init"`` for BC's stage where the learner starts from BC (``rl.learner_init``) and for nothing otherwise."""
     version: int = 1
     """Code version: bump it when a change of the stage's code changes what it writes."""
     from_file: Callable[[Config, str], tuple[dict[str, Any], tuple[str, ...]]] | None = None
     """For a stage that can import a user's file (``--demos``): its config record and inputs then."""
     needs_demonstrator: bool = False
     """Skipped when the demonstrations come from a file (there is no demonstrator)."""
+    option_fields: type | None = None
+    """The method options this stage reads, as a dataclass whose fields are a subset of the run's method
+    options (``None``: all of them); e.g. AIRL's stage reads AIRL's options only, so that SSRR, whose first
+    step it is, reuses a finished AIRL run's stage."""
 
     def record(self, cfg: Config, options: RunOptions) -> tuple[dict[str, Any], tuple[str, ...]]:
         """The config record that enters the fingerprint, and the input stages."""
@@ -102,6 +107,9 @@ class Stage:
                 conf[key] = to_dict(value)[field_name] if dataclasses.is_dataclass(value) else value
             else:
                 conf[key] = fingerprint_view(value) if dataclasses.is_dataclass(value) else value
+                if key == "method_options" and self.option_fields is not None:
+                    kept = {f.name for f in dataclasses.fields(self.option_fields)}
+                    conf[key] = {k: v for k, v in conf[key].items() if k in kept}
         return conf, self.inputs_of(cfg)
 
     def inputs_of(self, cfg: Config) -> tuple[str, ...]:
@@ -109,7 +117,8 @@ class Stage:
         from lerp.methods import get_method
 
         m = get_method(cfg.method)
-        names = {"@reward": m.reward_stage, "@policy": m.policy_stage}
+        names = {"@reward": m.reward_stage, "@policy": m.policy_stage,
+                 "@init": "bc" if cfg.rl.learner_init == "bc" else ""}
         return tuple(n for n in (names.get(s, s) for s in self.inputs) if n)
 
 

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from lerp.algorithms.bc import train_bc
-from lerp.algorithms.ppo import Checkpoints, train_ppo
+from lerp.algorithms.ppo import ActorInit, Checkpoints, train_ppo
 from lerp.analysis.metrics import reward_metrics
 from lerp.config import Config
 from lerp.data import trajectories as tj
@@ -212,6 +212,19 @@ def _reward(ctx: StageContext) -> None:
     ctx.log(", ".join(f"{k} {v:.3f}" for k, v in metrics.items() if isinstance(v, float)))
 
 
+def learner_init(ctx: StageContext) -> ActorInit | None:
+    """``rl.learner_init``: None (PPO's own initialisation) or BC's actions at the demonstrations' states for the
+    learner's actor to start from (continuous actions, vector observations: :func:`~lerp.config.validate`)."""
+    cfg = ctx.cfg
+    if cfg.rl.learner_init == "scratch":
+        return None
+    states = np.concatenate([t.obs[:-1] for t in load_demos(ctx.run)]).astype(np.float32)
+    actions = BCPolicy.load(ctx.input("bc")).act(states, np.random.default_rng(0))
+    ctx.log(f"the learner's actor starts from BC ({len(states)} demonstration states, log std "
+            f"{cfg.rl.learner_log_std})")
+    return ActorInit(states, actions, cfg.rl.learner_log_std)
+
+
 def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any, Any]:
     """PPO with the learner's budget and settings (``ppo``, ``rl.steps``, the learning curve of ``rl``) on the
     reward ``reward`` describes (:func:`~lerp.algorithms.ppo.train_ppo`'s model / reward_fn arguments), the
@@ -219,7 +232,8 @@ def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any
     cfg = ctx.cfg
     ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.seed, ctx.out, cfg.threads,
                               eval_every=cfg.rl.curve_every, eval_episodes=cfg.rl.curve_episodes, desc=desc,
-                              deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps, **reward)
+                              deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps,
+                              init=learner_init(ctx), **reward)
     PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
     write_json(ctx.out / "train_episodes.json", {"true_return_last20": list(cb.true_returns),
                                                  "learned_return_last20": list(cb.learned_returns)})
@@ -286,7 +300,7 @@ for _stage in [
     Stage("reward", "train the reward ensemble with --objective (`lerp methods` lists them)", _reward,
           reads=("reward",), inputs=("pairs",), version=3),
     Stage("rl", "PPO on the learned reward (the ground truth is hidden from the learner)", _rl,
-          reads=("ppo", "rl", "eval.deterministic", "eval.max_steps"), inputs=("@reward",), version=2),
+          reads=("ppo", "rl", "eval.deterministic", "eval.max_steps"), inputs=("@reward", "@init"), version=2),
     Stage("eval", "ground-truth evaluation of the learned policy, BC and a random policy", _eval,
           reads=("eval", "method"), inputs=("@policy", "bc"), version=2),
 ]:
