@@ -106,7 +106,7 @@ def test_failed_runs_are_listed_with_their_error(tmp_path):
            "--preset", "smoke", "--out", str(out), "--set", f"demos={tmp_path / 'gone.npz'}"]
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert res.returncode == 1
-    assert "failed: CartPole-v1-drex-0: the shared stages failed: lerp: error: no such file" in res.stdout, \
+    assert "failed: CartPole-v1-drex-0: the run it builds on failed: lerp: error: no such file" in res.stdout, \
         res.stdout[-3000:]
     bad = subprocess.run([*cmd[:-2], "--set", "episodes-per-level=0"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "rollouts.episodes_per_level must be at least 1" in bad.stderr
@@ -124,3 +124,18 @@ def test_shared_stages_are_made_by_a_run_with_them_whatever_the_grid(tmp_path):
     assert shared[shared.index("--method") + 1] == SHARED_METHOD and shared[-1] == SHARED_UNTIL
     cell = command(Path(tmp_path), spec, Cell("Hopper-v5", "giril", 0), 1)
     assert cell[cell.index("--method") + 1] == "giril" and "--reuse" in cell
+
+
+def test_ssrr_builds_on_the_grids_airl_run(tmp_path):
+    """With AIRL in the grid, an SSRR cell copies from the AIRL run of its (task, seed) (its first step),
+    otherwise from the shared stages."""
+    from pathlib import Path
+
+    from lerp.sweep import Cell, SweepSpec, command
+
+    both = SweepSpec(("Hopper-v5",), ("ssrr", "airl"), (0,), "smoke")
+    cmd = command(Path(tmp_path), both, Cell("Hopper-v5", "ssrr", 0), 1)
+    assert Path(cmd[cmd.index("--reuse") + 1]).name == "Hopper-v5-airl-0"
+    alone = SweepSpec(("Hopper-v5",), ("ssrr",), (0,), "smoke")
+    cmd = command(Path(tmp_path), alone, Cell("Hopper-v5", "ssrr", 0), 1)
+    assert Path(cmd[cmd.index("--reuse") + 1]).parent.name == "shared"

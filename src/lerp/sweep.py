@@ -113,7 +113,18 @@ def command(root: Path, spec: SweepSpec, cell: Cell, threads: int) -> list[str]:
     if cell.method is None:
         # the stages before the reward are the same for every preference method: make them once
         return [*base, "--method", SHARED_METHOD, "--until", SHARED_UNTIL]
-    return [*base, "--method", cell.method, "--reuse", str(paths(root, Cell(cell.task, None, cell.seed))[0])]
+    return [*base, "--method", cell.method, "--reuse", str(paths(root, reuse_from(spec, cell))[0])]
+
+
+def reuse_from(spec: SweepSpec, cell: Cell) -> Cell:
+    """The cell whose folder a method's run copies finished stages from: the (task, seed)'s shared stages, or
+    the run of the method it builds on (``Method.builds_on``) where that method is in the grid too."""
+    from lerp.methods import get_method
+
+    base = get_method(cell.method).builds_on if cell.method else None
+    if base is not None and base in spec.methods:
+        return Cell(cell.task, base, cell.seed)
+    return Cell(cell.task, None, cell.seed)
 
 
 def _error_line(log: Path) -> str:
@@ -141,9 +152,10 @@ def _die_with_parent() -> None:
 
 
 def execute(cmd: list[str], log: str, after: Any = None) -> dict[str, Any]:
-    """Run one ``lerp run`` command with its output in ``log``; ``after`` is the shared stages' result."""
+    """Run one ``lerp run`` command with its output in ``log``; ``after`` is the result of the run it copies
+    stages from (the shared stages, or the run of the method it builds on)."""
     if after is not None and not after["ok"]:
-        return {"ok": False, "error": f"the shared stages failed: {after['error']}"}
+        return {"ok": False, "error": f"the run it builds on failed: {after['error']}"}
     Path(log).parent.mkdir(parents=True, exist_ok=True)
     start = time.time()
     with open(log, "a") as f:
@@ -205,7 +217,8 @@ def run_sweep(root: Path, spec: SweepSpec, address: str | None = None, cpus_per_
         remote = ray.remote(num_cpus=cpus_per_run)(execute)
         shared: dict[tuple[str, int], Any] = {}
         refs: dict[Any, Cell] = {}
-        for c in todo:
+        made: dict[Cell, Any] = {}
+        for c in sorted(todo, key=lambda c: reuse_from(spec, c).method is not None):  # builds_on runs last
             key = (c.task, c.seed)
             if key not in shared:
                 s = Cell(c.task, None, c.seed)
@@ -214,8 +227,10 @@ def run_sweep(root: Path, spec: SweepSpec, address: str | None = None, cpus_per_
                 else:
                     shared[key] = remote.remote(command(root, spec, s, cpus_per_run), str(paths(root, s)[1]))
                     refs[shared[key]] = s
-            ref = remote.remote(command(root, spec, c, cpus_per_run), str(paths(root, c)[1]), shared[key])
+            after = made.get(reuse_from(spec, c), shared[key])  # the run it builds on, if that one is running
+            ref = remote.remote(command(root, spec, c, cpus_per_run), str(paths(root, c)[1]), after)
             refs[ref] = c
+            made[c] = ref
             status[c.name] = {"status": "pending"}
         write_json(state_path, state)
         pending = list(refs)

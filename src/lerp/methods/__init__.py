@@ -52,6 +52,9 @@ class Method:
     vector_only: str = ""
     """Why the method cannot run on image observations (empty: it can); a run on such a task is refused
     before anything starts, with this reason."""
+    builds_on: str | None = None
+    """A method whose finished run this one continues (``--reuse``) when both are in a sweep: SSRR's first
+    step is AIRL's stage."""
 
     @property
     def section(self) -> str:

@@ -117,4 +117,4 @@ METHOD = Method("ssrr", "SSRR (Chen et al. 2020): AIRL, noise into its policy, a
                                                     "airl", "ssrr_noise", "ssrr_reward", "rl", "eval"),
                 reward_stage="ssrr_reward", options=SSRROptions, preset_options=preset_options,
                 vector_only="its regression reward here is an MLP on flat states (the paper runs SSRR on MuJoCo "
-                            "only)")
+                            "only)", builds_on="airl")

@@ -1,0 +1,66 @@
+"""One lever against its base runs, seed by seed (the reports of finished runs; nothing is rerun).
+
+    python results/compare_lever.py --base runs/Hopper-v5-lerp-0 ... --lever runs/lever-bcinit/Hopper-v5-lerp-0 ...
+
+Pairs base and lever runs by (task, seed). Per seed: the demonstrations' mean return and progress, then for
+base and lever the stochastic return, episode length and progress, the deterministic return, and whether it
+beats the demonstrations' mean with at least their progress ("beats+"). Last, per task: mean +- std, the
+count of seeds that beat with progress, and a 95% bootstrap interval (scipy) of the mean paired difference.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import bootstrap
+
+
+def load(folder: str) -> dict:
+    r = json.loads((Path(folder) / "report.json").read_text())
+    rl, d = r["rl"], r["demos"]
+    return {"task": r["task"], "seed": r["seed"], "demos": d["mean"], "demos_m": d["mean_progress"],
+            "ret": rl["mean"], "len": rl["mean_length"], "m": rl["mean_progress"], "det": rl["other_mode"]["mean"],
+            "beats": rl["mean"] > d["mean"] and rl["mean_progress"] >= d["mean_progress"]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--base", nargs="+", required=True)
+    ap.add_argument("--lever", nargs="+", required=True)
+    ap.add_argument("--name", default="lever")
+    args = ap.parse_args()
+    base = {(r["task"], r["seed"]): r for r in map(load, args.base)}
+    lever = {(r["task"], r["seed"]): r for r in map(load, args.lever)}
+    keys = sorted(set(base) & set(lever))
+    cell = lambda r: f"{r['ret']:.0f}, {r['len']:.0f}, {r['m']:.1f} m, det {r['det']:.0f}{' **beats+**' if r['beats'] else ''}"  # noqa: E731
+    print(f"| task | seed | demos (return, m) | base (return, length, m, det) | {args.name} |")
+    print("|---|---|---|---|---|")
+    for k in keys:
+        b, v = base[k], lever[k]
+        print(f"| {k[0]} | {k[1]} | {b['demos']:.0f}, {b['demos_m']:.1f} m | {cell(b)} | {cell(v)} |")
+    print()
+    print(f"| task | seeds | base mean +- std | base beats+ | {args.name} mean +- std | {args.name} beats+ "
+          "| paired difference (95% bootstrap) |")
+    print("|---|---|---|---|---|---|---|")
+    for task in sorted({k[0] for k in keys}):
+        ks = [k for k in keys if k[0] == task]
+        b = np.array([base[k]["ret"] for k in ks])
+        v = np.array([lever[k]["ret"] for k in ks])
+        diff = v - b
+        if len(ks) > 1:
+            ci = bootstrap((diff,), np.mean, n_resamples=10_000, method="percentile",
+                           rng=np.random.default_rng(0)).confidence_interval
+            interval = f"{diff.mean():+.0f} [{ci.low:+.0f}, {ci.high:+.0f}]"
+        else:
+            interval = f"{diff.mean():+.0f}"
+        print(f"| {task} | {len(ks)} | {b.mean():.0f} +- {b.std(ddof=1) if len(b) > 1 else 0:.0f} "
+              f"| {sum(base[k]['beats'] for k in ks)} of {len(ks)} | {v.mean():.0f} +- "
+              f"{v.std(ddof=1) if len(v) > 1 else 0:.0f} | {sum(lever[k]['beats'] for k in ks)} of {len(ks)} "
+              f"| {interval} |")
+
+
+if __name__ == "__main__":
+    main()

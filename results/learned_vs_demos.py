@@ -1,0 +1,38 @@
+"""Is a failing learner exploiting its reward, or failing to optimise it? Per run: the learned return (the
+reward PPO optimised: normalised, minus the control penalty) of the demonstrations against that of the
+learner's last 20 training episodes, beside their true returns.
+
+    python results/learned_vs_demos.py runs/Hopper-v5-lerp-0 sweeps/perf-old/runs/Hopper-v5-lerp-3 ...
+
+A learner whose learned return stays below the demonstrations' has not found what its own reward pays
+for (an optimisation failure); one above them with a lower true return exploits the reward.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from lerp.data import trajectories as tj
+from lerp.envs import task_spaces
+from lerp.rewards.model import RewardModel
+from lerp.rewards.normalizers import LearnedReward
+
+print("| run | demos: learned return (true, length) | learner: learned return (true) | learner / demos (learned) |")
+print("|---|---|---|---|")
+for folder in map(Path, sys.argv[1:]):
+    cfg = json.loads((folder / "config.json").read_text())
+    obs_space, act_space = task_spaces(cfg["task"])
+    reward = LearnedReward(RewardModel.load(folder / "reward"), cfg["rl"]["reward_norm"], cfg["rl"]["ctrl_cost"],
+                           act_space)
+    demos = tj.load(folder / "demos" / "demos.npz", obs_space, act_space)
+    episodes = json.loads((folder / "rl" / "train_episodes.json").read_text())
+    d_learned = float(np.mean([reward.trajectory_return(t) for t in demos]))
+    d_true = float(np.mean([t.rews.sum() for t in demos]))
+    l_learned = float(np.mean(episodes["learned_return_last20"]))
+    l_true = float(np.mean(episodes["true_return_last20"]))
+    print(f"| {cfg['task']} seed {cfg['seed']} | {d_learned:.0f} ({d_true:.0f}, {np.mean([len(t) for t in demos]):.0f}) "
+          f"| {l_learned:.0f} ({l_true:.0f}) | {l_learned / d_learned:.2f} |")
