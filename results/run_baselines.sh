@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Reproduce results/baselines-quick.md for one task: the quick preset, seeds 0-2, the baselines GAIL, AIRL,
-# SSRR and ME-IRL end to end, and LERP-L up to its reward (Table 2), each reusing the seed's LERP run of
+# SSRR and ME-IRL end to end, GIRIL (seed 0), and LERP-L up to its reward (Table 2), each reusing the seed's LERP run of
 # results/run_quick.sh up to the pairs (the same demonstrator, demonstrations, BC, rollouts and held-out
 # pairs as LERP, D-REX and LESS). SSRR reuses the seed's AIRL run (its first step). LERP-L's reward is
 # trained in float32, as the LERP and D-REX rewards of those runs were.
@@ -19,4 +19,9 @@ for seed in $seeds; do
   for method in gail me-irl; do
     lerp run "${base[@]}" --method "$method" --out "$runs/$task-$method-$seed" --reuse "$lerp_run"
   done
+done
+# GIRIL: seed 0 only in session 6 (time); GIRIL_SEEDS="0 1 2" for all three
+for seed in ${GIRIL_SEEDS:-0}; do
+  lerp run --task "$task" --preset quick --seed "$seed" --method giril --out "$runs/$task-giril-$seed" \
+    --reuse "$runs/$task-lerp-$seed"
 done
