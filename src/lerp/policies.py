@@ -94,6 +94,13 @@ def bc_outputs(space: gym.Space[Any]) -> int:
     return int(np.prod(space.shape or ()))
 
 
+def actor_head(policy: Any, obs: torch.Tensor) -> torch.Tensor:
+    """An SB3 actor-critic policy's action head on (normalised) observations: the Gaussian mean (Box) or the
+    logits (Discrete), without building a torch.distributions object."""
+    features = policy.extract_features(obs, policy.pi_features_extractor)
+    return policy.action_net(policy.mlp_extractor.forward_actor(features))
+
+
 class PPOPolicy:
     """A Stable-Baselines3 actor-critic policy with the VecNormalize observation statistics it was
     trained with, saved as ``state_dict`` + JSON (no SB3 zip, no pickle).
@@ -122,8 +129,7 @@ class PPOPolicy:
         # the actor's head directly, without building a torch.distributions object (whose argument checks
         # cost more than the 64x64 network): the same mean/std or probabilities as get_distribution's
         with torch.no_grad():
-            features = p.extract_features(x, p.pi_features_extractor)
-            out = p.action_net(p.mlp_extractor.forward_actor(features))
+            out = actor_head(p, x)
         if is_discrete(self.act_space):
             probs = torch.softmax(out - out.logsumexp(-1, keepdim=True), dim=-1).numpy()  # as Categorical does
             # deterministic: the most likely action; else inverse-CDF sampling with the caller's generator

@@ -26,7 +26,7 @@ from lerp.data.rollouts import collect
 from lerp.envs import make_env
 from lerp.io import write_json
 from lerp.nets import resolve_precision, sb3_policy_for
-from lerp.policies import PPOPolicy
+from lerp.policies import PPOPolicy, actor_head
 from lerp.progress import progress
 from lerp.rewards.model import RewardModel
 from lerp.rewards.vecenv import RewardVecEnv
@@ -251,19 +251,15 @@ class ActorInit:
         params = [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters()]
         opt = torch.optim.Adam(params, lr=self.learning_rate)
         rng = np.random.default_rng(seed)
-
-        def mean_action(obs: torch.Tensor) -> torch.Tensor:
-            return policy.action_net(policy.mlp_extractor.forward_actor(policy.extract_features(obs)))
-
         for _ in range(self.updates):
             idx = torch.as_tensor(rng.integers(0, len(x), size=self.batch_size))
-            loss = torch.nn.functional.mse_loss(mean_action(x[idx]), y[idx])
+            loss = torch.nn.functional.mse_loss(actor_head(policy, x[idx]), y[idx])
             opt.zero_grad()
             loss.backward()
             opt.step()
         with torch.no_grad():
             policy.log_std.fill_(self.log_std)
-            return float(torch.nn.functional.mse_loss(mean_action(x), y))
+            return float(torch.nn.functional.mse_loss(actor_head(policy, x), y))
 
 
 def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threads: int = 1,
