@@ -17,13 +17,16 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import bootstrap
 
+from lerp.analysis.table import beats_with_progress
+
 
 def load(folder: str) -> dict:
     r = json.loads((Path(folder) / "report.json").read_text())
     rl, d = r["rl"], r["demos"]
+    beats = beats_with_progress(r)  # the criterion of `lerp table`
     return {"task": r["task"], "seed": r["seed"], "demos": d["mean"], "demos_m": d["mean_progress"],
             "ret": rl["mean"], "len": rl["mean_length"], "m": rl["mean_progress"], "det": rl["other_mode"]["mean"],
-            "beats": rl["mean"] > d["mean"] and rl["mean_progress"] >= d["mean_progress"]}
+            "beats": beats}
 
 
 def main() -> None:
@@ -35,7 +38,11 @@ def main() -> None:
     base = {(r["task"], r["seed"]): r for r in map(load, args.base)}
     lever = {(r["task"], r["seed"]): r for r in map(load, args.lever)}
     keys = sorted(set(base) & set(lever))
-    cell = lambda r: f"{r['ret']:.0f}, {r['len']:.0f}, {r['m']:.1f} m, det {r['det']:.0f}{' **beats+**' if r['beats'] else ''}"  # noqa: E731
+
+    def cell(r: dict) -> str:
+        flag = " **beats+**" if r["beats"] else ""
+        return f"{r['ret']:.0f}, {r['len']:.0f}, {r['m']:.1f} m, det {r['det']:.0f}{flag}"
+
     print(f"| task | seed | demos (return, m) | base (return, length, m, det) | {args.name} |")
     print("|---|---|---|---|---|")
     for k in keys:

@@ -52,7 +52,7 @@ def _ms(v: list[float]) -> tuple[float, float]:
     return (float(a.mean()), float(a.std())) if len(a) else (float("nan"), float("nan"))
 
 
-def _beats_with_progress(r: dict[str, Any]) -> bool:
+def beats_with_progress(r: dict[str, Any]) -> bool:
     """Above the demonstrations' mean return *and* at least their forward progress (issue 11's criterion: a
     higher return earned by standing until the time limit does not count). Where a run has no progress
     measure, the return alone."""
@@ -87,7 +87,7 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000) -> dic
             row["methods"][m] = {"avg": _ms(rets)[0], "stdev": _ms(rets)[1], "trials": len(rs),
                                  "seeds": [r["seed"] for r in rs], "returns": rets,
                                  "beats_demos": sum(r["rl"]["mean"] > r["demos"]["mean"] for r in rs),
-                                 "beats_with_progress": sum(_beats_with_progress(r) for r in rs),
+                                 "beats_with_progress": sum(beats_with_progress(r) for r in rs),
                                  "progress": _ms([r["rl"].get("mean_progress") or np.nan for r in rs])[0],
                                  "normalized": [stats.normalized(r["rl"]["mean"], r["random"]["mean"],
                                                                  r["demos"]["mean"]) for r in rs]}
