@@ -19,6 +19,7 @@ import torch
 
 from lerp.data.rollouts import noise_rollouts
 from lerp.envs import task_spaces
+from lerp.envs.atari import rom_id
 from lerp.nets import body_for
 from lerp.policies import BCPolicy, bc_outputs
 
@@ -27,7 +28,7 @@ def raw_rate(game: str, envs: int, steps: int) -> float:
     """Agent steps/s of AtariVectorEnv with random actions."""
     from ale_py.vector_env import AtariVectorEnv
 
-    venv = AtariVectorEnv(game.lower() if game != "MsPacman" else "ms_pacman", num_envs=envs, num_threads=1,
+    venv = AtariVectorEnv(rom_id(game), num_envs=envs, num_threads=1,
                           repeat_action_probability=0.0, reward_clipping=False, use_fire_reset=False)
     venv.reset(seed=0)
     n = int(venv.single_action_space.n)

@@ -13,7 +13,7 @@ pytest.importorskip("cv2")
 
 import torch  # noqa: E402
 
-from lerp.envs.atari import FAMILY, GAMES, MASKS, game_of, make, mask_frames  # noqa: E402
+from lerp.envs.atari import FAMILY, GAMES, MASKS, VectorGames, game_of, make, mask_frames, preprocessed  # noqa: E402
 from lerp.rewards.model import RewardModel  # noqa: E402
 
 SCORE_RAM = {"Pong": (13, 14), "SpaceInvaders": (102, 104), "Qbert": (89, 90, 91), "Seaquest": (57, 58),
@@ -223,3 +223,49 @@ def test_every_method_that_takes_frames_runs_on_pong_at_the_smoke_preset(tmp_pat
         assert rc == (2 if m.vector_only else 0), name
         if not m.vector_only:
             assert json.loads((out / "report.json").read_text())["rl"]["episodes"] == 2, name
+
+
+@pytest.mark.parametrize("game", GAMES)
+def test_the_vector_games_play_frame_for_frame_as_the_python_wrappers(game):
+    """VectorGames (ale-py's C++ vector environment, what collect steps on Atari) against ``make``'s
+    gymnasium wrappers, both without no-op starts so the same actions give the same game: every stack,
+    reward, end and score is equal, in the first game of a slot and in the next one after a reset."""
+    env, games = preprocessed(game, noop_max=0), VectorGames(game, 2, noop_max=0)
+    first = games.start(seed=11)
+    for episode in range(2):
+        obs, _ = env.reset(seed=11)
+        got = first[1] if episode == 0 else games.reset(1)
+        np.testing.assert_array_equal(got, obs)
+        rng = np.random.default_rng(episode)
+        for _ in range(2000):
+            a = int(rng.integers(env.action_space.n))
+            obs, rew, term, trunc, info = env.step(a)
+            stacks, rews, terms, truncs, progress = games.step(np.array([0, a]))
+            np.testing.assert_array_equal(stacks[1], obs)
+            assert (rews[1], terms[1], truncs[1], progress[1]) == (rew, term, trunc, info["progress"])
+            if term:
+                break
+
+
+def test_collect_on_atari_is_a_function_of_its_arguments():
+    """Through the vector games: the same call gives the same episodes (after other calls on the same slots),
+    episodes keep their noise labels in order, and another seed gives other episodes."""
+    from lerp.data.rollouts import collect
+    from lerp.policies import RandomPolicy
+
+    task = "ALE/Pong-v5"
+    policy = RandomPolicy(make(spec("Pong")).action_space)
+    etas = [0.0, 0.0, 1.0, 1.0, 0.5, 0.5]
+
+    def run(seed):
+        return collect(task, policy, 6, seed, max_steps=60, eta=etas, batch=4, noise=True)
+
+    a = run(3)
+    run(4)
+    b = run(3)
+    assert [t.eta for t in a] == etas
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x.obs, y.obs)
+        np.testing.assert_array_equal(x.acts, y.acts)
+        assert len(x) == 60 and x.obs.shape == (61, 4, 84, 84)
+    assert not np.array_equal(a[0].obs, run(5)[0].obs)

@@ -9,12 +9,14 @@ import numpy as np
 
 from lerp.data.frames import ObsBuffer
 from lerp.data.trajectories import Trajectory
-from lerp.envs import make_env, task_spaces
+from lerp.envs import family_of, get_task, make_env, task_spaces
+from lerp.envs.base import Games
 from lerp.errors import LerpError
 from lerp.policies import Policy, inject_noise
 from lerp.progress import progress
 
 _POOL: dict[str, list[Any]] = {}
+_GAMES: dict[tuple[str, int], Games] = {}
 
 
 def _borrow(task: str, n: int) -> list[Any]:
@@ -37,12 +39,17 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
     each action is replaced with probability eta by a uniform one (eq. 10, :func:`~lerp.policies.inject_noise`),
     so episodes of many noise levels share one batch. Episode ``i`` resets its environment with seed
     ``seed + i`` and all randomness comes from ``np.random.default_rng(seed)``: the result is a function of
-    the arguments. Frame stacks are kept as their frames (:class:`~lerp.data.frames.ObsBuffer`): a
-    trajectory's ``obs`` is then a read-only view of them.
+    the arguments. On a family with a C++ vector environment (Atari) the episodes run there instead
+    (:func:`_collect_games`: the same game frame for frame under the same actions; episodes are then a
+    function of the arguments with ``batch`` among them). Frame stacks are kept as their frames
+    (:class:`~lerp.data.frames.ObsBuffer`): a trajectory's ``obs`` is then a read-only view of them.
     """
     rng = np.random.default_rng(seed)
     etas = np.broadcast_to(np.asarray(eta, dtype=np.float64), (episodes,))
     act_space = task_spaces(task)[1]
+    if family_of(task).make_games is not None and episodes > 0:
+        return _collect_games(task, policy, episodes, seed, max_steps, etas, min(batch, episodes), bar, noise,
+                              rng)
     out: list[Trajectory] = []
     envs = _borrow(task, min(batch, episodes))
     for start in range(0, episodes, len(envs)):
@@ -80,6 +87,57 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
                                   acts=np.asarray(acts[k]), rews=np.asarray(rews[k]), terminated=terminated[k],
                                   eta=float(etas[start + k]), progress=progress_x[k]))
     return out
+
+
+def _collect_games(task: str, policy: Policy, episodes: int, seed: int, max_steps: int, etas: np.ndarray,
+                   slots: int, bar: Any | None, noise: bool, rng: np.random.Generator) -> list[Trajectory]:
+    """:func:`collect` on a family's C++ vector environment (:attr:`~lerp.envs.base.TaskFamily.make_games`):
+    ``slots`` games stepped together, slot k seeded with ``seed + k``, each slot starting the next episode as
+    soon as its own ends (episodes numbered in the order they start), the policy acting on the live slots at
+    once. The result is a function of the arguments (``batch`` included: it sets the slots)."""
+    key = (task, slots)
+    if key not in _GAMES:
+        make_games = family_of(task).make_games
+        assert make_games is not None
+        _GAMES[key] = make_games(get_task(task), slots)
+    games = _GAMES[key]
+    act_space = task_spaces(task)[1]
+    out: list[Trajectory | None] = [None] * episodes
+    running = [-1] * slots  # the episode each slot plays, -1 when idle
+    obs: dict[int, ObsBuffer] = {}
+    acts: dict[int, list[np.ndarray]] = {}
+    rews: dict[int, list[float]] = {}
+    first = games.start(seed)
+    for k in range(slots):
+        running[k] = k
+        obs[k], acts[k], rews[k] = ObsBuffer(first[k]), [], []
+    next_episode = slots
+    idle = np.zeros(slots, dtype=np.int64)
+    while any(i >= 0 for i in running):
+        live = [k for k in range(slots) if running[k] >= 0]
+        eps = np.asarray([running[k] for k in live])
+        batch_acts = policy.act(np.stack([obs[i].last for i in eps]), rng)
+        if noise:
+            batch_acts = inject_noise(batch_acts, etas[eps], act_space, rng)
+        full = idle.copy()
+        full[live] = batch_acts
+        o, r, term, trunc, prog = games.step(full)
+        for k, i, a in zip(live, eps, batch_acts, strict=True):
+            obs[i].append(o[k])
+            acts[i].append(a)
+            rews[i].append(float(r[k]))
+            if term[k] or trunc[k] or len(acts[i]) >= max_steps:
+                o_arr = obs.pop(i).array()
+                out[i] = Trajectory(obs=o_arr, acts=np.asarray(acts.pop(i)), rews=np.asarray(rews.pop(i)),
+                                    terminated=bool(term[k]), eta=float(etas[i]), progress=float(prog[k]))
+                running[k] = -1
+                if next_episode < episodes:
+                    running[k] = next_episode
+                    obs[next_episode], acts[next_episode], rews[next_episode] = ObsBuffer(games.reset(k)), [], []
+                    next_episode += 1
+        if bar is not None:
+            bar.update(len(live))
+    return [t for t in out if t is not None]
 
 
 def noise_rollouts(task: str, base: Policy, noise_levels: Sequence[float], episodes_per_level: int,

@@ -17,6 +17,7 @@ differently only inside the masked rows.
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import gymnasium as gym
@@ -104,14 +105,81 @@ def raw_env(game: str) -> gym.Env:
     return gym.make(f"ALE/{game}-v5", frameskip=1, repeat_action_probability=0.0, full_action_space=False)
 
 
+def rom_id(game: str) -> str:
+    """ale-py's ROM name of a game: ``MsPacman`` -> ``ms_pacman``."""
+    return re.sub(r"(?<!^)(?=[A-Z])", "_", game).lower()
+
+
+class VectorGames:
+    """``n`` games stepped together in ale-py's C++ vector environment (``AtariVectorEnv``, one thread), played
+    as :func:`make` plays one: frame skip 4 with a max over the last two frames, 84x84 grayscale, up to 30
+    no-op starts, no sticky actions, the minimal action set, full games, unclipped score. The stack of 4 is
+    built here as gymnasium's ``FrameStackObservation`` builds it (the reset frame repeated, then sliding by
+    one frame), so the frames are those of :func:`make` under the same actions (tested with no-op starts
+    off; the no-op count itself is drawn by ALE's generator, seeded by ``reset``'s seed). This is what
+    :func:`lerp.data.rollouts.collect` steps on Atari (``benchmarks/atari_rollouts.py``).
+
+    ``start(seed)`` begins a game in every slot (slot k seeded with ``seed + k``, which reloads the ROM: about
+    0.16 s a game here); ``reset(k)`` begins the slot's next game from its own generator (a few ms), so a
+    slot's games are a function of the seed it started from. ``step`` steps all slots, finished ones
+    included (the caller ignores those until it resets them)."""
+
+    def __init__(self, game: str, n: int, noop_max: int = 30) -> None:
+        try:
+            from ale_py.vector_env import AtariVectorEnv, AutoresetMode
+        except ImportError:
+            raise LerpError("Atari games need ale-py: pip install 'lerp[atari]'") from None
+        self.num = n
+        self.env = AtariVectorEnv(rom_id(game), n, num_threads=1, repeat_action_probability=0.0,
+                                  full_action_space=False, autoreset_mode=AutoresetMode.NEXT_STEP, img_height=84,
+                                  img_width=84, grayscale=True, stack_num=1, frameskip=4, maxpool=True,
+                                  noop_max=noop_max, episodic_life=False, reward_clipping=False,
+                                  use_fire_reset=False, max_num_frames_per_episode=108_000)
+        self.stacks = np.zeros((n, 4, 84, 84), dtype=np.uint8)
+        self.score = np.zeros(n)
+
+    def start(self, seed: int) -> np.ndarray:
+        """A new game in every slot, slot k seeded with ``seed + k``; their first stacks [n, 4, 84, 84]."""
+        obs, _ = self.env.reset(seed=seed)
+        self.stacks = np.repeat(obs[:, -1:], 4, axis=1)
+        self.score[:] = 0.0
+        return self.stacks.copy()
+
+    def reset(self, k: int) -> np.ndarray:
+        """The next game in slot ``k`` (from the slot's own generator); its first stack [4, 84, 84]."""
+        mask = np.zeros(self.num, dtype=bool)
+        mask[k] = True
+        obs, _ = self.env.reset(options={"reset_mask": mask})
+        self.stacks[k] = obs[k, -1]
+        self.score[k] = 0.0
+        return self.stacks[k].copy()
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One agent step of every slot: stacks [n, 4, 84, 84], rewards, terminated, truncated, and the score
+        of each game so far (``info["progress"]`` of :func:`make`)."""
+        obs, rew, term, trunc, _ = self.env.step(np.asarray(actions, dtype=np.int64))
+        self.stacks = np.concatenate([self.stacks[:, 1:], obs[:, -1:]], axis=1)
+        self.score += rew
+        return self.stacks, np.asarray(rew, np.float64), np.asarray(term), np.asarray(trunc), self.score.copy()
+
+
+def make_games(spec: TaskSpec, n: int) -> VectorGames:
+    return VectorGames(game_of(spec.name), n)
+
+
 def make(spec: TaskSpec) -> gym.Env:
+    return preprocessed(game_of(spec.name))
+
+
+def preprocessed(game: str, noop_max: int = 30) -> gym.Env:
+    """One game as every stage sees it (the module's docstring), with ``info["progress"]``."""
     try:
         import cv2  # noqa: F401 - AtariPreprocessing resizes with OpenCV
     except ImportError:
         raise LerpError("Atari preprocessing needs OpenCV: pip install 'lerp[atari]'") from None
     from gymnasium.wrappers import AtariPreprocessing, FrameStackObservation
 
-    env = AtariPreprocessing(SoftSeededReset(raw_env(game_of(spec.name))), noop_max=30, frame_skip=4, screen_size=84,
+    env = AtariPreprocessing(SoftSeededReset(raw_env(game)), noop_max=noop_max, frame_skip=4, screen_size=84,
                              terminal_on_life_loss=False, grayscale_obs=True, scale_obs=False)
     return ScoreProgress(FrameStackObservation(env, 4))
 
@@ -136,13 +204,13 @@ ATARI_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "quick": {
         "ppo": ATARI_PPO,
         "demos": {"episodes": 20, "deterministic": False},
-        "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0, "max_epochs": 50, "patience": 3},
+        "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0, "max_epochs": 12, "patience": 2},
         "rollouts": {"noise_levels": (0.05, 0.25, 0.5, 0.75, 0.95), "episodes_per_level": 10,
                      "heldout_per_level": 2, "max_steps": 2500},
-        "pairs": {"pairs_per_member": 2000, "val_pairs": 200, "test_pairs": 300, "snippet_len": 50,
+        "pairs": {"pairs_per_member": 2000, "val_pairs": 200, "test_pairs": 300, "snippet_len": 40,
                   "progress_prior": True, "min_eta_gap": 0.05},
-        "reward": {"learning_rate": 1e-4, "batch_size": 16, "max_updates": 1000, "eval_every": 100},
-        "rl": {"reward_norm": "sigmoid", "curve_every": 100_000},
+        "reward": {"learning_rate": 1e-4, "batch_size": 8, "max_updates": 500, "eval_every": 50, "patience": 3},
+        "rl": {"reward_norm": "sigmoid", "curve_every": 50_000, "curve_episodes": 3},
     },
     "paper": {
         "ppo": ATARI_PPO,
@@ -163,15 +231,26 @@ with the progress prior, the CNN reward trained on minibatches of 16 pairs, and 
 learned reward in RL."""
 
 
+TARGETS: dict[str, float | None] = {"KungFuMaster": 1500.0, "SpaceInvaders": 250.0, "Qbert": 300.0,
+                                    "MsPacman": 500.0, "Enduro": None, "Pong": None, "Seaquest": None}
+"""Per game, the demonstrator's freeze level: the score over the first 1000 agent steps of a checkpoint
+(3 games, stochastic policy, every 10240 steps) at which PPO on the true score stops, a clearly suboptimal
+level read off PPO's checkpoints here (seed 0, 25.6k steps apart, ``results/atari-quick.md``): Kung Fu
+Master scored 2100 at 25.6k steps and 3133 at 154k (PPO keeps climbing: the game where the method can show
+its effect soonest); Ms Pac-Man 243-657 over 154k steps; Space Invaders and Q*bert stay near random for 200k
+steps and pass theirs at about 230k and 256k. Enduro, Pong and Seaquest: not measured here (None: frozen at
+the preset's step budget)."""
+
+
 def _spec(game: str) -> TaskSpec:
-    return TaskSpec(f"ALE/{game}-v5", "atari", ctrl_cost=0.0, demonstrator_target=None,
-                    demonstrator_steps={"smoke": 1024, "quick": 1_000_000, "paper": 10_000_000},
-                    rl_steps={"smoke": 1024, "quick": 1_000_000, "paper": 12_500_000}, terminates=True,
+    return TaskSpec(f"ALE/{game}-v5", "atari", ctrl_cost=0.0, demonstrator_target=TARGETS[game],
+                    demonstrator_steps={"smoke": 1024, "quick": 300_000, "paper": 10_000_000},
+                    rl_steps={"smoke": 1024, "quick": 500_000, "paper": 12_500_000}, terminates=True,
                     max_steps=27_000, preset_overrides=ATARI_PRESETS, frame_mask=MASKS[game],
                     note="Atari: ALE v5 without sticky actions, full games (a lost life does not end an episode); "
                          "score and lives masked from the reward network; the demonstrator's checkpoints are "
                          "scored over their first 1000 agent steps (4000 frames).")
 
 
-FAMILY = TaskFamily(name="atari", tasks={s.name: s for s in map(_spec, GAMES)}, make=make,
+FAMILY = TaskFamily(name="atari", tasks={s.name: s for s in map(_spec, GAMES)}, make=make, make_games=make_games,
                     progress_label="game score", progress_is_return=True, image_observations=True)

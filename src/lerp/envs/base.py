@@ -11,13 +11,31 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from lerp.errors import LerpError
+
+
+class Games(Protocol):
+    """``num`` environments stepped together, each reset on its own (:attr:`TaskFamily.make_games`)."""
+
+    num: int
+
+    def start(self, seed: int) -> np.ndarray:
+        """A new episode in every slot, slot k seeded with ``seed + k``; their first observations."""
+        ...
+
+    def reset(self, k: int) -> np.ndarray:
+        """The next episode in slot ``k``, drawn from the slot's own generator; its first observation."""
+        ...
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Step every slot: observations, rewards, terminated, truncated, progress (``info["progress"]``)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -62,6 +80,9 @@ class TaskFamily:
     survival_counts_as_progress: bool = False
     """True where staying alive is the task (CartPole): then a long episode is never flagged as
     'beating the demonstrations only by surviving'."""
+    make_games: Callable[[TaskSpec, int], Games] | None = None
+    """Where the family has one: ``n`` episodes' environments stepped together in C++ (ale-py's vector
+    environment), which :func:`lerp.data.rollouts.collect` then uses instead of ``n`` Python environments."""
     image_observations: bool = False
     """Observations are image stacks (methods that need vectors refuse these tasks up front)."""
     progress_is_return: bool = False
