@@ -3,10 +3,12 @@
 Raw: ale-py's own vector environment (``ale_py.vector_env.AtariVectorEnv``, C++ threads, the same
 preprocessing: frame skip 4 with max-pooling, 84x84 grayscale, 4-stack, no sticky actions) stepping
 ``--envs`` games with random actions, one thread. Rollouts: :func:`lerp.data.rollouts.noise_rollouts` of a BC
-policy with the Nature CNN (what the pipeline runs) at the Atari presets' noise levels. Prints frames/s of
-each (agent steps x 4) and ``ratio: X`` (rollouts / raw) as its last line. Goal: ratio >= 0.5.
+policy with the Nature CNN (what the pipeline runs) at the Atari presets' noise levels, BC's forward in
+float32 and in ``--precision`` (``rollouts.precision``: ``auto`` is bfloat16 where the CPU does it natively).
+Prints frames/s of each (agent steps x 4) and ``ratio: X`` (rollouts in ``--precision`` / raw) as its last
+line. Goal: ratio >= 0.5.
 
-    python benchmarks/atari_rollouts.py [--game Pong] [--steps 1000]
+    python benchmarks/atari_rollouts.py [--game Pong] [--steps 1000] [--precision auto]
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import torch
 from lerp.data.rollouts import noise_rollouts
 from lerp.envs import task_spaces
 from lerp.envs.atari import rom_id
-from lerp.nets import body_for
+from lerp.nets import body_for, resolve_precision
 from lerp.policies import BCPolicy, bc_outputs
 
 
@@ -47,6 +49,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=1000,
                         help="agent steps per rollout episode (the quick preset: up to 2500)")
     parser.add_argument("--envs", type=int, default=8, help="games of the raw vector environment")
+    parser.add_argument("--precision", default="auto", help="BC's forward: float32, bfloat16 or auto")
     args = parser.parse_args()
     torch.set_num_threads(1)
     task = f"ALE/{args.game}-v5"
@@ -54,15 +57,23 @@ def main() -> None:
     torch.manual_seed(0)
     policy = BCPolicy(body_for(obs_space, 0, (), bc_outputs(act_space)), np.zeros(1, np.float32),
                       np.full(1, 255.0, np.float32), obs_space, act_space, ())
+    precision = resolve_precision(args.precision)
+
+    def rollout_rate(prec: str) -> tuple[float, int]:
+        start = time.perf_counter()
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=prec == "bfloat16"):
+            trajs = noise_rollouts(task, policy, [0.05, 0.25, 0.5, 0.75, 0.95], 4, seed=0, max_steps=args.steps)
+        steps = sum(len(t) for t in trajs)
+        return steps / (time.perf_counter() - start), steps
+
     raw = raw_rate(args.game, args.envs, 2000)
-    start = time.perf_counter()
-    trajs = noise_rollouts(task, policy, [0.05, 0.25, 0.5, 0.75, 0.95], 4, seed=0, max_steps=args.steps)
-    steps = sum(len(t) for t in trajs)
-    rate = steps / (time.perf_counter() - start)
+    rate32, steps = rollout_rate("float32")
+    rate, _ = rollout_rate(precision) if precision != "float32" else (rate32, steps)
     raw = (raw + raw_rate(args.game, args.envs, 2000)) / 2
     print(f"raw AtariVectorEnv ({args.envs} games, 1 thread): {4 * raw:.0f} frames/s ({raw:.0f} agent steps/s)")
-    print(f"noise rollouts, Nature CNN in the loop:  {4 * rate:.0f} frames/s ({rate:.0f} agent steps/s, "
-          f"{steps} steps)")
+    print(f"noise rollouts, Nature CNN in float32:   {4 * rate32:.0f} frames/s ({rate32:.0f} agent steps/s, "
+          f"{steps} steps; ratio {rate32 / raw:.3f})")
+    print(f"noise rollouts, Nature CNN in {precision}:  {4 * rate:.0f} frames/s ({rate:.0f} agent steps/s)")
     print(f"ratio: {rate / raw:.3f}")
 
 

@@ -74,3 +74,31 @@ def test_bc_refuses_a_split_that_leaves_nothing_to_train_on():
     act = spaces.Box(-1, 1, (2,))
     with pytest.raises(LerpError, match="val_fraction"):
         train_bc(demos(act, episodes=1, length=1), BCConfig(val_fraction=0.5), OBS, act, seed=0)
+
+
+def test_bc_with_sample_draws_actions_at_its_softmax_probabilities_and_keeps_the_rule_when_saved(tmp_path):
+    """A demonstrator that acts at random with a state-dependent bias: greedy BC always takes the likelier
+    action; with ``sample`` BC reproduces the bias's frequencies (what the Atari presets use: a nearly
+    random demonstrator's greedy clone is one fixed action). The rule survives save and load."""
+    from lerp.policies import BCPolicy
+
+    act = spaces.Discrete(2)
+    rng = np.random.default_rng(0)
+    trajs = []
+    for _ in range(8):
+        obs = rng.normal(size=(301, 3)).astype(np.float32)
+        acts = (rng.random(300) < np.where(obs[:-1, 0] > 0, 0.75, 0.25)).astype(np.int64)
+        trajs.append(Trajectory(obs=obs, acts=acts, rews=np.zeros(300)))
+    cfg = BCConfig(hidden=(16,), max_epochs=40, patience=40, sample=True)
+    policy, _ = train_bc(trajs, cfg, OBS, act, seed=0)
+    policy.save(tmp_path)
+    loaded = BCPolicy.load(tmp_path)
+    assert loaded.sample
+    x = np.zeros((4000, 3), np.float32)
+    x[:2000, 0], x[2000:, 0] = 1.0, -1.0
+    a = loaded.act(x, np.random.default_rng(1))
+    assert 0.65 < a[:2000].mean() < 0.85 and 0.15 < a[2000:].mean() < 0.35
+    np.testing.assert_array_equal(loaded.act(x, np.random.default_rng(1)), a)  # the caller's generator decides
+    loaded.sample = False
+    greedy = loaded.act(x, np.random.default_rng(1))
+    assert greedy[:2000].all() and not greedy[2000:].any()

@@ -89,6 +89,9 @@ class BCConfig:
     max_epochs: int = _f(200, "epoch cap")
     patience: int = _f(10, "epochs without validation improvement before stopping")
     val_fraction: float = _f(0.2, "fraction of demonstration steps held out (by episode when possible)")
+    sample: bool = _f(False, "discrete actions: BC samples from its softmax instead of acting greedily (the "
+                      "reference's greedy BC of a demonstrator that still acts nearly at random is one fixed "
+                      "action, which noise then improves: results/atari-quick.md)", added=True)
 
 
 @dataclass(frozen=True)
@@ -100,6 +103,10 @@ class RolloutsConfig:
     episodes_per_level: int = _f(5, "training rollouts per level (the paper: 10)")
     heldout_per_level: int = _f(2, "extra rollouts per level kept out of training (for analysis)")
     max_steps: int = _f(1000, "episode length cap")
+    precision: str = _f("float32", "arithmetic of BC's forward pass in the rollouts: float32, bfloat16 (torch "
+                        "autocast: about 2x faster for a CNN on CPUs with AMX; the rollouts are noise-injected "
+                        "data, BC's own evaluation stays float32) or auto (bfloat16 where the CPU supports it)",
+                        added=True)
 
 
 @dataclass(frozen=True)

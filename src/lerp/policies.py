@@ -52,22 +52,32 @@ def inject_noise(actions: np.ndarray, etas: np.ndarray, space: gym.Space[Any],
 
 class BCPolicy:
     """The policy fitted by behavioural cloning: a regressor of the mean action (Box, outputs clipped to
-    the bounds) or a classifier acting greedily (Discrete); inputs standardised."""
+    the bounds) or a classifier (Discrete) acting greedily, or with ``sample`` drawing from its softmax with
+    the caller's generator; inputs standardised."""
 
     def __init__(self, net: torch.nn.Module, obs_mean: np.ndarray, obs_std: np.ndarray,
-                 obs_space: gym.Space[Any], act_space: gym.Space[Any], hidden: tuple[int, ...]) -> None:
+                 obs_space: gym.Space[Any], act_space: gym.Space[Any], hidden: tuple[int, ...],
+                 sample: bool = False) -> None:
         self.net, self.obs_mean, self.obs_std = net.eval(), obs_mean, obs_std
-        self.obs_space, self.act_space, self.hidden = obs_space, act_space, hidden
+        self.obs_space, self.act_space, self.hidden, self.sample = obs_space, act_space, hidden, sample
 
     def logits_or_actions(self, obs: np.ndarray) -> torch.Tensor:
-        x = torch.as_tensor((obs - self.obs_mean) / self.obs_std, dtype=torch.float32)
+        if obs.dtype == np.uint8:  # frame stacks: the same float32 arithmetic in torch, in one pass
+            x = (torch.tensor(obs) - torch.from_numpy(self.obs_mean)) / torch.from_numpy(self.obs_std)
+        else:
+            x = torch.as_tensor((obs - self.obs_mean) / self.obs_std, dtype=torch.float32)
         return self.net(x)
 
     def act(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         with torch.no_grad():
-            out = self.logits_or_actions(obs).numpy()
+            out = self.logits_or_actions(obs).float().numpy()
         if isinstance(self.act_space, spaces.Discrete):
-            return (out.argmax(1) + self.act_space.start).astype(np.int64)
+            if self.sample:  # inverse-CDF sampling of the softmax, as PPOPolicy samples
+                probs = torch.softmax(torch.from_numpy(out).double(), dim=-1).numpy()
+                idx = (rng.random((len(probs), 1)) < probs.cumsum(1)).argmax(1)
+            else:
+                idx = out.argmax(1)
+            return (idx + self.act_space.start).astype(np.int64)
         assert isinstance(self.act_space, spaces.Box)
         return np.clip(out, self.act_space.low, self.act_space.high).astype(np.float32)
 
@@ -75,7 +85,7 @@ class BCPolicy:
         save_module(folder, "policy", self.net.state_dict(), {
             "kind": "bc", "hidden": list(self.hidden), "obs_mean": self.obs_mean.tolist(),
             "obs_std": self.obs_std.tolist(), "obs_space": space_to_json(self.obs_space),
-            "act_space": space_to_json(self.act_space)})
+            "act_space": space_to_json(self.act_space), **({"sample": True} if self.sample else {})})
 
     @classmethod
     def load(cls, folder: Path) -> BCPolicy:
@@ -84,7 +94,7 @@ class BCPolicy:
         net = body_for(obs_space, 0, meta["hidden"], bc_outputs(act_space))
         net.load_state_dict(state)
         return cls(net, np.array(meta["obs_mean"], np.float32), np.array(meta["obs_std"], np.float32),
-                   obs_space, act_space, tuple(meta["hidden"]))
+                   obs_space, act_space, tuple(meta["hidden"]), sample=bool(meta.get("sample", False)))
 
 
 def bc_outputs(space: gym.Space[Any]) -> int:

@@ -109,4 +109,4 @@ def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, obs_space: Any, act_spa
     net.load_state_dict(best_state)
     info = {"loss": "cross-entropy" if discrete else "mse", "best_val_loss": best, "epochs": len(history),
             "train_steps": len(xt), "val_steps": len(xv), "history": history}
-    return BCPolicy(net, mean, std, obs_space, act_space, tuple(cfg.hidden)), info
+    return BCPolicy(net, mean, std, obs_space, act_space, tuple(cfg.hidden), sample=cfg.sample), info

@@ -204,7 +204,8 @@ ATARI_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "quick": {
         "ppo": ATARI_PPO,
         "demos": {"episodes": 20, "deterministic": False},
-        "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0, "max_epochs": 12, "patience": 2},
+        "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0, "max_epochs": 12, "patience": 2,
+               "sample": True},
         "rollouts": {"noise_levels": (0.05, 0.25, 0.5, 0.75, 0.95), "episodes_per_level": 10,
                      "heldout_per_level": 2, "max_steps": 2500},
         "pairs": {"pairs_per_member": 2000, "val_pairs": 200, "test_pairs": 300, "snippet_len": 40,
@@ -215,7 +216,7 @@ ATARI_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "paper": {
         "ppo": ATARI_PPO,
         "demos": {"episodes": 20, "deterministic": False},
-        "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0},
+        "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0, "sample": True},
         "rollouts": {"noise_levels": (0.05, 0.25, 0.5, 0.75, 0.95), "episodes_per_level": 20,
                      "heldout_per_level": 3},
         "pairs": {"pairs_per_member": 5000, "snippet_len": 50, "progress_prior": True, "min_eta_gap": 0.05},

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Atari at the quick preset: LERP on three seeds, D-REX on the same data (--reuse), two runs at a time.
+#   bash results/run_atari_quick.sh GAME OUT "SLOT_A_JOBS" "SLOT_B_JOBS"   (jobs: lerp-0 drex-0 ...)
+# e.g. bash results/run_atari_quick.sh KungFuMaster runs/kfm "lerp-0 lerp-2 drex-1" "lerp-1 drex-0 drex-2"
+set -uo pipefail
+game=${1:?game}; out=${2:?out}; a=${3:-}; b=${4:-}
+job() {
+  local method=${1%-*} seed=${1##*-}
+  local run="$out/$game-$method-$seed"
+  [ -e "$run/report.json" ] && return 0
+  local reuse=()
+  [ "$method" != lerp ] && reuse=(--reuse "$out/$game-lerp-$seed")
+  while [ "$method" != lerp ] && [ ! -e "$out/$game-lerp-$seed/report.json" ]; do sleep 30; done
+  lerp run --task "ALE/$game-v5" --method "$method" --preset quick --seed "$seed" --out "$run" "${reuse[@]}" \
+    > "$out/$method-$seed.log" 2>&1
+}
+slot() { for j in $1; do job "$j"; done; }
+slot "$a" & slot "$b" & wait
