@@ -50,6 +50,11 @@ def inject_noise(actions: np.ndarray, etas: np.ndarray, space: gym.Space[Any],
     return out
 
 
+def sample_categorical(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One index per row of ``probs`` [N, K], drawn by inverse-CDF sampling with the caller's generator."""
+    return (rng.random((len(probs), 1)) < probs.cumsum(1)).argmax(1)
+
+
 class BCPolicy:
     """The policy fitted by behavioural cloning: a regressor of the mean action (Box, outputs clipped to
     the bounds) or a classifier (Discrete) acting greedily, or with ``sample`` drawing from its softmax with
@@ -72,9 +77,8 @@ class BCPolicy:
         with torch.no_grad():
             out = self.logits_or_actions(obs).float().numpy()
         if isinstance(self.act_space, spaces.Discrete):
-            if self.sample:  # inverse-CDF sampling of the softmax, as PPOPolicy samples
-                probs = torch.softmax(torch.from_numpy(out).double(), dim=-1).numpy()
-                idx = (rng.random((len(probs), 1)) < probs.cumsum(1)).argmax(1)
+            if self.sample:
+                idx = sample_categorical(torch.softmax(torch.from_numpy(out).double(), dim=-1).numpy(), rng)
             else:
                 idx = out.argmax(1)
             return (idx + self.act_space.start).astype(np.int64)
@@ -143,7 +147,7 @@ class PPOPolicy:
         if is_discrete(self.act_space):
             probs = torch.softmax(out - out.logsumexp(-1, keepdim=True), dim=-1).numpy()  # as Categorical does
             # deterministic: the most likely action; else inverse-CDF sampling with the caller's generator
-            idx = probs.argmax(1) if self.deterministic else (rng.random((len(probs), 1)) < probs.cumsum(1)).argmax(1)
+            idx = probs.argmax(1) if self.deterministic else sample_categorical(probs, rng)
             return (idx + self.act_space.start).astype(np.int64)
         mean = out.numpy()
         if self.deterministic:
