@@ -70,7 +70,8 @@ def test_reward_metrics_better_set_is_the_unseen_above_the_demos_best():
     held = [traj(3.0, 0.0), traj(1.0, 0.5), traj(0.0, 1.0)]
     pairs = PairSet(better=np.array([0]), worse=np.array([1]), start_better=np.array([0]),
                     start_worse=np.array([0]), length_better=np.array([5]), length_worse=np.array([5]),
-                    eta_better=np.array([0.0]), eta_worse=np.array([0.5]), member=np.array([-1]))
+                    eta_better=np.array([0.0]), eta_worse=np.array([0.5]), member=np.array([-1]),
+                    stride=np.array([1]))
     m = reward_metrics(RewardModel(3, 1, (8,), 1), held, pairs, demos, unseen)
     assert m["points_better"]["true"] == pytest.approx([8.0, 9.0, 12.0])
     assert len(m["points_unseen"]["true"]) == 5
@@ -98,7 +99,7 @@ def test_correlations_are_those_of_the_reward_ppo_optimises():
     rl = LearnedReward(model, "scale", ctrl_cost=2.0, act_space=spaces.Box(-1, 1, (2,)))
     pairs = PairSet(better=np.array([0]), worse=np.array([9]), start_better=np.array([0]), start_worse=np.array([0]),
                     length_better=np.array([5]), length_worse=np.array([5]), eta_better=np.array([0.0]),
-                    eta_worse=np.array([0.9]), member=np.array([-1]))
+                    eta_worse=np.array([0.9]), member=np.array([-1]), stride=np.array([1]))
     m = reward_metrics(model, trajs, pairs, trajs[:3], rl_reward=rl)
     by_hand = [(model.predict_members(t.obs[1:]) / np.array([[0.1], [10.0]])).mean(0).sum()
                - 2.0 * np.sum(t.acts ** 2) for t in trajs]

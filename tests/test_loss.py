@@ -99,7 +99,8 @@ def test_less_distances_from_snippet_features():
              for v in (0.0, 1.0, 3.0)]
     pairs = PairSet(better=np.array([0, 0, 1]), worse=np.array([1, 2, 2]), start_better=np.zeros(3, int),
                     start_worse=np.zeros(3, int), length_better=np.full(3, 2), length_worse=np.full(3, 2),
-                    eta_better=np.zeros(3), eta_worse=np.ones(3), member=np.zeros(3, int))
+                    eta_better=np.zeros(3), eta_worse=np.ones(3), member=np.zeros(3, int),
+                    stride=np.ones(3, int))
     std = np.std(np.repeat([0.0, 1.0, 3.0], 4)) + 1e-6  # the action feature is constant: standardised to 0
     raw = raw_distances(trajs, pairs, spaces.Box(-1, 1, (1,)))
     np.testing.assert_allclose(raw, np.array([1.0, 3.0, 2.0]) / std / np.sqrt(2), rtol=1e-5)

@@ -68,3 +68,42 @@ def test_absorbing_snippets_run_into_a_fall_only():
     assert (p.length_better[full] == 50).all() and (p.length_worse[full] == 50).all()
     q = make_pairs(ts, 200, snippet_len=50, rng=np.random.default_rng(3), absorbing=False)
     assert (q.length_better == q.length_worse).all()
+
+
+def test_strided_snippets_take_every_kth_state_and_every_consumer_reads_them():
+    from lerp.analysis.metrics import snippet_sums
+    from lerp.rewards.training import SnippetIndex
+
+    ts = trajs([100, 37, 200, 60], [0.0, 0.25, 0.5, 0.95])
+    ts = [Trajectory(t.obs, t.acts, t.rews, terminated=k == 1, eta=t.eta) for k, t in enumerate(ts)]
+    p = make_pairs(ts, 400, snippet_len=20, rng=np.random.default_rng(4), absorbing=True, stride=4)
+    lens = np.array([len(t) for t in ts])
+    assert (p.stride == 4).all()
+    for side in ("better", "worse"):
+        which, idx, mask = p.steps(side)
+        # every snippet's states lie in its episode, 4 steps apart, no more than 20 of them
+        assert (np.where(mask, idx, 0) < lens[which][:, None]).all() and (mask.sum(1) <= 20).all()
+        assert (np.diff(idx, axis=1)[mask[:, 1:]] == 4).all()
+    untouched = ~np.isin(p.better, [1]) & ~np.isin(p.worse, [1])
+    # 20 states span 77 steps: they fit in the 100- and 200-step episodes; the 60-step one holds
+    # (60 - 1) // 4 + 1 = 15 at most
+    short = untouched & ((p.better == 3) | (p.worse == 3))
+    assert (p.length_better[short] == 15).all() and (p.length_better[untouched & ~short] == 20).all()
+    # the reward trainer gathers the same states (inputs are obs[1:], one row per transition)
+    index = SnippetIndex(ts, use_actions=False)
+    x, m = index.gather(p, np.arange(len(p)))
+    k = int(np.flatnonzero(p.length_better == 20)[0])
+    b, s = p.better[k], p.start_better[k]
+    np.testing.assert_array_equal(x[k, 0, :20].numpy(), ts[b].obs[1:][s:s + 77:4])
+    assert m[k, 0].sum() == 20
+    # and the metrics sum the per-step reward over the same steps
+    step_r = [np.arange(len(t), dtype=float) for t in ts]
+    better, _ = snippet_sums(step_r, p)
+    assert better[k] == step_r[b][s:s + 77:4].sum()
+
+
+def test_stride_one_is_the_consecutive_snippet():
+    ts = trajs([100, 80, 60], [0.0, 0.5, 0.95])
+    a = make_pairs(ts, 100, 20, np.random.default_rng(5))
+    which, idx, mask = a.steps("better")
+    np.testing.assert_array_equal(idx[mask], (a.start_better[:, None] + np.arange(20))[mask])

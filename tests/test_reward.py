@@ -42,7 +42,7 @@ def data(flip_member=None):
     if flip_member is not None:  # this member's pairs say the opposite
         p = pairs[flip_member]
         pairs[flip_member] = PairSet(p.worse, p.better, p.start_worse, p.start_better, p.length_worse,
-                                     p.length_better, p.eta_better, p.eta_worse, p.member)
+                                     p.length_better, p.eta_better, p.eta_worse, p.member, p.stride)
     return train, PairSet.concat(pairs), make_pairs(train, 100, 20, rng)
 
 

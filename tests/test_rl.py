@@ -273,3 +273,13 @@ def test_learner_starts_from_bc_end_to_end(tmp_path):
     assert not (scratch / "rl" / "init.json").exists()
     assert main(["run", "--task", "CartPole-v1", "--preset", "smoke", "--out", str(tmp_path / "cp"),
                  "--learner-init", "bc"]) == 2
+
+
+def test_checkpoint_scores_cap_their_episodes_at_the_configured_length(tmp_path):
+    """The freeze test scores a checkpoint over ``episodes`` episodes of at most ``max_steps_per_episode``
+    steps: with CartPole's reward of 1 per step, a cap of 12 steps caps every checkpoint's score at 12."""
+    ckpt = Checkpoints(tmp_path / "ck", "CartPole-v1", seed=0, every=256, max_steps=768, unseen_steps=0,
+                       target=None, deterministic=True, net_arch=(64, 64), episodes=2, max_steps_per_episode=12)
+    train_ppo("CartPole-v1", SMALL, 768, seed=0, out=tmp_path, extra_callbacks=[ckpt])
+    assert len(ckpt.saved) == 3 and all(c["eval_return"] <= 12 for c in ckpt.saved)
+    assert any(c["eval_return"] == 12 for c in ckpt.saved)

@@ -59,6 +59,9 @@ class DemonstratorConfig:
                                      "(task preset; none: freeze at `steps`)")
     unseen_steps: int = _f(0, "further PPO steps after the demonstrator, checkpointed as better 'unseen' agents")
     checkpoint_every: int = _f(10_240, "save and evaluate a checkpoint every this many steps")
+    checkpoint_episodes: int = _f(3, "ground-truth episodes that score a checkpoint (the freeze test)", added=True)
+    checkpoint_max_steps: int = _f(1000, "steps per episode of a checkpoint's score (task preset: Atari scores full "
+                                   "games)", added=True)
 
 
 @dataclass(frozen=True)
@@ -122,6 +125,8 @@ class PairsConfig:
     progress_prior: bool = _f(True, "the better snippet starts no earlier than the worse one (task preset: "
                               "off where episodes end at a fall)")
     absorbing: bool = _f(True, "snippets may run into a fall (terminated episode), counted as reward 0 after it")
+    snippet_stride: int = _f(1, "a snippet takes every this-many-th state, so it spans (snippet_len - 1) * stride + 1 "
+                             "steps (the D-REX Atari reference: 4; task preset)", added=True)
 
 
 @dataclass(frozen=True)

@@ -168,15 +168,18 @@ class Progress(BaseCallback):
 
 class Checkpoints(BaseCallback):
     """The demonstrator's checkpoints: every ``every`` steps the policy is saved and evaluated on the
-    ground truth. The demonstrator is frozen at the first checkpoint whose return reaches ``target``
-    (or at ``max_steps``); training then goes on for ``unseen_steps`` to make the better 'unseen' agents."""
+    ground truth (``episodes`` episodes of at most ``max_steps_per_episode`` steps). The demonstrator is
+    frozen at the first checkpoint whose mean return reaches ``target`` (or at ``max_steps``); training then
+    goes on for ``unseen_steps`` to make the better 'unseen' agents."""
 
     def __init__(self, folder: Path, task: str, seed: int, every: int, max_steps: int, unseen_steps: int,
-                 target: float | None, deterministic: bool, net_arch: tuple[int, ...], episodes: int = 3) -> None:
+                 target: float | None, deterministic: bool, net_arch: tuple[int, ...], episodes: int = 3,
+                 max_steps_per_episode: int = 1000) -> None:
         super().__init__()
         self.folder, self.task, self.seed, self.every = folder, task, seed, every
         self.max_steps, self.unseen_steps, self.target = max_steps, unseen_steps, target
         self.deterministic, self.net_arch, self.episodes = deterministic, net_arch, episodes
+        self.max_steps_per_episode = max_steps_per_episode
         self.saved: list[dict[str, Any]] = []
         self.frozen_at: int | None = None
         self._next = every
@@ -198,7 +201,7 @@ class Checkpoints(BaseCallback):
         name = f"step_{step:09d}"
         PPOPolicy.save_from(self.folder / name, self.model, venv, self.net_arch, {"timesteps": step})
         trajs = collect(self.task, current_policy(self.model, venv, self.deterministic), self.episodes,
-                        seed=self.seed + 555_000)
+                        seed=self.seed + 555_000, max_steps=self.max_steps_per_episode)
         ret = float(np.mean([t.ret for t in trajs]))
         self.saved.append({"checkpoint": f"checkpoints/{name}", "timesteps": step, "eval_return": ret,
                            "eval_progress": float(np.mean([t.progress for t in trajs]))})

@@ -45,13 +45,14 @@ def preference_accuracy(correct: np.ndarray, eta_better: np.ndarray, eta_worse: 
 
 def snippet_sums(step_rewards: Sequence[np.ndarray], pairs: PairSet) -> tuple[np.ndarray, np.ndarray]:
     """Summed per-step rewards of each pair's better and worse snippet."""
-    cums = [np.concatenate([[0.0], np.cumsum(r, dtype=np.float64)]) for r in step_rewards]
+    flat = np.concatenate([np.asarray(r, dtype=np.float64) for r in step_rewards])
+    offsets = np.concatenate([[0], np.cumsum([len(r) for r in step_rewards])[:-1]]).astype(np.int64)
 
-    def total(which: np.ndarray, start: np.ndarray, length: np.ndarray) -> np.ndarray:
-        return np.array([cums[k][s + n] - cums[k][s] for k, s, n in zip(which, start, length, strict=True)])
+    def total(side: str) -> np.ndarray:
+        which, idx, mask = pairs.steps(side)
+        return (flat[offsets[which][:, None] + idx] * mask).sum(1)
 
-    return (total(pairs.better, pairs.start_better, pairs.length_better),
-            total(pairs.worse, pairs.start_worse, pairs.length_worse))
+    return total("better"), total("worse")
 
 
 def _metrics(step_reward: Callable[[Trajectory], np.ndarray], heldout: Sequence[Trajectory], test_pairs: PairSet,

@@ -24,7 +24,9 @@ class PairSet:
     ``better``/``worse`` index the trajectories, ``start_*`` the first action of each snippet,
     ``length_*`` its length (equal on both sides, except where a snippet runs into the end of an
     episode the task terminated, see ``absorbing`` in :func:`make_pairs`), ``eta_*`` the noise labels and
-    ``member`` the ensemble member a training pair belongs to (-1 for validation/test pairs).
+    ``member`` the ensemble member a training pair belongs to (-1 for validation/test pairs) and
+    ``stride`` the step between a snippet's states (1: consecutive; the D-REX Atari reference takes every
+    4th): the snippet of a side is the states ``start + stride * arange(length)`` (:meth:`steps`).
     """
 
     better: np.ndarray
@@ -36,6 +38,7 @@ class PairSet:
     eta_better: np.ndarray
     eta_worse: np.ndarray
     member: np.ndarray
+    stride: np.ndarray
 
     def __len__(self) -> int:
         return len(self.better)
@@ -56,15 +59,28 @@ class PairSet:
         if f"{prefix}length" in data:  # files written before per-side lengths
             data.setdefault(f"{prefix}length_better", data[f"{prefix}length"])
             data.setdefault(f"{prefix}length_worse", data[f"{prefix}length"])
+        if f"{prefix}stride" not in data and f"{prefix}better" in data:  # files written before strides
+            data[f"{prefix}stride"] = np.ones(len(data[f"{prefix}better"]), dtype=np.int64)
         missing = [k for k in cls.__dataclass_fields__ if f"{prefix}{k}" not in data]
         if missing:
             raise LerpError(f"pair file lacks {', '.join(prefix + k for k in missing)}")
         return cls(**{k: data[f"{prefix}{k}"] for k in cls.__dataclass_fields__})
 
+    def steps(self, side: str, rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The snippets of ``side`` ("better" or "worse") of pairs ``rows`` (all by default): the trajectory
+        of each pair [B], its step indices [B, L] (L the longest snippet; padded rows repeat the start) and
+        the mask [B, L] of the steps that belong to the snippet."""
+        rows = np.arange(len(self)) if rows is None else rows
+        start, length = getattr(self, f"start_{side}")[rows], getattr(self, f"length_{side}")[rows]
+        k = np.arange(int(length.max()) if len(rows) else 0)
+        mask = k[None, :] < length[:, None]
+        idx = start[:, None] + np.where(mask, self.stride[rows][:, None] * k[None, :], 0)
+        return getattr(self, side)[rows], idx, mask
+
 
 def make_pairs(trajs: Sequence[Trajectory], n_pairs: int, snippet_len: int, rng: np.random.Generator,
                min_eta_gap: float = 0.05, progress_prior: bool = True, member: int = -1,
-               absorbing: bool = False) -> PairSet:
+               absorbing: bool = False, stride: int = 1) -> PairSet:
     """The fragmenter: ``n_pairs`` random pairs of snippets from trajectories of different noise levels.
 
     Each pair takes two trajectories whose noise levels differ by at least ``min_eta_gap``; the less
@@ -77,7 +93,12 @@ def make_pairs(trajs: Sequence[Trajectory], n_pairs: int, snippet_len: int, rng:
     Equal-length snippets leave the reward's offset unidentified (adding a constant to r changes no
     preference), and that offset decides whether staying alive is worth anything; snippets that run into
     a fall pin it down.
+
+    With ``stride`` > 1 a snippet takes every ``stride``-th state (the D-REX Atari reference: 4), so
+    ``snippet_len`` states span ``(snippet_len - 1) * stride + 1`` steps of the episode.
     """
+    if stride < 1:
+        raise LerpError(f"snippet stride must be at least 1, not {stride}")
     etas = np.array([t.eta for t in trajs])
     lengths = np.array([len(t) for t in trajs])
     term = np.array([t.terminated for t in trajs]) if absorbing else np.zeros(len(trajs), dtype=bool)
@@ -98,18 +119,20 @@ def make_pairs(trajs: Sequence[Trajectory], n_pairs: int, snippet_len: int, rng:
             continue
         b, w = (i, j) if etas[i] < etas[j] else (j, i)
         # nominal snippet length: must fit in every episode that cannot be cut at a termination
-        length = int(min([snippet_len, *(lengths[k] for k in (b, w) if not term[k])]))
-        last_w = lengths[w] - 1 if term[w] else lengths[w] - length
+        length = int(min([snippet_len, *((lengths[k] - 1) // stride + 1 for k in (b, w) if not term[k])]))
+        span = (length - 1) * stride + 1  # steps of the episode a snippet covers
+        last_w = lengths[w] - 1 if term[w] else lengths[w] - span
         start_w = int(rng.integers(0, last_w + 1))
-        last_b = lengths[b] - 1 if term[b] else lengths[b] - length
+        last_b = lengths[b] - 1 if term[b] else lengths[b] - span
         lo = start_w if progress_prior and start_w <= last_b else 0
         start_b = int(rng.integers(lo, last_b + 1))
         for key, value in (("better", b), ("worse", w), ("start_better", start_b), ("start_worse", start_w),
-                           ("length_better", min(length, lengths[b] - start_b)),
-                           ("length_worse", min(length, lengths[w] - start_w)),
-                           ("eta_better", etas[b]), ("eta_worse", etas[w]), ("member", member)):
+                           ("length_better", min(length, (lengths[b] - start_b - 1) // stride + 1)),
+                           ("length_worse", min(length, (lengths[w] - start_w - 1) // stride + 1)),
+                           ("eta_better", etas[b]), ("eta_worse", etas[w]), ("member", member),
+                           ("stride", stride)):
             cols[key].append(value)
-    ints = {"better", "worse", "start_better", "start_worse", "length_better", "length_worse", "member"}
+    ints = {"better", "worse", "start_better", "start_worse", "length_better", "length_worse", "member", "stride"}
     return PairSet(**{k: np.asarray(v, dtype=np.int64 if k in ints else np.float64) for k, v in cols.items()})
 
 

@@ -192,6 +192,12 @@ decayed, clip 0.1, entropy 0.01; the Nature CNN with linear heads; no observatio
 gradient steps run in bfloat16 where the CPU does it natively (2x the agent steps/s here,
 ``benchmarks/atari_ppo.py``; what it does to learning on Atari is not measured yet)."""
 
+CHECKPOINT_SCORE = {"checkpoint_every": 5120, "checkpoint_episodes": 8, "checkpoint_max_steps": 27_000}
+"""How the quick and paper presets score the demonstrator's checkpoints: 8 full games (a lost life does not
+end one) every 5120 PPO steps. Three games over their first 1000 agent steps (the first quick preset) let Kung
+Fu Master demonstrators from 2350 to 5165 through a target of 1500 (``results/atari-quick.md``): a noisy
+test, on a game PPO passes within 10k steps."""
+
 ATARI_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "smoke": {
         "ppo": {**ATARI_PPO, "n_envs": 2, "n_steps": 128, "batch_size": 128, "n_epochs": 1},
@@ -203,23 +209,26 @@ ATARI_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     },
     "quick": {
         "ppo": ATARI_PPO,
+        "demonstrator": CHECKPOINT_SCORE,
         "demos": {"episodes": 20, "deterministic": False},
         "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0, "max_epochs": 12, "patience": 2,
                "sample": True},
         "rollouts": {"noise_levels": (0.05, 0.25, 0.5, 0.75, 0.95), "episodes_per_level": 10,
                      "heldout_per_level": 2, "max_steps": 2500},
         "pairs": {"pairs_per_member": 2000, "val_pairs": 200, "test_pairs": 300, "snippet_len": 40,
-                  "progress_prior": True, "min_eta_gap": 0.05},
+                  "snippet_stride": 4, "progress_prior": True, "min_eta_gap": 0.05},
         "reward": {"learning_rate": 1e-4, "batch_size": 8, "max_updates": 500, "eval_every": 50, "patience": 3},
         "rl": {"reward_norm": "sigmoid", "curve_every": 50_000, "curve_episodes": 3},
     },
     "paper": {
         "ppo": ATARI_PPO,
+        "demonstrator": CHECKPOINT_SCORE,
         "demos": {"episodes": 20, "deterministic": False},
         "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0, "sample": True},
         "rollouts": {"noise_levels": (0.05, 0.25, 0.5, 0.75, 0.95), "episodes_per_level": 20,
                      "heldout_per_level": 3},
-        "pairs": {"pairs_per_member": 5000, "snippet_len": 50, "progress_prior": True, "min_eta_gap": 0.05},
+        "pairs": {"pairs_per_member": 5000, "snippet_len": 50, "snippet_stride": 4, "progress_prior": True,
+                  "min_eta_gap": 0.05},
         "reward": {"learning_rate": 1e-4, "batch_size": 16},
         "rl": {"reward_norm": "sigmoid", "curve_every": 1_000_000},
         "eval": {"episodes": 30},
@@ -232,15 +241,18 @@ with the progress prior, the CNN reward trained on minibatches of 16 pairs, and 
 learned reward in RL."""
 
 
-TARGETS: dict[str, float | None] = {"KungFuMaster": 1500.0, "SpaceInvaders": 250.0, "Qbert": 300.0,
+TARGETS: dict[str, float | None] = {"KungFuMaster": 2000.0, "SpaceInvaders": 250.0, "Qbert": 300.0,
                                     "MsPacman": 500.0, "Enduro": None, "Pong": None, "Seaquest": None}
-"""Per game, the demonstrator's freeze level: the score over the first 1000 agent steps of a checkpoint
-(3 games, stochastic policy, every 10240 steps) at which PPO on the true score stops, a clearly suboptimal
-level read off PPO's checkpoints here (seed 0, 25.6k steps apart, ``results/atari-quick.md``): Kung Fu
-Master scored 2100 at 25.6k steps and 3133 at 154k (PPO keeps climbing: the game where the method can show
-its effect soonest); Ms Pac-Man 243-657 over 154k steps; Space Invaders and Q*bert stay near random for 200k
-steps and pass theirs at about 230k and 256k. Enduro, Pong and Seaquest: not measured here (None: frozen at
-the preset's step budget)."""
+"""Per game, the demonstrator's freeze level: the mean score of a checkpoint (stochastic policy,
+:data:`CHECKPOINT_SCORE`: 8 full games) at which PPO on the true score stops, a clearly suboptimal level
+read off PPO's checkpoints here (seed 0, 25.6k steps apart, scored over their first 1000 agent steps,
+``results/atari-quick.md``): Kung Fu Master scored 2100 at 25.6k steps and 3133 at 154k (PPO keeps
+climbing: the game where the method can show its effect soonest); its weak full games last 1200-1900 agent
+steps and score about 1.3 times their first 1000 steps, hence 2000 here (1500 over the first 1000 steps
+before). Ms Pac-Man 243-657 over 154k steps; Space Invaders and Q*bert stay near random for 200k steps and
+pass theirs at about 230k and 256k; their weak games mostly end within 1000 agent steps, and their targets
+were not measured again on full games. Enduro, Pong and Seaquest: not measured here (None: frozen at the
+preset's step budget)."""
 
 
 def _spec(game: str) -> TaskSpec:
@@ -250,7 +262,7 @@ def _spec(game: str) -> TaskSpec:
                     max_steps=27_000, preset_overrides=ATARI_PRESETS, frame_mask=MASKS[game],
                     note="Atari: ALE v5 without sticky actions, full games (a lost life does not end an episode); "
                          "score and lives masked from the reward network; the demonstrator's checkpoints are "
-                         "scored over their first 1000 agent steps (4000 frames).")
+                         "scored over 8 full games (quick and paper presets).")
 
 
 FAMILY = TaskFamily(name="atari", tasks={s.name: s for s in map(_spec, GAMES)}, make=make, make_games=make_games,

@@ -94,7 +94,8 @@ def _demonstrator(ctx: StageContext) -> None:
     when = f"a checkpoint reaches {target} or at {d.steps} steps" if target is not None else f"{d.steps} steps"
     ctx.log(f"PPO on the true reward of {cfg.task}, frozen when {when}, then {d.unseen_steps} more steps")
     ckpt = Checkpoints(ctx.out / "checkpoints", cfg.task, ctx.seed, d.checkpoint_every, d.steps, d.unseen_steps,
-                       target, cfg.demos.deterministic, tuple(cfg.ppo.net_arch))
+                       target, cfg.demos.deterministic, tuple(cfg.ppo.net_arch), episodes=d.checkpoint_episodes,
+                       max_steps_per_episode=d.checkpoint_max_steps)
     train_ppo(cfg.task, cfg.ppo, d.steps + d.unseen_steps, ctx.seed, ctx.out, cfg.threads, desc="demonstrator",
               extra_callbacks=[ckpt])
     frozen = next(c for c in ckpt.saved if c["timesteps"] == ckpt.frozen_at)
@@ -183,7 +184,7 @@ def _pairs(ctx: StageContext) -> None:
     rng = np.random.default_rng(ctx.seed)
     train_trajs, held = load_rollouts(ctx.run), load_rollouts(ctx.run, "heldout")
     kw: dict[str, Any] = {"snippet_len": p.snippet_len, "min_eta_gap": p.min_eta_gap,
-                          "progress_prior": p.progress_prior, "absorbing": p.absorbing}
+                          "progress_prior": p.progress_prior, "absorbing": p.absorbing, "stride": p.snippet_stride}
     members = [make_pairs(train_trajs, p.pairs_per_member, rng=rng, member=m, **kw)
                for m in range(cfg.reward.ensemble)]
     train = PairSet.concat(members)

@@ -45,13 +45,14 @@ def snippet_features(trajs: Sequence[Trajectory], pairs: PairSet, act_space: Any
           for t in trajs]
     flat = np.concatenate(xs)
     mean, std = flat.mean(0), flat.std(0) + 1e-6
-    cums = [np.concatenate([np.zeros((1, flat.shape[1])), np.cumsum((x - mean) / std, axis=0)]) for x in xs]
+    offsets = np.concatenate([[0], np.cumsum([len(x) for x in xs])[:-1]])
+    z = (flat - mean) / std
 
-    def phi(which: np.ndarray, start: np.ndarray, length: np.ndarray) -> np.ndarray:
-        return np.stack([(cums[k][s + n] - cums[k][s]) / n for k, s, n in zip(which, start, length, strict=True)])
+    def phi(side: str) -> np.ndarray:
+        which, idx, mask = pairs.steps(side)
+        return (z[offsets[which][:, None] + idx] * mask[..., None]).sum(1) / mask.sum(1, keepdims=True)
 
-    return (phi(pairs.better, pairs.start_better, pairs.length_better),
-            phi(pairs.worse, pairs.start_worse, pairs.length_worse))
+    return phi("better"), phi("worse")
 
 
 def raw_distances(trajs: Sequence[Trajectory], pairs: PairSet, act_space: Any) -> np.ndarray:
