@@ -3,12 +3,14 @@
 Raw: ale-py's own vector environment (``ale_py.vector_env.AtariVectorEnv``, C++ threads, the same
 preprocessing: frame skip 4 with max-pooling, 84x84 grayscale, 4-stack, no sticky actions) stepping
 ``--envs`` games with random actions, one thread. Rollouts: :func:`lerp.data.rollouts.noise_rollouts` of a BC
-policy with the Nature CNN (what the pipeline runs) at the Atari presets' noise levels, BC's forward in
+policy with the Nature CNN (what the pipeline runs) at the Atari presets' noise levels and the quick preset's
+rollout shape (10 episodes per level of at most 2500 steps, all in one batch as the rollouts stage runs them:
+the seeded starts of the games, ROM reloads, are paid once per batch), BC's forward in
 float32 and in ``--precision`` (``rollouts.precision``: ``auto`` is bfloat16 where the CPU does it natively).
 Prints frames/s of each (agent steps x 4) and ``ratio: X`` (rollouts in ``--precision`` / raw) as its last
 line. Goal: ratio >= 0.5.
 
-    python benchmarks/atari_rollouts.py [--game Pong] [--steps 1000] [--precision auto]
+    python benchmarks/atari_rollouts.py [--game Pong] [--steps 2500] [--episodes-per-level 10] [--precision auto]
 """
 
 from __future__ import annotations
@@ -46,8 +48,10 @@ def raw_rate(game: str, envs: int, steps: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--game", default="Pong")
-    parser.add_argument("--steps", type=int, default=1000,
-                        help="agent steps per rollout episode (the quick preset: up to 2500)")
+    parser.add_argument("--steps", type=int, default=2500,
+                        help="most agent steps per rollout episode (the quick preset's 2500)")
+    parser.add_argument("--episodes-per-level", type=int, default=10,
+                        help="rollouts per noise level (the quick preset's 10; 4 was this script's first default)")
     parser.add_argument("--envs", type=int, default=8, help="games of the raw vector environment")
     parser.add_argument("--precision", default="auto", help="BC's forward: float32, bfloat16 or auto")
     args = parser.parse_args()
@@ -62,7 +66,8 @@ def main() -> None:
     def rollout_rate(prec: str) -> tuple[float, int]:
         start = time.perf_counter()
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=prec == "bfloat16"):
-            trajs = noise_rollouts(task, policy, [0.05, 0.25, 0.5, 0.75, 0.95], 4, seed=0, max_steps=args.steps)
+            trajs = noise_rollouts(task, policy, [0.05, 0.25, 0.5, 0.75, 0.95], args.episodes_per_level, seed=0,
+                                   max_steps=args.steps)
         steps = sum(len(t) for t in trajs)
         return steps / (time.perf_counter() - start), steps
 
