@@ -107,3 +107,13 @@ def test_stride_one_is_the_consecutive_snippet():
     a = make_pairs(ts, 100, 20, np.random.default_rng(5))
     which, idx, mask = a.steps("better")
     np.testing.assert_array_equal(idx[mask], (a.start_better[:, None] + np.arange(20))[mask])
+
+
+def test_pair_files_written_before_strides_read_as_consecutive_snippets():
+    from lerp.data.pairs import PairSet
+
+    ts = trajs([100, 80, 60], [0.0, 0.5, 0.95])
+    arrays = make_pairs(ts, 30, 20, np.random.default_rng(6)).arrays("train_")
+    del arrays["train_stride"]
+    old = PairSet.from_arrays(arrays, "train_")
+    assert (old.stride == 1).all() and len(old) == 30
