@@ -3,14 +3,14 @@
 Raw: ale-py's own vector environment (``ale_py.vector_env.AtariVectorEnv``, C++ threads, the same
 preprocessing: frame skip 4 with max-pooling, 84x84 grayscale, 4-stack, no sticky actions) stepping
 ``--envs`` games with random actions, one thread. Rollouts: :func:`lerp.data.rollouts.noise_rollouts` of a BC
-policy with the Nature CNN (what the pipeline runs) at the Atari presets' noise levels and the quick preset's
-rollout shape (10 episodes per level of at most 2500 steps, all in one batch as the rollouts stage runs them:
-the seeded starts of the games, ROM reloads, are paid once per batch), BC's forward in
+policy with the Nature CNN (what the pipeline runs) at the Atari presets' noise levels (4 episodes per level
+of at most 1000 steps by default; ``--episodes-per-level 10 --steps 2500`` is the quick preset's shape), BC's
+forward in
 float32 and in ``--precision`` (``rollouts.precision``: ``auto`` is bfloat16 where the CPU does it natively).
 Prints frames/s of each (agent steps x 4) and ``ratio: X`` (rollouts in ``--precision`` / raw) as its last
 line. Goal: ratio >= 0.5.
 
-    python benchmarks/atari_rollouts.py [--game Pong] [--steps 2500] [--episodes-per-level 10] [--precision auto]
+    python benchmarks/atari_rollouts.py [--game Pong] [--steps 1000] [--episodes-per-level 4] [--precision auto]
 """
 
 from __future__ import annotations
@@ -48,10 +48,10 @@ def raw_rate(game: str, envs: int, steps: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--game", default="Pong")
-    parser.add_argument("--steps", type=int, default=2500,
-                        help="most agent steps per rollout episode (the quick preset's 2500)")
-    parser.add_argument("--episodes-per-level", type=int, default=10,
-                        help="rollouts per noise level (the quick preset's 10; 4 was this script's first default)")
+    parser.add_argument("--steps", type=int, default=1000,
+                        help="most agent steps per rollout episode (the quick preset: 2500)")
+    parser.add_argument("--episodes-per-level", type=int, default=4,
+                        help="rollouts per noise level (the quick preset: 10)")
     parser.add_argument("--envs", type=int, default=8, help="games of the raw vector environment")
     parser.add_argument("--precision", default="auto", help="BC's forward: float32, bfloat16 or auto")
     args = parser.parse_args()

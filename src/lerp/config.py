@@ -126,7 +126,8 @@ class PairsConfig:
                               "off where episodes end at a fall)")
     absorbing: bool = _f(True, "snippets may run into a fall (terminated episode), counted as reward 0 after it")
     snippet_stride: int = _f(1, "a snippet takes every this-many-th state, so it spans (snippet_len - 1) * stride + 1 "
-                             "steps (the D-REX Atari reference: 4; task preset)", added=True)
+                             "steps (the D-REX Atari reference: 4; not a preset: on Kung Fu Master it did not help "
+                             "the learner, results/atari-quick.md)", added=True)
 
 
 @dataclass(frozen=True)
