@@ -7,8 +7,8 @@ the accuracy on the test pairs (held-out snippets ranked by noise), from the sam
 
 The transformations: D-REX's sigmoid of the raw output (the Atari presets' `sigmoid`), the raw output
 (`none`), the output divided by its training std (`scale`), standardised on the training data (`fixed`),
-and the sigmoid of the standardised output (not a preset: listed to see whether the sigmoid's bound or its
-offset does the work). Nothing is trained or rerun.
+and the sigmoid of the standardised output (`sigmoid-fixed`: listed to see whether the sigmoid's bound or
+its offset does the work). Nothing is trained or rerun.
 """
 
 from __future__ import annotations
@@ -29,11 +29,10 @@ from lerp.rewards.normalizers import get_normalizer
 
 
 def transforms(model: RewardModel) -> dict[str, Callable[[np.ndarray], np.ndarray]]:
-    norms = {name: get_normalizer(name, model) for name in ("sigmoid", "none", "scale", "fixed")}
-    out: dict[str, Callable[[np.ndarray], np.ndarray]] = {
-        name: (lambda m, n=n: n(m, False)) for name, n in norms.items()}
-    out["sigmoid of fixed"] = lambda m: 1.0 / (1.0 + np.exp(-norms["fixed"](m, False)))
-    return out
+    names = {"sigmoid": "sigmoid", "none": "none", "scale": "scale", "fixed": "fixed",
+             "sigmoid of fixed": "sigmoid-fixed"}
+    norms = {label: get_normalizer(name, model) for label, name in names.items()}
+    return {label: (lambda m, n=n: n(m, False)) for label, n in norms.items()}
 
 
 def main() -> None:

@@ -34,5 +34,6 @@ for folder in map(Path, sys.argv[1:]):
     d_true = float(np.mean([t.rews.sum() for t in demos]))
     l_learned = float(np.mean(episodes["learned_return_last20"]))
     l_true = float(np.mean(episodes["true_return_last20"]))
-    print(f"| {cfg['task']} seed {cfg['seed']} | {d_learned:.0f} ({d_true:.0f}, {np.mean([len(t) for t in demos]):.0f}) "
+    d_len = np.mean([len(t) for t in demos])
+    print(f"| {cfg['task']} seed {cfg['seed']} | {d_learned:.0f} ({d_true:.0f}, {d_len:.0f}) "
           f"| {l_learned:.0f} ({l_true:.0f}) | {l_learned / d_learned:.2f} |")

@@ -63,7 +63,9 @@ def test_normalisers_on_known_outputs():
     members = np.array([[1.0, 3.0], [0.4, -0.1]], np.float32)
     std, mean, floor = np.array([[2.0], [0.5]]), np.array([[0.7], [-0.1]]), np.array([[0.3], [-0.2]])
     expected = {"scale": members / std, "fixed": (members - mean) / std, "floor": (members - floor) / std,
-                "sigmoid": 1 / (1 + np.exp(-members)), "none": members, "running": (members - mean) / std,
+                "sigmoid": 1 / (1 + np.exp(-members)),
+                "sigmoid-fixed": 1 / (1 + np.exp(-(members - mean) / std)), "none": members,
+                "running": (members - mean) / std,
                 "softplus": np.log1p(np.exp(members))}
     assert set(expected) == set(NORMALIZERS)
     for name, want in expected.items():

@@ -161,7 +161,8 @@ class RLConfig:
     reward_norm: str = _f("scale", "learned reward per member: scale (divided by its std on the training data), "
                           "fixed (minus the training mean, then divided), floor (minus its mean on the noisiest "
                           "rollouts, then divided), running (running mean/std of the "
-                          "learner's states, clip 100, as D-REX), sigmoid, or none")
+                          "learner's states, clip 100, as D-REX), sigmoid (of the raw output, D-REX on Atari), "
+                          "sigmoid-fixed (sigmoid of the fixed one), or none")
     ensemble_penalty: float = _f(0.0, "subtract this times the members' std (pessimism where they disagree)")
     ctrl_cost: float = _f(-1.0, "control penalty c * sum(a^2); negative = the task's preset value")
     curve_every: int = _f(50_000, "steps between ground-truth evaluations (learning curve)")

@@ -71,6 +71,17 @@ def _sigmoid(members: np.ndarray, learning: bool) -> np.ndarray:
     return 1.0 / (1.0 + np.exp(-members))
 
 
+@dataclass
+class Squashed:
+    """sigmoid((r - training mean) / training std): the sigmoid's bound, with its input kept off the flat ends
+    (a raw output far from 0 makes D-REX's sigmoid constant over the states the learner meets)."""
+
+    standardise: Affine
+
+    def __call__(self, members: np.ndarray, learning: bool) -> np.ndarray:
+        return _sigmoid(self.standardise(members, learning), learning)
+
+
 def _identity(members: np.ndarray, learning: bool) -> np.ndarray:
     return members
 
@@ -86,6 +97,8 @@ NORMALIZERS: dict[str, tuple[str, Callable[[RewardModel, float], Normalizer]]] =
               lambda m, c: Affine(_stats(m)[2], _stats(m)[1], c)),
     "running": ("running mean/std of the learner's states, clip 100 (D-REX)", Running),
     "sigmoid": ("sigmoid of the raw output (D-REX on Atari)", lambda m, c: _sigmoid),
+    "sigmoid-fixed": ("sigmoid of the output minus its training mean, divided by its std",
+                      lambda m, c: Squashed(Affine(*_stats(m)[:2], c))),
     "none": ("the raw output", lambda m, c: _identity),
     "softplus": ("-log(1 - sigmoid(r)) of a discriminator's logit r (GAIL)", lambda m, c: _softplus),
 }
