@@ -47,12 +47,9 @@ def snippet_sums(step_rewards: Sequence[np.ndarray], pairs: PairSet) -> tuple[np
     """Summed per-step rewards of each pair's better and worse snippet."""
     flat = np.concatenate([np.asarray(r, dtype=np.float64) for r in step_rewards])
     offsets = np.concatenate([[0], np.cumsum([len(r) for r in step_rewards])[:-1]]).astype(np.int64)
-
-    def total(side: str) -> np.ndarray:
-        which, idx, mask = pairs.steps(side)
-        return (flat[offsets[which][:, None] + idx] * mask).sum(1)
-
-    return total("better"), total("worse")
+    idx, mask = pairs.flat_steps(offsets)
+    sums = (flat[idx] * mask).sum(-1)  # [B, 2]
+    return sums[:, 0], sums[:, 1]
 
 
 def _metrics(step_reward: Callable[[Trajectory], np.ndarray], heldout: Sequence[Trajectory], test_pairs: PairSet,

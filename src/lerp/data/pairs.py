@@ -77,6 +77,16 @@ class PairSet:
         idx = start[:, None] + np.where(mask, self.stride[rows][:, None] * k[None, :], 0)
         return getattr(self, side)[rows], idx, mask
 
+    def flat_steps(self, offsets: np.ndarray, rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Both snippets of pairs ``rows`` as positions in the trajectories' steps laid end to end
+        (``offsets[e]``: trajectory e's first step): indices [B, 2, L] (better 0, worse 1, padded to one width
+        L) and their mask [B, 2, L]. What the reward trainer, LESS and the metrics gather snippets with."""
+        sides = [self.steps(side, rows) for side in ("better", "worse")]
+        width = max(idx.shape[1] for _, idx, _ in sides)
+        flat = [np.pad(offsets[traj][:, None] + idx, ((0, 0), (0, width - idx.shape[1]))) for traj, idx, _ in sides]
+        masks = [np.pad(mask, ((0, 0), (0, width - mask.shape[1]))) for _, _, mask in sides]
+        return np.stack(flat, axis=1), np.stack(masks, axis=1)
+
 
 def make_pairs(trajs: Sequence[Trajectory], n_pairs: int, snippet_len: int, rng: np.random.Generator,
                min_eta_gap: float = 0.05, progress_prior: bool = True, member: int = -1,

@@ -45,14 +45,11 @@ def snippet_features(trajs: Sequence[Trajectory], pairs: PairSet, act_space: Any
           for t in trajs]
     flat = np.concatenate(xs)
     mean, std = flat.mean(0), flat.std(0) + 1e-6
-    offsets = np.concatenate([[0], np.cumsum([len(x) for x in xs])[:-1]])
+    offsets = np.concatenate([[0], np.cumsum([len(x) for x in xs])[:-1]]).astype(np.int64)
     z = (flat - mean) / std
-
-    def phi(side: str) -> np.ndarray:
-        which, idx, mask = pairs.steps(side)
-        return (z[offsets[which][:, None] + idx] * mask[..., None]).sum(1) / mask.sum(1, keepdims=True)
-
-    return phi("better"), phi("worse")
+    idx, mask = pairs.flat_steps(offsets)
+    phi = np.einsum("bsld,bsl->bsd", z[idx], mask) / mask.sum(-1)[..., None]  # [B, 2, D]
+    return phi[:, 0], phi[:, 1]
 
 
 def raw_distances(trajs: Sequence[Trajectory], pairs: PairSet, act_space: Any) -> np.ndarray:

@@ -84,11 +84,7 @@ class SnippetIndex:
 
     def gather(self, pairs: PairSet, rows: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         """Inputs [B, 2, L, n_in] and mask [B, 2, L] of the better (0) and worse (1) snippets."""
-        (tb, ib, mb), (tw, iw, mw) = pairs.steps("better", rows), pairs.steps("worse", rows)
-        width = max(ib.shape[1], iw.shape[1])
-        pad = [np.pad(a, ((0, 0), (0, width - a.shape[1]))) for a in (ib, iw, mb, mw)]
-        idx = np.stack([self.offsets[tb][:, None] + pad[0], self.offsets[tw][:, None] + pad[1]], axis=1)
-        mask = np.stack([pad[2], pad[3]], axis=1)  # [B, 2, L]
+        idx, mask = pairs.flat_steps(self.offsets, rows)
         return self.rows(idx), torch.as_tensor(mask)
 
 
