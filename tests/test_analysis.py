@@ -124,3 +124,17 @@ def test_verdict_numbers_never_read_minus_zero():
     assert "(0.2 vs -0.3)" in verdict(r)
     r = report(0, -0.04, -0.2, 5.0)
     assert "(-0.2 vs 0.0)" in verdict(r)
+
+
+def test_freeze_note_flags_a_lucky_freeze_test_only():
+    """HalfCheetah-v5 seed 5 (quick): the test read 515 over 3 episodes against a target of 500, and the
+    demonstrations averaged -317; a demonstrator that reached its target, or one frozen at its step budget
+    without a target, gets no note."""
+    from lerp.analysis.report import freeze_note
+
+    lucky = {"eval_return": 515.3, "target_return": 500, "reached_target": True}
+    note = freeze_note(lucky, -316.8, 3)
+    assert note is not None and "515.3 over 3 episodes" in note and "-316.8" in note
+    assert freeze_note(lucky, 620.0, 3) is None
+    assert freeze_note({"eval_return": 90.0, "target_return": 500, "reached_target": False}, 80.0, 3) is None
+    assert freeze_note({"eval_return": 90.0, "target_return": None, "reached_target": False}, 80.0, 3) is None

@@ -69,6 +69,9 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
         v = verdict({"task": cfg.task, "demos": demos, "rl": rl})
         if v.startswith("does not beat") or "only by surviving" in v:
             notes.append(f"The learned policy {v}.")
+    frozen = _maybe(root / "demonstrator" / "demonstrator.json") if run.is_done("demonstrator") else None
+    if demos and frozen and (note := freeze_note(frozen, demos["mean"], cfg.demonstrator.checkpoint_episodes)):
+        notes.append(note)
     if cfg.demos.max_steps != cfg.eval.max_steps:
         notes.append(f"Demonstrations are capped at {cfg.demos.max_steps} steps and evaluation episodes at "
                      f"{cfg.eval.max_steps}: their returns are not on the same footing.")
@@ -88,6 +91,19 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
         "curve": _maybe(root / policy_stage / "curve.json") if policy_stage and run.is_done(policy_stage) else None,
         "timing": timing, "notes": notes,
     }, metrics
+
+
+def freeze_note(frozen: dict[str, Any], demos_mean: float, episodes: int) -> str | None:
+    """A note when the demonstrator passed its freeze test (``demonstrator.json``) but its demonstrations
+    average below the target: the few test episodes were a lucky sample (HalfCheetah-v5 seed 5 at the quick
+    preset: 515 over 3 episodes, target 500, from a checkpoint that runs on 6 of 20 starts and flips on its back
+    on the rest; its demonstrations: -317)."""
+    target = frozen.get("target_return")
+    if not frozen.get("reached_target") or target is None or demos_mean >= target:
+        return None
+    return (f"The demonstrator passed its freeze test ({frozen['eval_return']:.1f} over {episodes} episodes, "
+            f"target {target:g}) but its demonstrations average {demos_mean:.1f}: the test read a lucky sample "
+            f"of a policy that fails on some starts (more --checkpoint-episodes make it steadier).")
 
 
 def _reward_metrics(run: RunFolder, cfg: Config, stage: str) -> dict[str, Any] | None:
