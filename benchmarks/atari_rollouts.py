@@ -65,9 +65,8 @@ def main() -> None:
 
     def rollout_rate(prec: str) -> tuple[float, int]:
         start = time.perf_counter()
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=prec == "bfloat16"):
-            trajs = noise_rollouts(task, policy, [0.05, 0.25, 0.5, 0.75, 0.95], args.episodes_per_level, seed=0,
-                                   max_steps=args.steps)
+        trajs = noise_rollouts(task, policy.in_precision(prec), [0.05, 0.25, 0.5, 0.75, 0.95],
+                               args.episodes_per_level, seed=0, max_steps=args.steps)
         steps = sum(len(t) for t in trajs)
         return steps / (time.perf_counter() - start), steps
 

@@ -102,3 +102,40 @@ def test_bc_with_sample_draws_actions_at_its_softmax_probabilities_and_keeps_the
     loaded.sample = False
     greedy = loaded.act(x, np.random.default_rng(1))
     assert greedy[:2000].all() and not greedy[2000:].any()
+
+
+@pytest.mark.parametrize("kind", ["atari", "mujoco"])
+def test_bc_in_bfloat16_gives_autocasts_outputs_bit_for_bit(kind):
+    """The rollouts stage runs BC through ``in_precision("bfloat16")`` (weights cast once) instead of autocast
+    (weights cast at every call): the logits and the sampled actions must be the same, bit for bit."""
+    from lerp.nets import body_for
+    from lerp.policies import BCPolicy, bc_outputs
+
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)
+    if kind == "atari":
+        obs_space, act_space = spaces.Box(0, 255, (4, 84, 84), np.uint8), spaces.Discrete(6)
+        obs = rng.integers(0, 256, size=(12, 4, 84, 84)).astype(np.uint8)
+        mean, std, hidden, sample = np.zeros(1, np.float32), np.full(1, 255.0, np.float32), (), True
+    else:
+        obs_space, act_space = spaces.Box(-np.inf, np.inf, (17,), np.float64), spaces.Box(-1, 1, (6,), np.float32)
+        obs = rng.normal(size=(12, 17))
+        mean, std = rng.normal(size=17).astype(np.float32), np.full(17, 2.0, np.float32)
+        hidden, sample = (64, 64), False
+    policy = BCPolicy(body_for(obs_space, 0, hidden, bc_outputs(act_space)), mean, std, obs_space, act_space, hidden,
+                      sample=sample)
+    fast = policy.in_precision("bfloat16")
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+        want = policy.logits_or_actions(obs)
+    with torch.no_grad():
+        got = fast.logits_or_actions(obs)
+        full = policy.logits_or_actions(obs)
+    assert got.dtype == want.dtype == torch.bfloat16
+    assert torch.equal(got, want)
+    assert not torch.equal(got.float(), full)  # it is bfloat16 arithmetic, not the float32 network
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        a = policy.act(obs, np.random.default_rng(1))
+    np.testing.assert_array_equal(fast.act(obs, np.random.default_rng(1)), a)
+    assert policy.in_precision("float32") is policy
+    with pytest.raises(LerpError, match="unknown precision"):
+        policy.in_precision("float16")

@@ -106,9 +106,10 @@ class RolloutsConfig:
     episodes_per_level: int = _f(5, "training rollouts per level (the paper: 10)")
     heldout_per_level: int = _f(2, "extra rollouts per level kept out of training (for analysis)")
     max_steps: int = _f(1000, "episode length cap")
-    precision: str = _f("float32", "arithmetic of BC's forward pass in the rollouts: float32, bfloat16 (torch "
-                        "autocast: about 2x faster for a CNN on CPUs with AMX; the rollouts are noise-injected "
-                        "data, BC's own evaluation stays float32) or auto (bfloat16 where the CPU supports it)",
+    precision: str = _f("float32", "arithmetic of BC's forward pass in the rollouts: float32, bfloat16 (a bfloat16 "
+                        "copy of the network, the numbers of torch autocast: 2-3x faster for a CNN on CPUs "
+                        "with AMX; the rollouts are noise-injected data, BC's own evaluation stays float32) or "
+                        "auto (bfloat16 where the CPU supports it)",
                         added=True)
 
 
@@ -348,7 +349,8 @@ def validate(cfg: Config) -> None:
         if is_discrete(act_space) or len(obs_space.shape or ()) != 1:
             raise LerpError(f"learner_init bc starts a Gaussian actor on vector observations; {cfg.task} has "
                             f"{'discrete actions' if is_discrete(act_space) else 'image observations'}")
-    for name, precision in (("reward.precision", cfg.reward.precision), ("ppo.precision", cfg.ppo.precision)):
+    for name, precision in (("reward.precision", cfg.reward.precision), ("ppo.precision", cfg.ppo.precision),
+                            ("rollouts.precision", cfg.rollouts.precision)):
         if precision not in ("auto", "float32", "bfloat16"):
             raise LerpError(f"unknown {name} {precision!r}; choose auto, float32 or bfloat16")
     if not 0.0 < cfg.reward.eta_floor < 1.0:

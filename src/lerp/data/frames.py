@@ -50,7 +50,7 @@ class ObsBuffer:
             self._whole = list(self.array())  # not a sliding window after all: keep whole stacks from now on
             self._frames = None
         if self._frames is not None:
-            self._frames.append(obs[-1])
+            self._frames.append(obs[-1].copy())  # a copy: a view would keep the caller's whole batch alive
         else:
             self._whole.append(obs)
         self.last = obs

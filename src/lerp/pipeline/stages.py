@@ -161,19 +161,18 @@ def _bc(ctx: StageContext) -> None:
 
 def _rollouts(ctx: StageContext) -> None:
     cfg, r = ctx.cfg, ctx.cfg.rollouts
-    policy = BCPolicy.load(ctx.input("bc"))
     precision = resolve_precision(r.precision)
+    policy = BCPolicy.load(ctx.input("bc")).in_precision(precision)
     ctx.log(f"{len(r.noise_levels)} noise levels x {r.episodes_per_level} (+{r.heldout_per_level} held out)"
             + (f", BC in {precision}" if precision != "float32" else ""))
-    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bfloat16"):
-        train = noise_rollouts(cfg.task, policy, r.noise_levels, r.episodes_per_level, ctx.seed, r.max_steps)
-        tj.save(ctx.out / "rollouts.npz", train, {"task": cfg.task, "split": "train"})
-        if r.heldout_per_level > 0:
-            # A seed stream of their own: the episodes reset with seed + i, so the training stream's seed + 7
-            # (used before) started held-out episode i where training episode i + 7 started.
-            held = noise_rollouts(cfg.task, policy, r.noise_levels, r.heldout_per_level,
-                                  stage_seed(cfg.seed, "rollouts-heldout"), r.max_steps, desc="held-out")
-            tj.save(ctx.out / "heldout.npz", held, {"task": cfg.task, "split": "heldout"})
+    train = noise_rollouts(cfg.task, policy, r.noise_levels, r.episodes_per_level, ctx.seed, r.max_steps)
+    tj.save(ctx.out / "rollouts.npz", train, {"task": cfg.task, "split": "train"})
+    if r.heldout_per_level > 0:
+        # A seed stream of their own: the episodes reset with seed + i, so the training stream's seed + 7
+        # (used before) started held-out episode i where training episode i + 7 started.
+        held = noise_rollouts(cfg.task, policy, r.noise_levels, r.heldout_per_level,
+                              stage_seed(cfg.seed, "rollouts-heldout"), r.max_steps, desc="held-out")
+        tj.save(ctx.out / "heldout.npz", held, {"task": cfg.task, "split": "heldout"})
     curve = noise_curve(train)
     write_json(ctx.out / "noise_curve.json", curve)
     ctx.log("return by eta " + ", ".join(f"{c['eta']:.2f}:{c['mean_return']:.0f}" for c in curve))
