@@ -205,7 +205,7 @@ ATARI_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0, "max_epochs": 2, "patience": 1},
         "pairs": {"progress_prior": True, "min_eta_gap": 0.05},
         "reward": {"learning_rate": 1e-4, "batch_size": 4, "max_updates": 10, "eval_every": 5},
-        "rl": {"reward_norm": "sigmoid"},
+        "rl": {"reward_norm": "sigmoid-fixed"},
     },
     "quick": {
         "ppo": ATARI_PPO,
@@ -218,7 +218,7 @@ ATARI_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "pairs": {"pairs_per_member": 2000, "val_pairs": 200, "test_pairs": 300, "snippet_len": 40,
                   "progress_prior": True, "min_eta_gap": 0.05},
         "reward": {"learning_rate": 1e-4, "batch_size": 8, "max_updates": 500, "eval_every": 50, "patience": 3},
-        "rl": {"reward_norm": "sigmoid", "curve_every": 50_000, "curve_episodes": 3},
+        "rl": {"reward_norm": "sigmoid-fixed", "curve_every": 50_000, "curve_episodes": 3},
     },
     "paper": {
         "ppo": ATARI_PPO,
@@ -229,15 +229,17 @@ ATARI_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
                      "heldout_per_level": 3},
         "pairs": {"pairs_per_member": 5000, "snippet_len": 50, "progress_prior": True, "min_eta_gap": 0.05},
         "reward": {"learning_rate": 1e-4, "batch_size": 16},
-        "rl": {"reward_norm": "sigmoid", "curve_every": 1_000_000},
+        "rl": {"reward_norm": "sigmoid-fixed", "curve_every": 1_000_000},
         "eval": {"episodes": 30},
     },
 }
 """What the Atari family sets per preset on top of the generic presets (``lerp.config``): the reference's
 PPO, stochastic demonstrators (20 episodes), BC as the reference's classifier (Adam 1e-4, batch 32), the
 paper's noise levels {0.05, 0.25, 0.50, 0.75, 0.95}, 15000 pairs at the paper preset (3 members x 5000)
-with the progress prior, the CNN reward trained on minibatches of 16 pairs, and D-REX's sigmoid of the
-learned reward in RL."""
+with the progress prior, the CNN reward trained on minibatches of 16 pairs, and in RL the sigmoid of each
+member's output standardised on its training data (``sigmoid-fixed``). D-REX's sigmoid of the raw output was
+the preset before: on Kung Fu Master's three quick seeds, with the same rewards, the learner scored 4440, 1770
+and 5990 against 4350, 950 and 2730 (results/atari-quick.md, session 9)."""
 
 
 TARGETS: dict[str, float | None] = {"KungFuMaster": 2000.0, "SpaceInvaders": 250.0, "Qbert": 300.0,
