@@ -16,8 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from lerp.config import from_dict
 from lerp.data import trajectories as tj
 from lerp.envs import task_spaces
+from lerp.pipeline.stages import ctrl_cost
 from lerp.rewards.model import RewardModel
 from lerp.rewards.normalizers import LearnedReward
 
@@ -26,8 +28,8 @@ print("|---|---|---|---|")
 for folder in map(Path, sys.argv[1:]):
     cfg = json.loads((folder / "config.json").read_text())
     obs_space, act_space = task_spaces(cfg["task"])
-    reward = LearnedReward(RewardModel.load(folder / "reward"), cfg["rl"]["reward_norm"], cfg["rl"]["ctrl_cost"],
-                           act_space)
+    reward = LearnedReward(RewardModel.load(folder / "reward"), cfg["rl"]["reward_norm"],
+                           ctrl_cost(from_dict(cfg)), act_space)  # the task's penalty where rl.ctrl_cost < 0
     demos = tj.load(folder / "demos" / "demos.npz", obs_space, act_space)
     episodes = json.loads((folder / "rl" / "train_episodes.json").read_text())
     d_learned = float(np.mean([reward.trajectory_return(t) for t in demos]))
@@ -35,5 +37,5 @@ for folder in map(Path, sys.argv[1:]):
     l_learned = float(np.mean(episodes["learned_return_last20"]))
     l_true = float(np.mean(episodes["true_return_last20"]))
     d_len = np.mean([len(t) for t in demos])
-    print(f"| {cfg['task']} seed {cfg['seed']} | {d_learned:.0f} ({d_true:.0f}, {d_len:.0f}) "
+    print(f"| {cfg['task']} {cfg['method']} seed {cfg['seed']} | {d_learned:.0f} ({d_true:.0f}, {d_len:.0f}) "
           f"| {l_learned:.0f} ({l_true:.0f}) | {l_learned / d_learned:.2f} |")
