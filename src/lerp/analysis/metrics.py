@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from lerp.data.pairs import PairSet, similar_mask
+from lerp.data.pairs import PairSet, first_steps, similar_mask
 from lerp.data.trajectories import Trajectory
 from lerp.rewards.model import RewardModel
 from lerp.rewards.normalizers import LearnedReward
@@ -46,8 +46,7 @@ def preference_accuracy(correct: np.ndarray, eta_better: np.ndarray, eta_worse: 
 def snippet_sums(step_rewards: Sequence[np.ndarray], pairs: PairSet) -> tuple[np.ndarray, np.ndarray]:
     """Summed per-step rewards of each pair's better and worse snippet."""
     flat = np.concatenate([np.asarray(r, dtype=np.float64) for r in step_rewards])
-    offsets = np.concatenate([[0], np.cumsum([len(r) for r in step_rewards])[:-1]]).astype(np.int64)
-    idx, mask = pairs.flat_steps(offsets)
+    idx, mask = pairs.flat_steps(first_steps([len(r) for r in step_rewards]))
     sums = (flat[idx] * mask).sum(-1)  # [B, 2]
     return sums[:, 0], sums[:, 1]
 

@@ -88,6 +88,12 @@ class PairSet:
         return np.stack(flat, axis=1), np.stack(masks, axis=1)
 
 
+def first_steps(lengths: Sequence[int] | np.ndarray) -> np.ndarray:
+    """Where each trajectory's steps begin when all are laid end to end (the ``offsets`` of
+    :meth:`PairSet.flat_steps`)."""
+    return np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+
+
 def make_pairs(trajs: Sequence[Trajectory], n_pairs: int, snippet_len: int, rng: np.random.Generator,
                min_eta_gap: float = 0.05, progress_prior: bool = True, member: int = -1,
                absorbing: bool = False, stride: int = 1) -> PairSet:

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from lerp.data.pairs import PairSet
+from lerp.data.pairs import PairSet, first_steps
 from lerp.data.trajectories import Trajectory
 from lerp.envs.base import action_features
 from lerp.rewards.objectives import Objective, PairContext
@@ -45,9 +45,8 @@ def snippet_features(trajs: Sequence[Trajectory], pairs: PairSet, act_space: Any
           for t in trajs]
     flat = np.concatenate(xs)
     mean, std = flat.mean(0), flat.std(0) + 1e-6
-    offsets = np.concatenate([[0], np.cumsum([len(x) for x in xs])[:-1]]).astype(np.int64)
     z = (flat - mean) / std
-    idx, mask = pairs.flat_steps(offsets)
+    idx, mask = pairs.flat_steps(first_steps([len(x) for x in xs]))
     phi = np.einsum("bsld,bsl->bsd", z[idx], mask) / mask.sum(-1)[..., None]  # [B, 2, D]
     return phi[:, 0], phi[:, 1]
 

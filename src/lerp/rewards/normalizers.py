@@ -73,8 +73,9 @@ def _sigmoid(members: np.ndarray, learning: bool) -> np.ndarray:
 
 @dataclass
 class Squashed:
-    """sigmoid((r - training mean) / training std): the sigmoid's bound, with its input kept off the flat ends
-    (a raw output far from 0 makes D-REX's sigmoid constant over the states the learner meets)."""
+    """sigmoid((r - training mean) / training std): the sigmoid's bound, over the range of what the member
+    learned (raw outputs with a std of about 0.05, as the Atari rewards have, make D-REX's sigmoid 0.5 per step
+    give or take 1%: a survival bonus with the learned signal a percent of it)."""
 
     standardise: Affine
 

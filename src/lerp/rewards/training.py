@@ -17,7 +17,7 @@ import torch
 
 from lerp.config import RewardConfig
 from lerp.data.frames import is_stack, unstack
-from lerp.data.pairs import PairSet
+from lerp.data.pairs import PairSet, first_steps
 from lerp.data.trajectories import Trajectory
 from lerp.envs.base import action_dim, action_features, is_discrete
 from lerp.errors import LerpError
@@ -50,7 +50,7 @@ class SnippetIndex:
 
     def __init__(self, trajs: Sequence[Trajectory], use_actions: bool, act_space: Any = None) -> None:
         lengths = np.array([len(t) for t in trajs], dtype=np.int64)
-        self.offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+        self.offsets = first_steps(lengths)
         self.n = int(lengths.sum())
         frames = [unstack(t.obs) for t in trajs] if trajs and is_stack(trajs[0].obs) else []
         self.frames: torch.Tensor | None = None
@@ -58,7 +58,7 @@ class SnippetIndex:
             if use_actions:
                 raise LerpError("a reward on image stacks reads states only (use_actions is not supported)")
             self.stack = int(trajs[0].obs.shape[1])
-            first = np.concatenate([[0], np.cumsum([len(f) for f in frames])[:-1]])  # type: ignore[arg-type]
+            first = first_steps([len(f) for f in frames])  # type: ignore[arg-type]
             # transition t of episode e leads to stack t + 1, whose first frame is frame first[e] + t + 1
             self.frame_start = np.concatenate([first[e] + 1 + np.arange(n) for e, n in enumerate(lengths)])
             self.frames = torch.as_tensor(np.concatenate(frames))  # type: ignore[arg-type]
