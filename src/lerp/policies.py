@@ -80,8 +80,8 @@ class BCPolicy:
         """This policy for inference in ``precision`` (``float32``: itself; ``bfloat16``: a copy whose weights
         are bfloat16). Its outputs are those of the float32 network under CPU bfloat16 autocast, bit for bit
         (the same bfloat16 kernels on the same rounded weights and inputs; tested), without autocast casting
-        every weight at every call: 1.3-1.7x on BC's forward over 50 Atari stacks here (benchmarks/bc_precision.py). For inference only (save the
-        float32 policy)."""
+        every weight at every call: 1.3-1.7x on BC's forward over 50 Atari stacks here
+        (``benchmarks/bc_precision.py``). For inference only (save the float32 policy)."""
         if precision == "float32":
             return self
         if precision != "bfloat16":
