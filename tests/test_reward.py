@@ -52,9 +52,11 @@ def fit(objective="lerp", seed=0, flip_member=None, **cfg_kw):
     return train_reward(train, tr, val, cfg, OBS, ACT, seed=seed, show_progress=False)
 
 
-@pytest.mark.parametrize("objective", ["drex", "lerp", "lerp-l", "less"])
-def test_trained_reward_ranks_heldout_pairs(objective):
-    model, info = fit(objective)
+@pytest.mark.parametrize("objective,hidden", [("drex", (32, 32)), ("lerp", (32, 32)), ("lerp-l", (32, 32)),
+                                             ("less", (32, 32)), ("lerp", ())])
+def test_trained_reward_ranks_heldout_pairs(objective, hidden):
+    """Every objective, and LERP with a linear reward (no hidden layer, a lever of results/levers.md)."""
+    model, info = fit(objective, hidden=hidden)
     held = synthetic(3, [0.0, 0.2, 0.4, 0.6, 0.8, 1.0], seed=99)
     test = make_pairs(held, 300, 20, np.random.default_rng(5))
     acc = pair_accuracy(model, SnippetIndex(held, False), test).mean()
@@ -152,10 +154,11 @@ def test_load_rejects_foreign_files(tmp_path):
         RewardModel.load(tmp_path)
 
 
-def test_frozen_ensemble_matches_the_model():
+@pytest.mark.parametrize("hidden", [(32, 32), ()])
+def test_frozen_ensemble_matches_the_model(hidden):
     from lerp.rewards.model import FrozenEnsemble
 
-    model, _ = fit(seed=1)
+    model, _ = fit(seed=1, hidden=hidden)
     model.in_lo.fill_(-1.5)  # exercise input clipping too
     model.in_hi.fill_(1.5)
     obs = np.random.default_rng(0).normal(scale=3, size=(9, 4)).astype(np.float32)
