@@ -84,6 +84,31 @@ def test_same_seed_same_model_and_save_load(tmp_path):
         loaded.predict(obs[:, :3])
 
 
+def test_a_linear_term_adds_w_dot_z_to_each_member_and_survives_save_load(tmp_path):
+    """reward.linear_term: member(z) = mlp(z) + w . z on the standardised, clamped input; trained, saved, reloaded."""
+    model, _ = fit(seed=2, linear_term=True)
+    obs = np.random.default_rng(1).normal(scale=2, size=(6, 4)).astype(np.float32)
+    z = torch.clamp((torch.as_tensor(obs) - model.in_mean) / model.in_std, model.in_lo, model.in_hi)
+    member = model.members[1]
+    with torch.no_grad():
+        expected = (member.mlp(z) + z @ member.linear.weight.T).squeeze(-1).numpy()
+    assert np.abs(member.linear.weight.detach().numpy()).max() > 0.01  # the term is trained, not left at 0
+    np.testing.assert_allclose(model.predict_members(obs)[1], expected, rtol=1e-5, atol=1e-6)
+    model.save(tmp_path)
+    loaded = RewardModel.load(tmp_path)
+    assert loaded.linear_term
+    np.testing.assert_allclose(loaded.predict_members(obs), model.predict_members(obs), rtol=1e-6)
+    held = synthetic(3, [0.0, 0.2, 0.4, 0.6, 0.8, 1.0], seed=99)
+    assert np.corrcoef([model.predict_return(t) for t in held], [t.ret for t in held])[0, 1] > 0.8
+
+
+def test_a_linear_term_on_image_stacks_is_refused_up_front():
+    from lerp import resolve
+
+    with pytest.raises(LerpError, match="linear_term is for vector observations"):
+        resolve("ALE/Pong-v5", "smoke", overrides={"reward": {"linear_term": True}})
+
+
 def test_predict_on_known_weights():
     """One linear member r(s) = w . z + b on standardised inputs z = (s - mean) / std, clamped to [lo, hi]."""
     model = RewardModel(2, 1, hidden=(), ensemble=2, in_mean=np.array([1.0, -1.0]), in_std=np.array([2.0, 0.5]))
@@ -154,11 +179,11 @@ def test_load_rejects_foreign_files(tmp_path):
         RewardModel.load(tmp_path)
 
 
-@pytest.mark.parametrize("hidden", [(32, 32), ()])
-def test_frozen_ensemble_matches_the_model(hidden):
+@pytest.mark.parametrize("hidden,linear_term", [((32, 32), False), ((), False), ((32, 32), True)])
+def test_frozen_ensemble_matches_the_model(hidden, linear_term):
     from lerp.rewards.model import FrozenEnsemble
 
-    model, _ = fit(seed=1, hidden=hidden)
+    model, _ = fit(seed=1, hidden=hidden, linear_term=linear_term)
     model.in_lo.fill_(-1.5)  # exercise input clipping too
     model.in_hi.fill_(1.5)
     obs = np.random.default_rng(0).normal(scale=3, size=(9, 4)).astype(np.float32)

@@ -139,7 +139,9 @@ class RewardConfig:
                         "(`lerp methods` lists them)")
     eta_floor: float = _f(0.01, "eta below this is raised to it before log (log 0 = -inf)")
     ensemble: int = _f(3, "ensemble members; their outputs are averaged")
-    hidden: tuple[int, ...] = _f((256, 256), "hidden sizes")
+    hidden: tuple[int, ...] = _f((256, 256), "hidden sizes (empty: a linear reward)")
+    linear_term: bool = _f(False, "add a linear function of the standardised, clamped input to each member's MLP "
+                           "(vectors only; a lever of results/levers.md, not a preset)", added=True)
     use_actions: bool = _f(False, "reward on (state, action) instead of state")
     standardize_obs: bool = _f(True, "standardise inputs with the rollouts' mean/std")
     clip_inputs: bool = _f(True, "clamp inputs to the range seen in training (no reward for extrapolation)")
@@ -341,6 +343,8 @@ def validate(cfg: Config) -> None:
         raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose one of {', '.join(NORMALIZERS)}")
     if cfg.rl.learner_init not in ("scratch", "bc"):
         raise LerpError(f"unknown rl.learner_init {cfg.rl.learner_init!r}; choose scratch or bc")
+    if cfg.reward.linear_term and families()[get_task(cfg.task).family].image_observations:
+        raise LerpError(f"reward.linear_term is for vector observations; {cfg.task}'s reward is the reference's CNN")
     if cfg.rl.learner_init == "bc":
         from lerp.envs import task_spaces
         from lerp.envs.base import is_discrete

@@ -30,6 +30,21 @@ IMAGE_CHUNK = 512
 """Image stacks per CNN forward pass outside training (bounds the memory of long trajectories)."""
 
 
+class LinearPlusMLP(nn.Module):
+    """A member with a linear term: ``mlp(z) + w . z`` on the standardised (clamped) input ``z``. The MLP fits
+    the rankings where the data is; the linear term keeps paying along the directions they agree on, up to the
+    clamp (``reward.linear_term``, a lever of results/levers.md)."""
+
+    def __init__(self, n_in: int, hidden: Sequence[int]) -> None:
+        super().__init__()
+        self.mlp = mlp(n_in, hidden, 1)
+        self.linear = nn.Linear(n_in, 1, bias=False)
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        out: torch.Tensor = self.mlp(z) + self.linear(z)
+        return out
+
+
 class RewardModel(nn.Module):
     """An ensemble of reward networks (MLPs on vectors, CNNs on image stacks) with input standardisation.
 
@@ -50,7 +65,7 @@ class RewardModel(nn.Module):
     def __init__(self, obs_dim: int | Sequence[int], act_dim: int, hidden: Sequence[int] = (256, 256),
                  ensemble: int = 3, use_actions: bool = False, in_mean: np.ndarray | None = None,
                  in_std: np.ndarray | None = None, discrete_actions: bool = False,
-                 frame_mask: Sequence[Sequence[int]] = ()) -> None:
+                 frame_mask: Sequence[Sequence[int]] = (), linear_term: bool = False) -> None:
         super().__init__()
         self.obs_shape = (int(obs_dim),) if isinstance(obs_dim, int | np.integer) else tuple(int(d) for d in obs_dim)
         self.obs_dim = int(np.prod(self.obs_shape))
@@ -58,9 +73,12 @@ class RewardModel(nn.Module):
         self.use_actions, self.discrete_actions = use_actions, discrete_actions
         self.is_image = len(self.obs_shape) == 3
         self.frame_mask = tuple((int(a), int(b)) for a, b in frame_mask)
+        self.linear_term = bool(linear_term)
         if self.is_image:
             if use_actions:
                 raise LerpError("a reward on image stacks reads states only (use_actions is not supported)")
+            if linear_term:
+                raise LerpError("a reward on image stacks is the reference's CNN (linear_term is for vectors)")
             space = gym.spaces.Box(0, 255, self.obs_shape, np.uint8)
             self.members = nn.ModuleList([body_for(space, 0, hidden, 1, cnn="drex") for _ in range(ensemble)])
             n_in = 1  # one scale for every pixel: [0, 255] -> [0, 1]
@@ -68,7 +86,8 @@ class RewardModel(nn.Module):
             self.register_buffer("pixel_keep", kept_rows(self.obs_shape[1:], self.frame_mask))
         else:
             n_in = self.obs_dim + (act_dim if use_actions else 0)
-            self.members = nn.ModuleList([mlp(n_in, hidden, 1) for _ in range(ensemble)])
+            self.members = nn.ModuleList([LinearPlusMLP(n_in, hidden) if linear_term else mlp(n_in, hidden, 1)
+                                          for _ in range(ensemble)])
         self.register_buffer("in_mean", torch.as_tensor(in_mean if in_mean is not None else np.zeros(n_in),
                                                         dtype=torch.float32))
         self.register_buffer("in_std", torch.as_tensor(in_std if in_std is not None else np.ones(n_in),
@@ -149,6 +168,8 @@ class RewardModel(nn.Module):
         meta = {"kind": "reward", "obs_dim": self.obs_dim, "act_dim": self.act_dim, "hidden": list(self.hidden),
                 "ensemble": self.ensemble, "use_actions": self.use_actions,
                 "discrete_actions": self.discrete_actions, **self.meta}
+        if self.linear_term:
+            meta["linear_term"] = True
         if self.is_image:
             meta.update(obs_shape=list(self.obs_shape), network="drex-cnn",
                         frame_mask=[list(r) for r in self.frame_mask])
@@ -164,7 +185,7 @@ class RewardModel(nn.Module):
         try:
             model = cls(meta.get("obs_shape", meta["obs_dim"]), meta["act_dim"], meta["hidden"], meta["ensemble"],
                         meta["use_actions"], discrete_actions=bool(meta.get("discrete_actions", False)),
-                        frame_mask=meta.get("frame_mask", ()))
+                        frame_mask=meta.get("frame_mask", ()), linear_term=bool(meta.get("linear_term", False)))
         except (KeyError, TypeError) as exc:
             raise LerpError(f"{folder}: model.json does not describe a reward model ({exc})") from None
         try:
@@ -177,7 +198,7 @@ class RewardModel(nn.Module):
                             f"unexpected {unexpected})")
         model.meta = {k: v for k, v in meta.items()
                       if k not in ("kind", "obs_dim", "act_dim", "hidden", "ensemble", "use_actions",
-                                   "discrete_actions", "obs_shape", "network", "frame_mask")}
+                                   "discrete_actions", "obs_shape", "network", "frame_mask", "linear_term")}
         return model.eval()
 
 
@@ -205,9 +226,14 @@ class FrozenEnsemble:
     returns per-member rewards [M, N]."""
 
     def __init__(self, model: RewardModel) -> None:
-        linears = [[mod for mod in member.modules() if isinstance(mod, nn.Linear)] for member in model.members]
+        skips = [m for m in model.members if isinstance(m, LinearPlusMLP)]
+        mlps = [m.mlp for m in skips] if skips else list(model.members)
+        linears = [[mod for mod in m.modules() if isinstance(mod, nn.Linear)] for m in mlps]
         depth = len(linears[0])
         with torch.no_grad():
+            # the linear term of LinearPlusMLP members, [M, n_in, 1] (None without one)
+            self.skip = (np.ascontiguousarray(torch.stack([m.linear.weight.T for m in skips]).numpy())
+                         if skips else None)
             self.weights = [np.ascontiguousarray(torch.stack([ls[i].weight.T for ls in linears]).numpy())
                             for i in range(depth)]
             self.biases = [torch.stack([ls[i].bias for ls in linears])[:, None, :].numpy().copy()
@@ -223,6 +249,8 @@ class FrozenEnsemble:
             h = h @ w + b
             if i < len(self.weights) - 1:
                 np.maximum(h, 0.0, out=h)
+        if self.skip is not None:
+            h = h + z @ self.skip
         return h[..., 0]
 
 

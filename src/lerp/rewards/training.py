@@ -168,7 +168,7 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
         in_mean, in_std = None, None
     obs_dim: int | tuple[int, ...] = tuple(obs_space.shape) if image else int(np.prod(obs_space.shape))
     model = RewardModel(obs_dim, action_dim(act_space), cfg.hidden, cfg.ensemble, cfg.use_actions, in_mean, in_std,
-                        discrete_actions=is_discrete(act_space), frame_mask=frame_mask)
+                        discrete_actions=is_discrete(act_space), frame_mask=frame_mask, linear_term=cfg.linear_term)
     if cfg.clip_inputs and not image:
         z = (index.x - model.in_mean) / model.in_std
         model.in_lo.copy_(z.min(0).values)
