@@ -107,6 +107,28 @@ def test_the_reward_model_of_image_stacks_masks_scales_and_reloads(tmp_path):
     np.testing.assert_allclose(fast, again.predict_members(obs), rtol=0.05, atol=0.01)
 
 
+@pytest.mark.parametrize("name,members", [("drex", 3), ("drex", 1), ("nature", 2)])
+def test_fused_cnns_compute_what_their_members_compute_one_by_one(name, members):
+    """The RL hot path's fused ensemble: the same outputs as each member's own forward pass, member by
+    member (a member's output does not depend on the other members' weights)."""
+    from lerp.nets.cnn import CNNS, FusedCNNs
+
+    torch.manual_seed(0)
+    nets = [CNNS[name](4, 2).eval() for _ in range(members)]
+    x = torch.rand(5, 4, 84, 84)
+    fused = FusedCNNs(nets).eval()
+    with torch.no_grad():
+        out = fused(x)
+        want = torch.stack([net(x) for net in nets])
+        assert out.shape == (members, 5, 2)
+        torch.testing.assert_close(out, want, rtol=1e-5, atol=1e-6)
+        if members > 1:  # members differ, so a mix-up of their channels would show
+            assert not torch.allclose(want[0], want[1])
+            with torch.no_grad():
+                nets[1].features[0].weight.mul_(2.0)
+            torch.testing.assert_close(FusedCNNs(nets)(x)[0], out[0], rtol=1e-5, atol=1e-6)
+
+
 def test_pong_runs_every_stage_at_the_smoke_preset(tmp_path):
     """``lerp run`` on an Atari game: the demonstrator, BC (the Nature CNN), noise rollouts, pairs, the CNN
     reward with the score mask, PPO with the CNN policy on it, evaluation on the true score."""

@@ -61,3 +61,57 @@ class DrexRewardCNN(nn.Module):
 
 CNNS: dict[str, Callable[[int, int], nn.Module]] = {"nature": NatureCNN, "drex": DrexRewardCNN}
 """The CNNs :func:`lerp.nets.body_for` can build, by name."""
+
+
+class FusedCNNs(nn.Module):
+    """M CNNs of one architecture (:class:`DrexRewardCNN` or :class:`NatureCNN`) on the same input as one
+    network, for inference: the first convolutions side by side (M times the output channels), the later
+    ones grouped (``groups=M``: each member sees only its own channels), the heads one batched matmul per
+    layer. One call instead of M: on 8 stacks of one vectorised step, 3 reward members cost about a third of
+    the time of three calls (``benchmarks/atari_ppo.py``), the same numbers to float32 rounding.
+    ``forward(x)`` on [N, C, 84, 84] (scaled as the members expect) returns [M, N, n_out]; the members'
+    weights are copied, so later changes to them are not seen."""
+
+    def __init__(self, members: Sequence[nn.Module]) -> None:
+        super().__init__()
+        self.ensemble = m = len(members)
+        if m == 0 or len({type(x) for x in members}) != 1 or not hasattr(members[0], "features"):
+            raise ValueError("FusedCNNs takes one or more CNNs of the same class (features + head)")
+        features = [list(x.features) for x in members]  # type: ignore[union-attr, arg-type]
+        heads = [list(x.head) for x in members]  # type: ignore[union-attr, arg-type]
+        layers: list[nn.Module] = []
+        first = True
+        with torch.no_grad():
+            for i, layer in enumerate(features[0]):
+                if isinstance(layer, nn.Conv2d):
+                    convs = [f[i] for f in features]
+                    fused = nn.Conv2d(layer.in_channels * (1 if first else m), layer.out_channels * m,
+                                      layer.kernel_size, layer.stride, layer.padding,  # type: ignore[arg-type]
+                                      groups=1 if first else m)
+                    fused.weight.copy_(torch.cat([c.weight for c in convs]))
+                    fused.bias.copy_(torch.cat([c.bias for c in convs]))
+                    layers.append(fused)
+                    first = False
+                elif not isinstance(layer, nn.Flatten):
+                    layers.append(layer)  # activations carry no weights: the members' are the same
+            self.convs = nn.Sequential(*layers)
+            linears = [[x for x in h if isinstance(x, nn.Linear)] for h in heads]
+            self.weights = nn.ParameterList(
+                [nn.Parameter(torch.stack([ls[i].weight.T for ls in linears]).clone(), requires_grad=False)
+                 for i in range(len(linears[0]))])  # [M, in, out]
+            self.biases = nn.ParameterList(
+                [nn.Parameter(torch.stack([ls[i].bias for ls in linears])[:, None, :].clone(), requires_grad=False)
+                 for i in range(len(linears[0]))])  # [M, 1, out]
+        self.head_act = next(x for x in heads[0] if not isinstance(x, nn.Linear))
+        self.to(memory_format=torch.channels_last)  # a third faster here for the fused convolutions
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        h = self.convs(x.contiguous(memory_format=torch.channels_last))
+        # [N, M * C', H', W'] -> [M, N, C' * H' * W'], each member's features flattened as nn.Flatten does
+        h = h.contiguous().reshape(len(x), self.ensemble, -1).transpose(0, 1)
+        last = len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            h = torch.baddbmm(b, h, w)
+            if i < last:
+                h = self.head_act(h)
+        return h

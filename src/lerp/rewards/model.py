@@ -205,15 +205,23 @@ class RewardModel(nn.Module):
 def fast_ensemble(model: RewardModel) -> Callable[[np.ndarray], np.ndarray]:
     """The ensemble as a function of raw inputs [N, ...] -> per-member rewards [M, N] for the RL hot path:
     :class:`FrozenEnsemble` (numpy, float32) for MLPs; for CNNs, where the convolutions and not the call
-    overhead cost, the model itself without autograd, in the arithmetic it was trained in
-    (``meta["precision"]``: bfloat16 autocast is 1.85x faster here, outputs within 0.3% of float32's)."""
+    overhead cost, the members fused into one network (:class:`lerp.nets.cnn.FusedCNNs`: one call, the
+    input scaled and masked once) without autograd, in the arithmetic the model was trained in
+    (``meta["precision"]``: bfloat16 autocast, outputs within 0.3% of float32's). A copy: later changes
+    to ``model`` are not seen."""
     if not model.is_image:
         return FrozenEnsemble(model)
+    from lerp.nets.cnn import FusedCNNs
+
     bf16 = model.meta.get("precision") == "bfloat16"
+    fused = FusedCNNs(list(model.members)).eval()
+    scale = (model.pixel_keep / model.in_std).clone()  # [H, W]: 1/255 where kept, 0 on the score rows
+    shift = model.in_mean.clone()
 
     def cnn(x: np.ndarray) -> np.ndarray:
         with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            out: np.ndarray = model(model._inputs(x, None)).float().numpy()
+            z = (model._inputs(x, None).float() - shift) * scale
+            out: np.ndarray = fused(z)[..., 0].float().numpy()
         return out
     return cnn
 
