@@ -89,7 +89,8 @@ class FusedCNNs(nn.Module):
                                       layer.kernel_size, layer.stride, layer.padding,  # type: ignore[arg-type]
                                       groups=1 if first else m)
                     fused.weight.copy_(torch.cat([c.weight for c in convs]))
-                    fused.bias.copy_(torch.cat([c.bias for c in convs]))
+                    assert fused.bias is not None
+                    fused.bias.copy_(torch.cat([c.bias for c in convs if c.bias is not None]))
                     layers.append(fused)
                     first = False
                 elif not isinstance(layer, nn.Flatten):
@@ -103,7 +104,7 @@ class FusedCNNs(nn.Module):
                 [nn.Parameter(torch.stack([ls[i].bias for ls in linears])[:, None, :].clone(), requires_grad=False)
                  for i in range(len(linears[0]))])  # [M, 1, out]
         self.head_act = next(x for x in heads[0] if not isinstance(x, nn.Linear))
-        self.to(memory_format=torch.channels_last)  # a third faster here for the fused convolutions
+        self.to(memory_format=torch.channels_last)  # type: ignore[call-overload]  # faster here when fused
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         h = self.convs(x.contiguous(memory_format=torch.channels_last))
