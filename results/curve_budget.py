@@ -1,0 +1,63 @@
+"""Is the PPO budget short? Per run, the learning curve on the true return (``rl/curve.json``, the stochastic
+policy's mean over the curve's episodes): the return at half the budget, three quarters and the end, the
+peak and where it was, and how the last quarter moved. A run "fell after its peak" if it ends more than 10%
+of the demonstrations' mean return (at least 50) below its peak ("recovering" if its last quarter gained more
+than that), else it is "rising" if its last quarter gained more than that, else "flat". The last line counts
+the runs that end below the demonstrations' mean while still rising: those more steps might help; and those
+above the demonstrations' mean at their peak but not at the end. Nothing is rerun.
+
+    python results/curve_budget.py runs/hc9/HalfCheetah-v5-lerp-? [--name base] > OUT.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def verdict(curve: list[dict], demos: float) -> tuple[str, dict[str, float]]:
+    steps = [p["timesteps"] for p in curve]
+    ret = [p["mean_return"] for p in curve]
+    end = steps[-1]
+
+    def at(frac: float) -> float:
+        i = min(range(len(steps)), key=lambda k: abs(steps[k] - frac * end))
+        return ret[i]
+    peak = max(range(len(ret)), key=lambda k: ret[k])
+    tol = max(50.0, 0.1 * abs(demos))
+    gain = ret[-1] - at(0.75)
+    if ret[peak] - ret[-1] > tol:
+        kind = "fell after its peak" + (", recovering" if gain > tol else "")
+    else:
+        kind = "rising" if gain > tol else "flat"
+    return kind, {"half": at(0.5), "three_quarters": at(0.75), "end": ret[-1], "peak": ret[peak],
+                  "peak_at": steps[peak], "gain": gain, "steps": end}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", nargs="+")
+    ap.add_argument("--name", default="")
+    args = ap.parse_args()
+    print(f"Curves of {args.name or 'the runs'} (true return, stochastic policy):\n")
+    print("| run | demos | at 1/2 | at 3/4 | end | peak (at) | last quarter | verdict |")
+    print("|---|---|---|---|---|---|---|---|")
+    kinds: dict[str, int] = {}
+    short = passed = 0
+    for folder in map(Path, args.runs):
+        curve = json.loads((folder / "rl" / "curve.json").read_text())
+        demos = json.loads((folder / "report.json").read_text())["demos"]["mean"]
+        kind, v = verdict(curve, demos)
+        kinds[kind] = kinds.get(kind, 0) + 1
+        passed += int(v["peak"] > demos >= v["end"])
+        short += int(v["gain"] > max(50.0, 0.1 * abs(demos)) and v["end"] < demos)
+        print(f"| {folder.name} | {demos:.0f} | {v['half']:.0f} | {v['three_quarters']:.0f} | {v['end']:.0f} | "
+              f"{v['peak']:.0f} ({v['peak_at'] // 1000:.0f}k) | {v['gain']:+.0f} | {kind} |")
+    print("\n" + ", ".join(f"{k}: {n}" for k, n in sorted(kinds.items())) + f" (of {len(args.runs)}); "
+          f"below the demonstrations and still rising at the end: {short}; above them at the peak, not at the end: "
+          f"{passed}")
+
+
+if __name__ == "__main__":
+    main()
