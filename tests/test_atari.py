@@ -101,6 +101,13 @@ def test_the_reward_model_of_image_stacks_masks_scales_and_reloads(tmp_path):
     from lerp.rewards.model import fast_ensemble
 
     np.testing.assert_allclose(fast_ensemble(again)(obs), again.predict_members(obs), rtol=1e-5, atol=1e-6)
+    import lerp.rewards.model as reward_model
+
+    chunk, reward_model.IMAGE_CHUNK = reward_model.IMAGE_CHUNK, 2  # long inputs go through in chunks
+    try:
+        np.testing.assert_allclose(fast_ensemble(again)(obs), again.predict_members(obs), rtol=1e-5, atol=1e-6)
+    finally:
+        reward_model.IMAGE_CHUNK = chunk
     again.meta["precision"] = "bfloat16"
     fast = fast_ensemble(again)(obs)
     assert fast.dtype == np.float32 and not np.array_equal(fast, again.predict_members(obs))

@@ -219,6 +219,8 @@ def fast_ensemble(model: RewardModel) -> Callable[[np.ndarray], np.ndarray]:
     shift = model.in_mean.clone()
 
     def cnn(x: np.ndarray) -> np.ndarray:
+        if len(x) > IMAGE_CHUNK:  # whole trajectories (the reward metrics): bounded memory, as the model's own
+            return np.concatenate([cnn(x[i:i + IMAGE_CHUNK]) for i in range(0, len(x), IMAGE_CHUNK)], axis=1)
         with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
             z = (model._inputs(x, None).float() - shift) * scale
             out: np.ndarray = fused(z)[..., 0].float().numpy()
