@@ -1,5 +1,6 @@
 """Is the PPO budget short? Per run, the learning curve on the true return (``rl/curve.json``, the stochastic
-policy's mean over the curve's episodes): the return at half the budget, three quarters and the end, the
+policy's mean over the curve's episodes, each point averaged with the one before it so that a 3-episode
+point's noise does not decide a verdict): the return at half the budget, three quarters and the end, the
 peak and where it was, and how the last quarter moved. A run "fell after its peak" if it ends more than 10%
 of the demonstrations' mean return (at least 50) below its peak ("recovering" if its last quarter gained more
 than that), else it is "rising" if its last quarter gained more than that, else "flat". The last line counts
@@ -17,8 +18,9 @@ from pathlib import Path
 
 
 def verdict(curve: list[dict], demos: float) -> tuple[str, dict[str, float]]:
-    steps = [p["timesteps"] for p in curve]
-    ret = [p["mean_return"] for p in curve]
+    steps = [p["timesteps"] for p in curve][1:]
+    raw = [p["mean_return"] for p in curve]
+    ret = [(a + b) / 2 for a, b in zip(raw, raw[1:])]  # each point with the one before: 6 episodes, not 3
     end = steps[-1]
 
     def at(frac: float) -> float:
