@@ -67,8 +67,9 @@ class FusedCNNs(nn.Module):
     """M CNNs of one architecture (:class:`DrexRewardCNN` or :class:`NatureCNN`) on the same input as one
     network, for inference: the first convolutions side by side (M times the output channels), the later
     ones grouped (``groups=M``: each member sees only its own channels), the heads one batched matmul per
-    layer. One call instead of M: on 8 stacks of one vectorised step, 3 reward members cost about a third of
-    the time of three calls (``benchmarks/atari_ppo.py``), the same numbers to float32 rounding.
+    layer. One call instead of M: on 8 stacks of one vectorised step, 3 reward members cost less than half
+    the time of three calls (2.5-2.7 against 5.5-6.1 ms, ``benchmarks/atari_ppo.py``), the same numbers to
+    float32 rounding.
     ``forward(x)`` on [N, C, 84, 84] (scaled as the members expect) returns [M, N, n_out]; the members'
     weights are copied, so later changes to them are not seen."""
 
