@@ -16,6 +16,7 @@ import argparse
 import dataclasses
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -38,12 +39,12 @@ def steps_per_second(task: str, steps: int, model: RewardModel | None, precision
         return steps / (time.perf_counter() - start)
 
 
-def ms_per_call(fn: object, x: np.ndarray, calls: int = 300) -> float:
+def ms_per_call(fn: Callable[[np.ndarray], np.ndarray], x: np.ndarray, calls: int = 300) -> float:
     for _ in range(20):
-        fn(x)  # type: ignore[operator]
+        fn(x)
     start = time.perf_counter()
     for _ in range(calls):
-        fn(x)  # type: ignore[operator]
+        fn(x)
     return (time.perf_counter() - start) / calls * 1e3
 
 

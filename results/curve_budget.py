@@ -20,7 +20,7 @@ from pathlib import Path
 def verdict(curve: list[dict], demos: float) -> tuple[str, dict[str, float]]:
     steps = [p["timesteps"] for p in curve][1:]
     raw = [p["mean_return"] for p in curve]
-    ret = [(a + b) / 2 for a, b in zip(raw, raw[1:])]  # each point with the one before: 6 episodes, not 3
+    ret = [(a + b) / 2 for a, b in zip(raw[:-1], raw[1:], strict=True)]  # with the point before: 6 episodes
     end = steps[-1]
 
     def at(frac: float) -> float:
@@ -34,7 +34,7 @@ def verdict(curve: list[dict], demos: float) -> tuple[str, dict[str, float]]:
     else:
         kind = "rising" if gain > tol else "flat"
     return kind, {"half": at(0.5), "three_quarters": at(0.75), "end": ret[-1], "peak": ret[peak],
-                  "peak_at": steps[peak], "gain": gain, "steps": end}
+                  "peak_at": steps[peak], "gain": gain, "steps": end, "tol": tol}
 
 
 def main() -> None:
@@ -53,7 +53,7 @@ def main() -> None:
         kind, v = verdict(curve, demos)
         kinds[kind] = kinds.get(kind, 0) + 1
         passed += int(v["peak"] > demos >= v["end"])
-        short += int(v["gain"] > max(50.0, 0.1 * abs(demos)) and v["end"] < demos)
+        short += int(v["gain"] > v["tol"] and v["end"] < demos)
         print(f"| {folder.name} | {demos:.0f} | {v['half']:.0f} | {v['three_quarters']:.0f} | {v['end']:.0f} | "
               f"{v['peak']:.0f} ({v['peak_at'] // 1000:.0f}k) | {v['gain']:+.0f} | {kind} |")
     print("\n" + ", ".join(f"{k}: {n}" for k, n in sorted(kinds.items())) + f" (of {len(args.runs)}); "

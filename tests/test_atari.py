@@ -131,8 +131,7 @@ def test_fused_cnns_compute_what_their_members_compute_one_by_one(name, members)
         torch.testing.assert_close(out, want, rtol=1e-5, atol=1e-6)
         if members > 1:  # members differ, so a mix-up of their channels would show
             assert not torch.allclose(want[0], want[1])
-            with torch.no_grad():
-                nets[1].features[0].weight.mul_(2.0)
+            nets[1].features[0].weight.mul_(2.0)
             torch.testing.assert_close(FusedCNNs(nets)(x)[0], out[0], rtol=1e-5, atol=1e-6)
 
 

@@ -108,14 +108,17 @@ class RewardModel(nn.Module):
     def ensemble(self) -> int:
         return len(self.members)
 
+    def scaled_images(self, x: torch.Tensor) -> torch.Tensor:
+        """Image stacks (any dtype) as every member reads them: scaled to [0, 1], score and lives rows zeroed."""
+        return (x.float() - self.in_mean) / self.in_std * self.pixel_keep
+
     def member_forward(self, x: torch.Tensor, m: int) -> torch.Tensor:
         """Raw output of member ``m`` on (unstandardised) inputs [..., n_in] (images: [..., C, H, W], any
         dtype) -> [...]."""
         member: nn.Module = self.members[m]
         if self.is_image:
             lead = x.shape[:-3]
-            z = (x.float() - self.in_mean) / self.in_std * self.pixel_keep
-            return member(z.reshape(-1, *self.obs_shape)).reshape(lead)
+            return member(self.scaled_images(x).reshape(-1, *self.obs_shape)).reshape(lead)
         z = (x - self.in_mean) / self.in_std
         return member(torch.maximum(torch.minimum(z, self.in_hi), self.in_lo)).squeeze(-1)
 
@@ -215,15 +218,12 @@ def fast_ensemble(model: RewardModel) -> Callable[[np.ndarray], np.ndarray]:
 
     bf16 = model.meta.get("precision") == "bfloat16"
     fused = FusedCNNs(list(model.members)).eval()
-    scale = (model.pixel_keep / model.in_std).clone()  # [H, W]: 1/255 where kept, 0 on the score rows
-    shift = model.in_mean.clone()
 
     def cnn(x: np.ndarray) -> np.ndarray:
         if len(x) > IMAGE_CHUNK:  # whole trajectories (the reward metrics): bounded memory, as the model's own
             return np.concatenate([cnn(x[i:i + IMAGE_CHUNK]) for i in range(0, len(x), IMAGE_CHUNK)], axis=1)
         with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            z = (model._inputs(x, None).float() - shift) * scale
-            out: np.ndarray = fused(z)[..., 0].float().numpy()
+            out: np.ndarray = fused(model.scaled_images(model._inputs(x, None)))[..., 0].float().numpy()
         return out
     return cnn
 
