@@ -7,10 +7,13 @@ policy with the Nature CNN (what the pipeline runs) at the Atari presets' noise 
 of at most 1000 steps by default; ``--episodes-per-level 10 --steps 2500`` is the quick preset's shape), BC's
 forward in
 float32 and in ``--precision`` (``rollouts.precision``: ``auto`` is bfloat16 where the CPU does it natively).
-Prints frames/s of each (agent steps x 4) and ``ratio: X`` (rollouts in ``--precision`` / raw) as its last
+Both are measured ``--repeats`` times in pairs, back to back (this machine's speed drifts by a third over
+minutes, so a ratio of measurements taken apart is noise); prints frames/s of each (agent steps x 4, the
+medians) and ``ratio: X``, the median of the pairs' ratios (rollouts in ``--precision`` / raw), as its last
 line. Goal: ratio >= 0.5.
 
     python benchmarks/atari_rollouts.py [--game Pong] [--steps 1000] [--episodes-per-level 4] [--precision auto]
+                                        [--repeats 3]
 """
 
 from __future__ import annotations
@@ -54,6 +57,8 @@ def main() -> None:
                         help="rollouts per noise level (the quick preset: 10)")
     parser.add_argument("--envs", type=int, default=8, help="games of the raw vector environment")
     parser.add_argument("--precision", default="auto", help="BC's forward: float32, bfloat16 or auto")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="pairs of measurements (raw, then rollouts); the ratio is the median of theirs")
     args = parser.parse_args()
     torch.set_num_threads(1)
     task = f"ALE/{args.game}-v5"
@@ -70,16 +75,22 @@ def main() -> None:
         steps = sum(len(t) for t in trajs)
         return steps / (time.perf_counter() - start), steps
 
-    raw = raw_rate(args.game, args.envs, 2000)
-    rate32, steps = rollout_rate("float32")
-    rate, _ = rollout_rate(precision) if precision != "float32" else (rate32, steps)
-    raw = (raw + raw_rate(args.game, args.envs, 2000)) / 2
-    print(f"raw AtariVectorEnv ({args.envs} games, 1 thread): {4 * raw:.0f} frames/s ({raw:.0f} agent steps/s)")
+    rate32, steps = rollout_rate("float32")  # also builds the vector environment, outside the timed pairs
+    pairs = []
+    for _ in range(args.repeats):  # raw then rollouts, back to back: a pair sees the same machine
+        raw = raw_rate(args.game, args.envs, 2000)
+        rate = rollout_rate(precision)[0] if precision != "float32" else rollout_rate("float32")[0]
+        pairs.append((raw, rate))
+        print(f"pair: raw {raw:.0f}, rollouts {rate:.0f} agent steps/s, ratio {rate / raw:.3f}")
+    raw, rate = (float(np.median([p[i] for p in pairs])) for i in (0, 1))
+    ratio = float(np.median([r / w for w, r in pairs]))
+    print(f"raw AtariVectorEnv ({args.envs} games, 1 thread): {4 * raw:.0f} frames/s ({raw:.0f} agent steps/s), "
+          f"median of {len(pairs)}")
     print(f"noise rollouts, Nature CNN in float32:   {4 * rate32:.0f} frames/s ({rate32:.0f} agent steps/s, "
           f"{steps} steps; ratio {rate32 / raw:.3f})")
-    print(f"noise rollouts, Nature CNN in {precision}:  {4 * rate:.0f} frames/s ({rate:.0f} agent steps/s)")
-    print(f"ratio: {rate / raw:.3f}")
-
+    print(f"noise rollouts, Nature CNN in {precision}:  {4 * rate:.0f} frames/s ({rate:.0f} agent steps/s), "
+          f"median of {len(pairs)}")
+    print(f"ratio: {ratio:.3f}")
 
 if __name__ == "__main__":
     main()

@@ -297,3 +297,37 @@ def test_collect_on_atari_is_a_function_of_its_arguments():
         np.testing.assert_array_equal(x.acts, y.acts)
         assert len(x) == 60 and x.obs.shape == (61, 4, 84, 84)
     assert not np.array_equal(a[0].obs, run(5)[0].obs)
+
+
+def test_collect_on_atari_stores_the_stacks_its_policy_acted_on():
+    """The vector path keeps each episode as its frames (the stacks are trusted to slide, not checked) and
+    gives the policy the live slots' latest stacks: every stack a policy was shown is the one stored at that
+    step of that episode, through slots that finish and start their next episode."""
+    from lerp.data.rollouts import collect
+    from lerp.policies import RandomPolicy
+
+    class Recording(RandomPolicy):
+        def act(self, obs, rng):
+            seen.append(obs.copy())
+            return super().act(obs, rng)
+
+    seen: list[np.ndarray] = []
+    policy = Recording(make(spec("Pong")).action_space)
+    trajs = collect("ALE/Pong-v5", policy, 5, 0, max_steps=40, batch=3, noise=False)
+    # replay the slot schedule: episodes 0-2 start in slots 0-2; a slot that ends starts the next episode
+    step_of = {i: 0 for i in range(3)}
+    slot_episode = [0, 1, 2]
+    nxt = 3
+    for batch in seen:
+        live = [k for k in range(3) if slot_episode[k] >= 0]
+        assert len(batch) == len(live)
+        for row, k in enumerate(live):
+            i = slot_episode[k]
+            np.testing.assert_array_equal(batch[row], trajs[i].obs[step_of[i]])
+            step_of[i] += 1
+            if step_of[i] == len(trajs[i]):
+                slot_episode[k] = nxt if nxt < 5 else -1
+                if nxt < 5:
+                    step_of[nxt] = 0
+                nxt += 1
+    assert all(step_of[i] == len(trajs[i]) for i in range(5))

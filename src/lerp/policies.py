@@ -78,15 +78,19 @@ class BCPolicy:
 
     def in_precision(self, precision: str) -> BCPolicy:
         """This policy for inference in ``precision`` (``float32``: itself; ``bfloat16``: a copy whose weights
-        are bfloat16). Its outputs are those of the float32 network under CPU bfloat16 autocast, bit for bit
-        (the same bfloat16 kernels on the same rounded weights and inputs; tested), without autocast casting
-        every weight at every call: 1.3-1.7x on BC's forward over 50 Atari stacks here
-        (``benchmarks/bc_precision.py``). For inference only (save the float32 policy)."""
+        are bfloat16, a CNN's in the channels-last layout). Its outputs are those of the float32 network under CPU
+        bfloat16 autocast, bit for bit (the same bfloat16 arithmetic on the same rounded weights and inputs;
+        tested), without autocast casting every weight at every call: 1.3-1.7x on BC's forward over 50 Atari
+        stacks here (``benchmarks/bc_precision.py``), and channels-last a further 1.1-1.2x on 20 stacks. For
+        inference only (save the float32 policy)."""
         if precision == "float32":
             return self
         if precision != "bfloat16":
             raise LerpError(f"unknown precision {precision!r}; choose float32 or bfloat16")
-        net = torch.nn.Sequential(_CastTo(torch.bfloat16), copy.deepcopy(self.net).to(torch.bfloat16))
+        body = copy.deepcopy(self.net).to(torch.bfloat16)
+        if any(isinstance(m, torch.nn.Conv2d) for m in body.modules()):  # oneDNN's bfloat16 convolutions are
+            body = body.to(memory_format=torch.channels_last)  # type: ignore[call-overload]  # faster in this layout
+        net = torch.nn.Sequential(_CastTo(torch.bfloat16), body)
         return BCPolicy(net, self.obs_mean, self.obs_std, self.obs_space, self.act_space, self.hidden, self.sample)
 
     def logits_or_actions(self, obs: np.ndarray) -> torch.Tensor:

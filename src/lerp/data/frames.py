@@ -40,13 +40,15 @@ class ObsBuffer:
     """The observations of one episode as they arrive: frame stacks are kept as frames (each step adds one),
     anything else (vectors, or stacks that do not slide by one frame) as whole arrays."""
 
-    def __init__(self, first: np.ndarray) -> None:
-        self.last = first
+    def __init__(self, first: np.ndarray, sliding: bool = False) -> None:
+        """``sliding``: the caller guarantees that every stack appended is the previous one shifted by one
+        frame (a vector environment that builds its stacks so), and the check of each step is skipped."""
+        self.last, self._sliding = first, sliding
         self._frames: list[np.ndarray] | None = list(first) if is_stack(first[None]) else None
         self._whole: list[np.ndarray] = [] if self._frames is not None else [first]
 
     def append(self, obs: np.ndarray) -> None:
-        if self._frames is not None and not np.array_equal(obs[:-1], self.last[1:]):
+        if self._frames is not None and not self._sliding and not np.array_equal(obs[:-1], self.last[1:]):
             self._whole = list(self.array())  # not a sliding window after all: keep whole stacks from now on
             self._frames = None
         if self._frames is not None:

@@ -107,21 +107,22 @@ def _collect_games(task: str, policy: Policy, episodes: int, seed: int, max_step
     obs: dict[int, ObsBuffer] = {}
     acts: dict[int, list[np.ndarray]] = {}
     rews: dict[int, list[float]] = {}
-    first = games.start(seed)
+    current = games.start(seed)  # every slot's latest stack
     for k in range(slots):
         running[k] = k
-        obs[k], acts[k], rews[k] = ObsBuffer(first[k]), [], []
+        obs[k], acts[k], rews[k] = ObsBuffer(current[k], sliding=True), [], []
     next_episode = slots
     idle = np.zeros(slots, dtype=np.int64)
     while any(i >= 0 for i in running):
         live = [k for k in range(slots) if running[k] >= 0]
         eps = np.asarray([running[k] for k in live])
-        batch_acts = policy.act(np.stack([obs[i].last for i in eps]), rng)
+        batch_acts = policy.act(current if len(live) == slots else current[live], rng)
         if noise:
             batch_acts = inject_noise(batch_acts, etas[eps], act_space, rng)
         full = idle.copy()
         full[live] = batch_acts
         o, r, term, trunc, prog = games.step(full)
+        current = o.copy()
         for k, i, a in zip(live, eps, batch_acts, strict=True):
             obs[i].append(o[k])
             acts[i].append(a)
@@ -133,7 +134,9 @@ def _collect_games(task: str, policy: Policy, episodes: int, seed: int, max_step
                 running[k] = -1
                 if next_episode < episodes:
                     running[k] = next_episode
-                    obs[next_episode], acts[next_episode], rews[next_episode] = ObsBuffer(games.reset(k)), [], []
+                    current[k] = games.reset(k)
+                    obs[next_episode] = ObsBuffer(current[k], sliding=True)
+                    acts[next_episode], rews[next_episode] = [], []
                     next_episode += 1
         if bar is not None:
             bar.update(len(live))
