@@ -79,7 +79,7 @@ def main() -> None:
     pairs = []
     for _ in range(args.repeats):  # raw then rollouts, back to back: a pair sees the same machine
         raw = raw_rate(args.game, args.envs, 2000)
-        rate = rollout_rate(precision)[0] if precision != "float32" else rollout_rate("float32")[0]
+        rate = rollout_rate(precision)[0]
         pairs.append((raw, rate))
         print(f"pair: raw {raw:.0f}, rollouts {rate:.0f} agent steps/s, ratio {rate / raw:.3f}")
     raw, rate = (float(np.median([p[i] for p in pairs])) for i in (0, 1))
@@ -91,6 +91,7 @@ def main() -> None:
     print(f"noise rollouts, Nature CNN in {precision}:  {4 * rate:.0f} frames/s ({rate:.0f} agent steps/s), "
           f"median of {len(pairs)}")
     print(f"ratio: {ratio:.3f}")
+
 
 if __name__ == "__main__":
     main()

@@ -88,8 +88,9 @@ class BCPolicy:
         if precision != "bfloat16":
             raise LerpError(f"unknown precision {precision!r}; choose float32 or bfloat16")
         body = copy.deepcopy(self.net).to(torch.bfloat16)
-        if any(isinstance(m, torch.nn.Conv2d) for m in body.modules()):  # oneDNN's bfloat16 convolutions are
-            body = body.to(memory_format=torch.channels_last)  # type: ignore[call-overload]  # faster in this layout
+        if any(isinstance(m, torch.nn.Conv2d) for m in body.modules()):
+            # oneDNN's bfloat16 convolutions are faster in this layout
+            body = body.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         net = torch.nn.Sequential(_CastTo(torch.bfloat16), body)
         return BCPolicy(net, self.obs_mean, self.obs_std, self.obs_space, self.act_space, self.hidden, self.sample)
 
