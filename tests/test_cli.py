@@ -171,6 +171,38 @@ def test_until_stops_after_the_named_stage(smoke_run, tmp_path):
                    "unknown stage 'nowhere'")
 
 
+def _weights(path):
+    from safetensors.numpy import load_file
+
+    return load_file(path)
+
+
+def _same(a, b):
+    return a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def test_draws_retrain_one_stage_on_the_same_inputs(smoke_run, tmp_path):
+    """``--reward-draw``/``--rl-draw`` retrain one stage with an independent stream on the inputs it had; draw 0 is
+    the run's own, so a folder made before the settings existed is reused whole."""
+    out, _ = smoke_run
+    common = ("run", "--task", "Hopper-v5", "--preset", "smoke", "--objective", "lerp", "--reuse", str(out))
+    res = lerp(*common, "--reward-draw", "1", "--until", "reward", "--out", str(tmp_path / "reward1"))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "pairs: reused" in res.stdout and "reward: reused" not in res.stdout
+    assert not _same(_weights(tmp_path / "reward1" / "reward" / "model.safetensors"),
+                     _weights(out / "reward" / "model.safetensors"))
+    res = lerp(*common, "--rl-draw", "1", "--until", "rl", "--out", str(tmp_path / "rl1"))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "reward: reused" in res.stdout and "rl: reused" not in res.stdout
+    assert not _same(_weights(tmp_path / "rl1" / "rl" / "policy.safetensors"),
+                     _weights(out / "rl" / "policy.safetensors"))
+    res = lerp(*common, "--reward-draw", "0", "--rl-draw", "0", "--out", str(tmp_path / "own"))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "reward: reused" in res.stdout and "rl: reused" in res.stdout and "eval: reused" in res.stdout
+    one_line_error(lerp("run", "--preset", "smoke", "--rl-draw", "-1", "--out", str(tmp_path / "bad")),
+                   "rl.draw must be 0")
+
+
 def test_methods_are_listed_and_chosen_by_name(tmp_path):
     res = lerp("methods")
     assert res.returncode == 0

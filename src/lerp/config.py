@@ -154,6 +154,9 @@ class RewardConfig:
     max_updates: int = _f(3000, "optimiser steps per member (reference: 3000)")
     eval_every: int = _f(100, "optimiser steps between validation checks")
     patience: int = _f(8, "validation checks without improvement before stopping")
+    draw: int = _f(0, "which draw of the reward's random numbers (initialisation, minibatch order) on the same "
+                   "pairs: 0 is the run seed's own; another value retrains it afresh, for measuring how much of "
+                   "an outcome is the reward's chance (results/levers.md)", added=True)
 
 
 @dataclass(frozen=True)
@@ -176,6 +179,9 @@ class RLConfig:
     learner_log_std: float = _f(-1.0, "with learner_init bc: the log std the learner's Gaussian starts from (PPO's "
                                 "own initialisation is 0: a std of 1 on actions in [-1, 1] hides the BC policy)",
                                 added=True)
+    draw: int = _f(0, "which draw of the learner's random numbers (PPO's initialisation, actions, environment "
+                   "resets) on the same reward: 0 is the run seed's own; another value trains the learner afresh, "
+                   "for measuring how much of an outcome is PPO's chance", added=True)
 
 
 @dataclass(frozen=True)
@@ -343,6 +349,9 @@ def validate(cfg: Config) -> None:
         raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose one of {', '.join(NORMALIZERS)}")
     if cfg.rl.learner_init not in ("scratch", "bc"):
         raise LerpError(f"unknown rl.learner_init {cfg.rl.learner_init!r}; choose scratch or bc")
+    for name, draw in (("reward.draw", cfg.reward.draw), ("rl.draw", cfg.rl.draw)):
+        if draw < 0:
+            raise LerpError(f"{name} must be 0 (the run seed's own draw) or a positive draw number, not {draw}")
     if cfg.reward.linear_term and families()[get_task(cfg.task).family].image_observations:
         raise LerpError(f"reward.linear_term is for vector observations; {cfg.task}'s reward is the reference's CNN")
     if cfg.rl.learner_init == "bc":

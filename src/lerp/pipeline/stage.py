@@ -61,6 +61,11 @@ class StageContext:
     def seed(self) -> int:
         return stage_seed(self.cfg.seed, self.stage.name)
 
+    def drawn_seed(self, draw: int) -> int:
+        """The stage's seed for its ``draw``-th stream on the same inputs (``reward.draw``, ``rl.draw``): 0 is
+        :attr:`seed`, any other value an independent one."""
+        return self.seed if draw == 0 else stage_seed(self.cfg.seed, f"{self.stage.name}#draw{draw}")
+
     def input(self, name: str) -> Path:
         """The folder of a finished stage this one reads."""
         return self.run.require(name)

@@ -204,8 +204,8 @@ def _reward(ctx: StageContext) -> None:
     trajs = load_rollouts(ctx.run)
     ctx.log(f"{cfg.reward.ensemble} x {cfg.reward.hidden} networks, objective {cfg.reward.objective}, "
             f"{len(pairs['train'])} training pairs")
-    model, info = train_reward(trajs, pairs["train"], pairs["val"], cfg.reward, *task_spaces(cfg.task), ctx.seed,
-                               frame_mask=get_task(cfg.task).frame_mask)
+    model, info = train_reward(trajs, pairs["train"], pairs["val"], cfg.reward, *task_spaces(cfg.task),
+                               ctx.drawn_seed(cfg.reward.draw), frame_mask=get_task(cfg.task).frame_mask)
     if not all(torch.isfinite(p).all() for p in model.parameters()):
         raise LerpError("reward: training diverged (non-finite weights); not storing it (try a lower "
                         "--reward-learning-rate)")
@@ -230,11 +230,11 @@ def learner_init(ctx: StageContext) -> ActorInit | None:
 
 
 def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any, Any]:
-    """PPO with the learner's budget and settings (``ppo``, ``rl.steps``, the learning curve of ``rl``) on the
-    reward ``reward`` describes (:func:`~lerp.algorithms.ppo.train_ppo`'s model / reward_fn arguments), the
-    ground truth hidden; saves the policy and the last training episodes into the stage folder."""
+    """PPO with the learner's budget and settings (``ppo``, ``rl.steps``, the learning curve of ``rl``, the seed
+    of ``rl.draw``) on the reward ``reward`` describes (:func:`~lerp.algorithms.ppo.train_ppo`'s model / reward_fn
+    arguments), the ground truth hidden; saves the policy and the last training episodes into the stage folder."""
     cfg = ctx.cfg
-    ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.seed, ctx.out, cfg.threads,
+    ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.drawn_seed(cfg.rl.draw), ctx.out, cfg.threads,
                               eval_every=cfg.rl.curve_every, eval_episodes=cfg.rl.curve_episodes, desc=desc,
                               deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps,
                               init=learner_init(ctx), **reward)
