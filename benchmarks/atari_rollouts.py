@@ -48,6 +48,14 @@ def raw_rate(game: str, envs: int, steps: int) -> float:
     return rate
 
 
+def untrained_bc(task: str) -> BCPolicy:
+    """BC's Nature CNN over the game's actions, initialised from torch seed 0 (its speed is what is measured)."""
+    obs_space, act_space = task_spaces(task)
+    torch.manual_seed(0)
+    return BCPolicy(body_for(obs_space, 0, (), bc_outputs(act_space)), np.zeros(1, np.float32),
+                    np.full(1, 255.0, np.float32), obs_space, act_space, ())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--game", default="Pong")
@@ -62,10 +70,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     task = f"ALE/{args.game}-v5"
-    obs_space, act_space = task_spaces(task)
-    torch.manual_seed(0)
-    policy = BCPolicy(body_for(obs_space, 0, (), bc_outputs(act_space)), np.zeros(1, np.float32),
-                      np.full(1, 255.0, np.float32), obs_space, act_space, ())
+    policy = untrained_bc(task)
     precision = resolve_precision(args.precision)
 
     def rollout_rate(prec: str) -> tuple[float, int]:

@@ -16,16 +16,13 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from lerp.data.rollouts import noise_rollouts
-from lerp.envs import task_spaces
-from lerp.nets import body_for, resolve_precision
-from lerp.policies import BCPolicy, bc_outputs
+from lerp.nets import resolve_precision
 
 sys.path.insert(0, str(Path(__file__).parent))
-from atari_rollouts import raw_rate  # noqa: E402
+from atari_rollouts import raw_rate, untrained_bc  # noqa: E402
 
 LEVELS = [0.05, 0.25, 0.5, 0.75, 0.95]
 
@@ -40,10 +37,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     task = f"ALE/{args.game}-v5"
-    obs_space, act_space = task_spaces(task)
-    torch.manual_seed(0)
-    policy = BCPolicy(body_for(obs_space, 0, (), bc_outputs(act_space)), np.zeros(1, np.float32),
-                      np.full(1, 255.0, np.float32), obs_space, act_space, ()).in_precision(resolve_precision("auto"))
+    policy = untrained_bc(task).in_precision(resolve_precision("auto"))
     slots = [int(s) for s in args.slots.split(",")]
     for b in slots:  # build each vector environment outside the timed calls
         noise_rollouts(task, policy, LEVELS[:1], 1, seed=0, max_steps=10, batch=b)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -23,19 +24,30 @@ from lerp.pipeline.stages import ctrl_cost
 from lerp.rewards.model import RewardModel
 from lerp.rewards.normalizers import LearnedReward
 
-print("| run | demos: learned return (true, length) | learner: learned return (true) | learner / demos (learned) |")
-print("|---|---|---|---|")
-for folder in map(Path, sys.argv[1:]):
+
+def demos_learned(folder: Path) -> tuple[dict[str, Any], LearnedReward, list[tj.Trajectory], float]:
+    """A run's config, the reward as PPO saw it, the demonstrations, and their mean learned return under it."""
     cfg = json.loads((folder / "config.json").read_text())
     obs_space, act_space = task_spaces(cfg["task"])
     reward = LearnedReward(RewardModel.load(folder / "reward"), cfg["rl"]["reward_norm"],
                            ctrl_cost(from_dict(cfg)), act_space)  # the task's penalty where rl.ctrl_cost < 0
     demos = tj.load(folder / "demos" / "demos.npz", obs_space, act_space)
-    episodes = json.loads((folder / "rl" / "train_episodes.json").read_text())
-    d_learned = float(np.mean([reward.trajectory_return(t) for t in demos]))
-    d_true = float(np.mean([t.rews.sum() for t in demos]))
-    l_learned = float(np.mean(episodes["learned_return_last20"]))
-    l_true = float(np.mean(episodes["true_return_last20"]))
-    d_len = np.mean([len(t) for t in demos])
-    print(f"| {cfg['task']} {cfg['method']} seed {cfg['seed']} | {d_learned:.0f} ({d_true:.0f}, {d_len:.0f}) "
-          f"| {l_learned:.0f} ({l_true:.0f}) | {l_learned / d_learned:.2f} |")
+    return cfg, reward, demos, float(np.mean([reward.trajectory_return(t) for t in demos]))
+
+
+def main() -> None:
+    print("| run | demos: learned return (true, length) | learner: learned return (true) | learner / demos (learned) |")
+    print("|---|---|---|---|")
+    for folder in map(Path, sys.argv[1:]):
+        cfg, _, demos, d_learned = demos_learned(folder)
+        episodes = json.loads((folder / "rl" / "train_episodes.json").read_text())
+        d_true = float(np.mean([t.rews.sum() for t in demos]))
+        l_learned = float(np.mean(episodes["learned_return_last20"]))
+        l_true = float(np.mean(episodes["true_return_last20"]))
+        d_len = np.mean([len(t) for t in demos])
+        print(f"| {cfg['task']} {cfg['method']} seed {cfg['seed']} | {d_learned:.0f} ({d_true:.0f}, {d_len:.0f}) "
+              f"| {l_learned:.0f} ({l_true:.0f}) | {l_learned / d_learned:.2f} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -10,8 +10,7 @@ Signals (none reads a true reward):
 - ``val acc``: the members' best validation accuracy on noise-labelled pairs (mean over members);
 - ``test acc``: accuracy on the held-out rollouts' noise-labelled test pairs (``pref_acc_entire``);
 - ``eta rank``: Spearman correlation of the learned return of the held-out rollouts with -eta (does the reward
-  order the noise levels it was trained on, on episodes it never saw);
-
+  order the noise levels it was trained on, on episodes it never saw).
 
     python results/predict_success.py runs/hc9/HalfCheetah-v5-lerp-? runs/hcepl/HalfCheetah-v5-lerp-? ...
 """
@@ -23,36 +22,28 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from learned_vs_demos import demos_learned
 from scipy import stats
 
-from lerp.config import from_dict
+from lerp.analysis.table import beats_with_progress
 from lerp.data import trajectories as tj
 from lerp.envs import task_spaces
-from lerp.pipeline.stages import ctrl_cost
-from lerp.rewards.model import RewardModel
-from lerp.rewards.normalizers import LearnedReward
 
 
 def signals(folder: Path) -> dict[str, float]:
-    cfg = json.loads((folder / "config.json").read_text())
+    cfg, reward, _, d_learned = demos_learned(folder)
     report = json.loads((folder / "report.json").read_text())
-    obs_space, act_space = task_spaces(cfg["task"])
-    model = RewardModel.load(folder / "reward")
-    reward = LearnedReward(model, cfg["rl"]["reward_norm"], ctrl_cost(from_dict(cfg)), act_space)
-    demos = tj.load(folder / "demos" / "demos.npz", obs_space, act_space)
-    held = tj.load(folder / "rollouts" / "heldout.npz", obs_space, act_space)
+    held = tj.load(folder / "rollouts" / "heldout.npz", *task_spaces(cfg["task"]))
     episodes = json.loads((folder / "rl" / "train_episodes.json").read_text())
-    d_learned = float(np.mean([reward.trajectory_return(t) for t in demos]))
     l_learned = float(np.mean(episodes["learned_return_last20"]))
     training = json.loads((folder / "reward" / "training.json").read_text())
-    held_ret = [float(model.predict(t.obs).sum()) for t in held]
+    held_ret = [float(reward.model.predict(t.obs).sum()) for t in held]
     rho = stats.spearmanr(held_ret, [-t.eta for t in held]).statistic
-    beats = (report["rl"]["mean"] > report["demos"]["mean"]
-             and report["rl"]["mean_progress"] >= report["demos"]["mean_progress"])
     return {"learned gap": l_learned - d_learned,
             "val acc": float(np.mean([m["best_val_acc"] for m in training["members"]])),
             "test acc": float(report["reward"]["pref_acc_entire"]), "eta rank": float(rho),
-            "beats": float(beats), "true": float(report["rl"]["mean"]), "demos": float(report["demos"]["mean"])}
+            "beats": float(beats_with_progress(report)), "true": float(report["rl"]["mean"]),
+            "demos": float(report["demos"]["mean"])}
 
 
 def auc(pos: list[float], neg: list[float]) -> float:

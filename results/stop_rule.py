@@ -21,25 +21,14 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from learned_vs_demos import demos_learned
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
-from lerp.config import from_dict
-from lerp.data import trajectories as tj
-from lerp.envs import task_spaces
-from lerp.pipeline.stages import ctrl_cost
-from lerp.rewards.model import RewardModel
-from lerp.rewards.normalizers import LearnedReward
 
 MARGINS = (0.0, 0.1, 0.25, 0.5, 1.0)
 
 
 def timeline(folder: Path) -> tuple[float, np.ndarray, np.ndarray, list[dict[str, float]], dict[str, float]]:
-    cfg = json.loads((folder / "config.json").read_text())
-    obs_space, act_space = task_spaces(cfg["task"])
-    reward = LearnedReward(RewardModel.load(folder / "reward"), cfg["rl"]["reward_norm"],
-                           ctrl_cost(from_dict(cfg)), act_space)
-    demos = tj.load(folder / "demos" / "demos.npz", obs_space, act_space)
-    d_learned = float(np.mean([reward.trajectory_return(t) for t in demos]))
+    d_learned = demos_learned(folder)[3]
     events = EventAccumulator(glob.glob(str(folder / "rl" / "tensorboard" / "**" / "events*"), recursive=True)[0])
     events.Reload()
     scalars = events.Scalars("rollout/ep_rew_mean")
