@@ -80,3 +80,88 @@ def test_reused_environments_change_nothing():
         np.testing.assert_array_equal(x.obs, y.obs)
         np.testing.assert_array_equal(x.acts, y.acts)
         np.testing.assert_array_equal(x.rews, y.rews)
+
+
+class Hidden:
+    """The same policy without its ``acts_by_row`` flag: collect then acts on every row and injects after."""
+
+    def __init__(self, policy):
+        self.policy = policy
+
+    def act(self, obs, rng):
+        return self.policy.act(obs, rng)
+
+
+def _bc(task, hidden, precision="float32"):
+    import torch
+
+    from lerp.envs import task_spaces
+    from lerp.nets import body_for
+    from lerp.policies import BCPolicy, bc_outputs
+
+    obs_space, act_space = task_spaces(task)
+    torch.manual_seed(0)
+    image = len(obs_space.shape) == 3
+    mean = np.zeros(1 if image else obs_space.shape[0], np.float32)
+    std = np.full(len(mean), 255.0 if image else 1.0, np.float32)
+    return BCPolicy(body_for(obs_space, 0, hidden, bc_outputs(act_space)), mean, std, obs_space, act_space,
+                    hidden).in_precision(precision)
+
+
+@pytest.mark.skipif(__import__("importlib").util.find_spec("ale_py") is None, reason="ale-py not installed")
+def test_noisy_act_gives_the_episodes_of_acting_on_every_row_then_injecting():
+    """BC's bfloat16 CNN acting greedily takes nothing from the generator and gives a row the same bits at any
+    batch size, so noisy_act tosses eq. (10)'s coins first and runs it on the rows that keep its action only:
+    the same Atari episodes as the policy on every row then inject_noise (what any other policy gets), stack for
+    stack and action for action, from the same seed. BC in float32 is not asked row by row."""
+    from lerp.nets import resolve_precision
+
+    assert not _bc("Hopper-v5", (64, 64)).acts_by_row
+    assert not _bc("ALE/Pong-v5", ()).acts_by_row
+    if resolve_precision("auto") != "bfloat16":
+        pytest.skip("no native bfloat16 on this CPU")
+    import torch
+
+    bc = _bc("ALE/Pong-v5", ())
+    # an untrained CNN gives nearly the same logits on every Pong frame (it would always pick one action, and
+    # any batch would agree): centre its last layer on these games' frames and sharpen it, so that the greedy
+    # action moves with the pixels and a changed bit shows
+    probe = np.concatenate([t.obs for t in collect("ALE/Pong-v5", bc, 2, seed=3, max_steps=80)])
+    last = [m for m in bc.net.modules() if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        centre = bc.logits_or_actions(probe).mean(0)
+        last.weight.mul_(300)
+        last.bias.mul_(300).sub_(300 * centre)
+    policy = bc.in_precision("bfloat16")
+    assert policy.acts_by_row
+    etas = [0.05, 0.25, 0.5, 0.75, 0.95] * 2
+    fast = collect("ALE/Pong-v5", policy, 10, seed=3, max_steps=80, eta=etas, batch=10, noise=True)
+    slow = collect("ALE/Pong-v5", Hidden(policy), 10, seed=3, max_steps=80, eta=etas, batch=10, noise=True)
+    for x, y in zip(fast, slow, strict=True):
+        np.testing.assert_array_equal(x.acts, y.acts)
+        np.testing.assert_array_equal(x.obs, y.obs)
+        assert x.eta == y.eta
+    greedy = policy.act(np.ascontiguousarray(fast[0].obs), np.random.default_rng(0))
+    assert len(np.unique(greedy)) >= 4  # BC's own choice follows the frames
+
+
+def test_noisy_act_shows_the_policy_only_the_rows_that_keep_its_action():
+    from lerp.policies import noisy_act
+
+    class Counting:
+        acts_by_row = True
+
+        def act(self, obs, rng):
+            seen.append(len(obs))
+            return np.zeros((len(obs), 2), np.float32) + 0.5
+
+    seen: list[int] = []
+    space = spaces.Box(-1, 1, (2,))
+    obs = np.zeros((1000, 3))
+    out = noisy_act(Counting(), obs, np.full(1000, 0.8), space, np.random.default_rng(0))
+    kept = (out == 0.5).all(1)
+    assert seen == [int(kept.sum())] and 150 < seen[0] < 250
+    assert noisy_act(Counting(), obs[:5], np.ones(5), space, np.random.default_rng(0)).shape == (5, 2)
+    assert seen == [int(kept.sum())]  # eta = 1 on every row: the policy is not asked at all
+    with pytest.raises(LerpError, match=r"\[0, 1\]"):
+        noisy_act(Counting(), obs[:2], np.array([0.5, -0.1]), space, np.random.default_rng(0))

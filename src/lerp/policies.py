@@ -25,6 +25,15 @@ class Policy(Protocol):
     def act(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
 
 
+def acts_by_row(policy: Policy) -> bool:
+    """Whether ``policy.act`` takes nothing from its generator and gives each row, bit for bit, the action it
+    would give that row alone, whatever else is in the batch (the policy says so with a true ``acts_by_row``
+    attribute). Then :func:`noisy_act` may ask it for some rows only. A policy that does not say is taken not to:
+    a float32 matmul's last bit depends on the batch size here (BC's MLP and CNN both), and one bit is a
+    different MuJoCo episode."""
+    return bool(getattr(policy, "acts_by_row", False))
+
+
 class RandomPolicy:
     """Uniform actions over the action space: the paper's 'Random' row and U in eq. (10)."""
 
@@ -40,14 +49,40 @@ def inject_noise(actions: np.ndarray, etas: np.ndarray, space: gym.Space[Any],
     """Eq. (10), pi_eta(a|s) = eta U(a) + (1 - eta) pi_0(a|s): each row's action is replaced with
     probability ``etas[row]`` by a uniform one (epsilon-greedy with epsilon = eta). The one implementation
     of noise injection; :func:`lerp.data.rollouts.collect` calls it at every step."""
-    etas = np.broadcast_to(np.asarray(etas, dtype=np.float64), (len(actions),))
-    if np.isnan(etas).any() or (etas < 0).any() or (etas > 1).any():
-        raise LerpError("noise levels eta must lie in [0, 1]")
-    noisy = rng.random(len(actions)) < etas
+    noisy = rng.random(len(actions)) < _checked_etas(etas, len(actions))
     if not noisy.any():
         return actions
     out = actions.copy()
     out[noisy] = uniform_actions(space, int(noisy.sum()), rng)
+    return out
+
+
+def _checked_etas(etas: np.ndarray, n: int) -> np.ndarray:
+    etas = np.broadcast_to(np.asarray(etas, dtype=np.float64), (n,))
+    if np.isnan(etas).any() or (etas < 0).any() or (etas > 1).any():
+        raise LerpError("noise levels eta must lie in [0, 1]")
+    return etas
+
+
+def noisy_act(policy: Policy, obs: np.ndarray, etas: np.ndarray, space: gym.Space[Any],
+              rng: np.random.Generator) -> np.ndarray:
+    """One step of pi_eta (eq. 10) on a batch: ``inject_noise(policy.act(obs, rng), etas, space, rng)``.
+
+    Where the policy :func:`acts_by_row` (BC's bfloat16 CNN acting greedily: the Atari rollouts) the coins are
+    tossed first and the policy acts only on the rows that keep its action: the generator gives the same numbers
+    in the same order, so the same actions and episodes (tested), with BC's network on a fraction 1 - eta of the
+    rows, half of them at the Atari levels."""
+    if not acts_by_row(policy):
+        return inject_noise(policy.act(obs, rng), etas, space, rng)
+    noisy = rng.random(len(obs)) < _checked_etas(etas, len(obs))
+    if not noisy.any():
+        return policy.act(obs, rng)
+    uniform = uniform_actions(space, int(noisy.sum()), rng)
+    if noisy.all():
+        return uniform
+    kept = policy.act(obs[~noisy], rng)
+    out = np.empty((len(obs), *kept.shape[1:]), kept.dtype)
+    out[~noisy], out[noisy] = kept, uniform
     return out
 
 
@@ -75,6 +110,7 @@ class BCPolicy:
                  sample: bool = False) -> None:
         self.net, self.obs_mean, self.obs_std = net.eval(), obs_mean, obs_std
         self.obs_space, self.act_space, self.hidden, self.sample = obs_space, act_space, hidden, sample
+        self.acts_by_row = False  # float32: the last bit of a row depends on the batch size (acts_by_row)
 
     def in_precision(self, precision: str) -> BCPolicy:
         """This policy for inference in ``precision`` (``float32``: itself; ``bfloat16``: a copy whose weights
@@ -92,7 +128,12 @@ class BCPolicy:
             # oneDNN's bfloat16 convolutions are faster in this layout
             body = body.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         net = torch.nn.Sequential(_CastTo(torch.bfloat16), body)
-        return BCPolicy(net, self.obs_mean, self.obs_std, self.obs_space, self.act_space, self.hidden, self.sample)
+        fast = BCPolicy(net, self.obs_mean, self.obs_std, self.obs_space, self.act_space, self.hidden, self.sample)
+        # oneDNN's bfloat16 convolutions give every row the same bits at any batch size 1-49 (tested); greedy
+        # actions then take nothing from the generator
+        fast.acts_by_row = (any(isinstance(m, torch.nn.Conv2d) for m in body.modules())
+                            and not (self.sample and isinstance(self.act_space, spaces.Discrete)))
+        return fast
 
     def logits_or_actions(self, obs: np.ndarray) -> torch.Tensor:
         if obs.dtype == np.uint8:  # frame stacks: the same float32 arithmetic in torch, in place (2.5x)

@@ -12,7 +12,7 @@ from lerp.data.trajectories import Trajectory
 from lerp.envs import family_of, get_task, make_env, task_spaces
 from lerp.envs.base import Games
 from lerp.errors import LerpError
-from lerp.policies import Policy, inject_noise
+from lerp.policies import Policy, noisy_act
 from lerp.progress import progress
 
 _POOL: dict[str, list[Any]] = {}
@@ -36,7 +36,7 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
     """Run ``episodes`` episodes, ``batch`` environments at a time, the policy acting on all at once.
 
     ``eta`` labels the episodes (one value, or one per episode); with ``noise=True`` it is also applied:
-    each action is replaced with probability eta by a uniform one (eq. 10, :func:`~lerp.policies.inject_noise`),
+    each action is replaced with probability eta by a uniform one (eq. 10, :func:`~lerp.policies.noisy_act`),
     so episodes of many noise levels share one batch. Episode ``i`` resets its environment with seed
     ``seed + i`` and all randomness comes from ``np.random.default_rng(seed)``: the result is a function of
     the arguments. On a family with a C++ vector environment (Atari) the episodes run there instead
@@ -64,9 +64,8 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
             batch_obs = np.stack([obs[k].last for k in live])
             if batch_obs.dtype != np.uint8:
                 batch_obs = batch_obs.astype(np.float32)
-            batch_acts = policy.act(batch_obs, rng)
-            if noise:
-                batch_acts = inject_noise(batch_acts, etas[start + np.asarray(live)], act_space, rng)
+            batch_acts = (noisy_act(policy, batch_obs, etas[start + np.asarray(live)], act_space, rng) if noise
+                          else policy.act(batch_obs, rng))
             still = []
             for k, a in zip(live, batch_acts, strict=True):
                 o, r, term, trunc, info = envs[k].step(a.item() if a.ndim == 0 else a)
@@ -116,9 +115,8 @@ def _collect_games(task: str, policy: Policy, episodes: int, seed: int, max_step
     while any(i >= 0 for i in running):
         live = [k for k in range(slots) if running[k] >= 0]
         eps = np.asarray([running[k] for k in live])
-        batch_acts = policy.act(current if len(live) == slots else current[live], rng)
-        if noise:
-            batch_acts = inject_noise(batch_acts, etas[eps], act_space, rng)
+        stacks = current if len(live) == slots else current[live]
+        batch_acts = noisy_act(policy, stacks, etas[eps], act_space, rng) if noise else policy.act(stacks, rng)
         full = idle.copy()
         full[live] = batch_acts
         o, r, term, trunc, prog = games.step(full)
