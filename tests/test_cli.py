@@ -282,3 +282,86 @@ def test_an_optional_option_set_to_none_is_given():
     assert config_from_args(args)[0].demonstrator.target_return is None
     args = build_parser().parse_args(["run", "--task", "Ant-v5", "--out", "/nonexistent/x"])
     assert config_from_args(args)[0].demonstrator.target_return == 1200  # the task's preset value
+
+
+def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_path, monkeypatch):
+    """The learner's stage keeps a snapshot at every point of its curve (between two rollouts); killed before
+    it finishes, the next `lerp run` goes on from the last snapshot: the curve so far is kept (not evaluated
+    again), PPO trains the remaining steps only, the stage records where it went on from, and the snapshot is
+    gone once the stage has finished. A snapshot of another config is not used."""
+    import shutil
+
+    from stable_baselines3 import PPO
+
+    from lerp.algorithms.ppo import Progress
+    from lerp.cli import main
+
+    base, _ = smoke_run
+    out = tmp_path / "run"
+    argv = ["run", "--task", "Hopper-v5", "--preset", "smoke", "--objective", "lerp", "--reuse", str(base),
+            "--until", "rl", "--rl-draw", "2", "--out", str(out)]  # another draw: the rl stage is not reused
+    evaluate, train = Progress.evaluate, PPO.train
+    trains: list[int] = []
+    first: list[dict] = []
+
+    def killed_at_the_third_point(self):
+        if len(self.curve) == 2:
+            raise KeyboardInterrupt  # as a session's end would
+        evaluate(self)
+        first[:] = self.curve
+
+    monkeypatch.setattr(Progress, "evaluate", killed_at_the_third_point)
+    monkeypatch.setattr(PPO, "train", lambda self: (trains.append(self.num_timesteps), train(self))[1])
+    assert main(argv) == 130
+    snap = out / ".rl.snapshot"
+    assert not (out / "rl").exists() and (snap / "state.json").exists()
+    assert json.loads((snap / "state.json").read_text())["timesteps"] == 1024 and len(trains) == 3
+    other = tmp_path / "other"
+    shutil.copytree(out, other)
+
+    monkeypatch.setattr(Progress, "evaluate", evaluate)
+    trains.clear()
+    assert main(argv) == 0
+    curve = json.loads((out / "rl" / "curve.json").read_text())
+    assert [p["timesteps"] for p in curve] == [0, 1024, 2048]
+    kept = [(p["timesteps"], p["mean_return"], p["mean_length"]) for p in curve[:2]]
+    assert kept == [(p["timesteps"], p["mean_return"], p["mean_length"]) for p in first]  # not evaluated again
+    assert trains == [1536, 2048]  # the remaining two rollouts only (a fresh stage trains after four)
+    assert json.loads((out / "rl" / "resumed.json").read_text()) == [{"from_timesteps": 1024}]
+    assert json.loads((out / "rl" / "policy.json").read_text())["timesteps"] == 2048
+    assert not snap.exists()
+
+    trains.clear()  # the same interrupted folder with another PPO draw: another fingerprint, a fresh stage
+    assert main([*argv[:-1], str(other), "--rl-draw", "3"]) == 0
+    assert len(trains) == 4 and not (other / "rl" / "resumed.json").exists() and not (other / ".rl.snapshot").exists()
+
+
+def test_a_snapshot_puts_back_the_weights_the_optimiser_and_the_statistics(tmp_path):
+    import torch
+
+    from lerp.algorithms import snapshot
+    from lerp.algorithms.ppo import make_ppo, make_venv, train_ppo
+    from lerp.config import resolve
+
+    cfg = resolve("Hopper-v5", "smoke")
+    ppo, venv, _ = train_ppo(cfg.task, cfg.ppo, 1024, 0, tmp_path / "a")
+    snapshot.save(tmp_path / "snap", ppo, venv, "fp", {"curve": []}, [])
+    assert snapshot.find(tmp_path / "snap", "another") is None
+    found = snapshot.find(tmp_path / "snap", "fp")
+    assert found is not None
+    venv2 = make_venv(cfg.task, cfg.ppo, 1)
+    ppo2 = make_ppo(cfg.ppo, venv2, 1, None)
+    assert not torch.equal(ppo2.policy.state_dict()["action_net.weight"], ppo.policy.state_dict()["action_net.weight"])
+    state = snapshot.load(found, ppo2, venv2)
+    assert state["progress"] == {"curve": []} and ppo2.num_timesteps == 1024 and ppo2._n_updates == ppo._n_updates
+    for k, v in ppo.policy.state_dict().items():
+        assert torch.equal(ppo2.policy.state_dict()[k], v), k
+    a, b = ppo.policy.optimizer.state_dict(), ppo2.policy.optimizer.state_dict()
+    assert a["param_groups"] == b["param_groups"] and a["state"].keys() == b["state"].keys()
+    for i in a["state"]:
+        for name, value in a["state"][i].items():
+            assert torch.equal(torch.as_tensor(b["state"][i][name]), torch.as_tensor(value)), (i, name)
+    for rms in ("obs_rms", "ret_rms"):
+        np.testing.assert_array_equal(getattr(venv2, rms).mean, getattr(venv, rms).mean)
+        np.testing.assert_array_equal(getattr(venv2, rms).var, getattr(venv, rms).var)
+        assert getattr(venv2, rms).count == getattr(venv, rms).count

@@ -264,7 +264,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"lerp: error: {exc.strerror or exc}{where}{hint}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("lerp: interrupted; finished stages are kept, the interrupted one will be redone", file=sys.stderr)
+        print("lerp: interrupted; finished stages are kept, the interrupted one will be redone (the learner's from "
+              "its last snapshot)", file=sys.stderr)
         return 130
 
 

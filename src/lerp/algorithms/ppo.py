@@ -21,6 +21,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
+from lerp.algorithms import snapshot
 from lerp.config import PPOConfig
 from lerp.data.rollouts import collect
 from lerp.envs import make_env
@@ -110,11 +111,30 @@ class Progress(BaseCallback):
         self.x_progress: deque[float] = deque(maxlen=20)
         self.curve: list[dict[str, float]] = []
         self._next_eval = eval_every
+        self.resumed = False
+
+    def state(self) -> dict[str, Any]:
+        """What a snapshot keeps of this callback (:mod:`lerp.algorithms.snapshot`)."""
+        return {"curve": self.curve, "true_returns": list(self.true_returns),
+                "learned_returns": list(self.learned_returns), "x_progress": list(self.x_progress),
+                "next_eval": self._next_eval}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Go on from a snapshot's :meth:`state`: its curve is kept, not evaluated again."""
+        self.curve = list(state["curve"])
+        self.true_returns.extend(state["true_returns"])
+        self.learned_returns.extend(state["learned_returns"])
+        self.x_progress.extend(state["x_progress"])
+        self._next_eval = int(state["next_eval"])
+        self.resumed = True
+        if self.curve_path is not None:
+            write_json(self.curve_path, self.curve)
 
     def _on_training_start(self) -> None:
         self.bar = progress(self.total, self.desc)
-        self._last = 0
-        if self.eval_every:
+        self.bar.update(self.num_timesteps)  # where a resumed run starts
+        self._last = self.num_timesteps
+        if self.eval_every and not self.resumed:
             self.evaluate()
 
     def evaluate(self) -> None:
@@ -269,19 +289,42 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threa
               model: RewardModel | None = None, reward_norm: str = "scale", ctrl_cost: float = 0.0,
               ensemble_penalty: float = 0.0, eval_every: int = 0, eval_episodes: int = 3, desc: str = "ppo",
               deterministic_eval: bool = True, extra_callbacks: list[BaseCallback] | None = None,
-              max_steps: int = 1000, reward_fn: Any = None, record: bool = False, init: ActorInit | None = None
-              ) -> tuple[PPO, VecNormalize, Progress]:
+              max_steps: int = 1000, reward_fn: Any = None, record: bool = False, init: ActorInit | None = None,
+              snapshots: Snapshotting | None = None) -> tuple[PPO, VecNormalize, Progress]:
     """Train PPO for ``steps`` steps on the true reward (``model=None``), on ``model``'s reward, or on
     ``reward_fn``'s (see :class:`~lerp.rewards.vecenv.RewardVecEnv`; ``record`` keeps the raw transitions),
-    from PPO's own initialisation or from ``init``'s actor."""
+    from PPO's own initialisation or from ``init``'s actor; with ``snapshots``, saving snapshots as it goes and
+    going on from a matching one (:mod:`lerp.algorithms.snapshot`; the resumes are in ``out/resumed.json``)."""
     torch.set_num_threads(threads)
     venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost, ensemble_penalty, reward_fn, record)
     ppo = make_ppo(cfg, venv, seed, out / "tensorboard")
-    if init is not None:  # what the learner starts from, beside its curve
-        write_json(out / "init.json", {"from": "actor regressed on given actions", "states": len(init.states),
-                                       "mse": init.apply(ppo, venv, seed), "log_std": init.log_std})
     cb = Progress(steps, task, desc, seed, eval_every, eval_episodes, out / "curve.json" if eval_every else None,
                   deterministic_eval, max_steps)
+    callbacks: list[BaseCallback] = [cb, *(extra_callbacks or [])]
+    if init is not None:  # what the learner starts from, beside its curve (and under a snapshot's weights)
+        write_json(out / "init.json", {"from": "actor regressed on given actions", "states": len(init.states),
+                                       "mse": init.apply(ppo, venv, seed), "log_std": init.log_std})
+    found = snapshot.find(snapshots.folder, snapshots.fingerprint) if snapshots is not None else None
+    resumes: list[dict[str, int]] = []
+    if found is not None:
+        state = snapshot.load(found, ppo, venv)
+        cb.restore(state["progress"])
+        resumes = [*state["resumed"], {"from_timesteps": int(state["timesteps"])}]
+        ppo.set_random_seed(seed + 7919 * len(resumes))  # fresh streams and new episodes from the snapshot on
+        write_json(out / "resumed.json", resumes)
+    if snapshots is not None:
+        callbacks.append(snapshot.Snapshots(snapshots.folder, snapshots.every, snapshots.fingerprint, cb,
+                                            resumes))
     with no_distribution_checks():
-        ppo.learn(steps, callback=CallbackList([cb, *(extra_callbacks or [])]), tb_log_name="ppo")
+        ppo.learn(steps - ppo.num_timesteps, callback=CallbackList(callbacks), tb_log_name="ppo",
+                  reset_num_timesteps=found is None)
     return ppo, venv, cb
+
+
+@dataclass(frozen=True)
+class Snapshotting:
+    """Where :func:`train_ppo` keeps its snapshots, how often, and the fingerprint of the stage they belong to."""
+
+    folder: Path
+    every: int
+    fingerprint: str

@@ -201,6 +201,8 @@ class RunFolder:
         partial = self.root / f".{name}.partial"
         if partial.exists():
             shutil.rmtree(partial)
+        if final.exists():  # rebuilt (--redo, --overwrite): not resumed from a snapshot of an earlier attempt
+            self.drop_snapshot(name)
         partial.mkdir(parents=True)
         write_json(partial / "config.json", record)
         start = time.time()
@@ -218,6 +220,16 @@ class RunFolder:
             backup.parent.mkdir(exist_ok=True)
             os.replace(final, backup)
         os.replace(partial, final)
+        self.drop_snapshot(name)
+
+    def snapshot_dir(self, name: str) -> Path:
+        """Where an unfinished stage keeps what it needs to go on after an interruption
+        (:mod:`lerp.algorithms.snapshot`): beside the stage's partial folder, which an interruption loses."""
+        return self.root / f".{name}.snapshot"
+
+    def drop_snapshot(self, name: str) -> None:
+        for suffix in ("", ".tmp", ".old"):
+            shutil.rmtree(self.snapshot_dir(name).with_name(self.snapshot_dir(name).name + suffix), ignore_errors=True)
 
     def check_unchanged(self, name: str, config: dict[str, Any], inputs: list[str], overwrite: bool = False) -> bool:
         """Whether the finished stage ``name`` has this config's fingerprint; if it has not, a

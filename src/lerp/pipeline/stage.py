@@ -22,6 +22,7 @@ import torch
 from threadpoolctl import threadpool_limits
 
 from lerp.config import Config, fingerprint_view, to_dict
+from lerp.io import read_json
 from lerp.pipeline.runs import RunFolder, copy_finished_stage
 
 
@@ -65,6 +66,16 @@ class StageContext:
         """The stage's seed for its ``draw``-th stream on the same inputs (``reward.draw``, ``rl.draw``): 0 is
         :attr:`seed`, any other value an independent one."""
         return self.seed if draw == 0 else stage_seed(self.cfg.seed, f"{self.stage.name}#draw{draw}")
+
+    @property
+    def snapshot(self) -> Path:
+        """Where this stage may keep snapshots to go on from after an interruption (deleted when it finishes)."""
+        return self.run.snapshot_dir(self.stage.name)
+
+    @property
+    def fingerprint(self) -> str:
+        """This stage's fingerprint (its config record, written before it runs)."""
+        return str(read_json(self.out / "config.json")["fingerprint"])
 
     def input(self, name: str) -> Path:
         """The folder of a finished stage this one reads."""

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from lerp.algorithms.bc import train_bc
-from lerp.algorithms.ppo import ActorInit, Checkpoints, train_ppo
+from lerp.algorithms.ppo import ActorInit, Checkpoints, Snapshotting, train_ppo
 from lerp.analysis.metrics import reward_metrics
 from lerp.config import Config
 from lerp.data import trajectories as tj
@@ -232,12 +232,18 @@ def learner_init(ctx: StageContext) -> ActorInit | None:
 def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any, Any]:
     """PPO with the learner's budget and settings (``ppo``, ``rl.steps``, the learning curve of ``rl``, the seed
     of ``rl.draw``) on the reward ``reward`` describes (:func:`~lerp.algorithms.ppo.train_ppo`'s model / reward_fn
-    arguments), the ground truth hidden; saves the policy and the last training episodes into the stage folder."""
+    arguments), the ground truth hidden; saves the policy and the last training episodes into the stage folder.
+    On a fixed reward (``model``, not a ``reward_fn`` that learns beside PPO) it keeps snapshots at every point
+    of the learning curve and goes on from the last one after an interruption (:mod:`lerp.algorithms.snapshot`)."""
     cfg = ctx.cfg
+    snapshots = (Snapshotting(ctx.snapshot, cfg.rl.curve_every or max(cfg.rl.steps // 10, 1), ctx.fingerprint)
+                 if reward.get("reward_fn") is None else None)
     ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.drawn_seed(cfg.rl.draw), ctx.out, cfg.threads,
                               eval_every=cfg.rl.curve_every, eval_episodes=cfg.rl.curve_episodes, desc=desc,
                               deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps,
-                              init=learner_init(ctx), **reward)
+                              init=learner_init(ctx), snapshots=snapshots, **reward)
+    if (ctx.out / "resumed.json").exists():
+        ctx.log(f"went on from a snapshot: {read_json(ctx.out / 'resumed.json')}")
     PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
     write_json(ctx.out / "train_episodes.json", {"true_return_last20": list(cb.true_returns),
                                                  "learned_return_last20": list(cb.learned_returns)})

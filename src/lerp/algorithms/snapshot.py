@@ -1,0 +1,142 @@
+"""Snapshots of a PPO run in progress, so that a long RL stage killed mid-way goes on from where it was.
+
+A run folder resumes at stage granularity (a finished stage is kept, an unfinished one is redone); the
+learner's stage is the one that can run for hours (10M steps at the paper preset: about 75 minutes of
+MuJoCo on one core here, 11-13 hours of Atari). :class:`Snapshots` saves, between two rollouts (after an
+update, before the next collection), everything PPO needs to go on: the policy's and Adam's tensors
+(safetensors), the step and update counts, VecNormalize's statistics and a learned reward's running ones
+(``.npz``), the learning curve and the recent training episodes (JSON). The snapshot lives beside the stage
+(``RUN/.rl.snapshot``, outside the partial folder that an interrupted stage loses), is replaced atomically,
+is used only by a stage with the same fingerprint, and is deleted when the stage finishes.
+
+A resumed learner is not the run that was not interrupted, bit for bit: its environments start new episodes at
+the snapshot and its random streams are drawn afresh from there (seeded from the run's seed and the number of
+resumes, so a resumed run is still a function of its seed and of where it was interrupted). The stage records
+its resumes in ``resumed.json``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors.torch import load_file, save_file
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecNormalize
+
+from lerp.io import read_json, save_npz, write_json
+
+FORMAT = 1
+_RMS = ("mean", "var", "count")
+
+
+def _stats(venv: VecNormalize) -> dict[str, np.ndarray]:
+    """VecNormalize's running statistics and those of the learned reward's normaliser (``running``)."""
+    out: dict[str, np.ndarray] = {}
+    named: list[tuple[str, Any]] = [("obs", venv.obs_rms if venv.norm_obs else None), ("ret", venv.ret_rms)]
+    reward = getattr(venv.venv, "reward", None)
+    named += [(f"reward{m}", rms) for m, rms in enumerate(getattr(getattr(reward, "normalizer", None), "rms", []))]
+    for prefix, rms in named:
+        if rms is not None:
+            for field in _RMS:
+                out[f"{prefix}_{field}"] = np.asarray(getattr(rms, field), dtype=np.float64)
+    return out
+
+
+def _set_stats(venv: VecNormalize, arrays: dict[str, np.ndarray]) -> None:
+    named: list[tuple[str, Any]] = [("obs", venv.obs_rms if venv.norm_obs else None), ("ret", venv.ret_rms)]
+    reward = getattr(venv.venv, "reward", None)
+    named += [(f"reward{m}", rms) for m, rms in enumerate(getattr(getattr(reward, "normalizer", None), "rms", []))]
+    for prefix, rms in named:
+        if rms is not None:
+            rms.mean = arrays[f"{prefix}_mean"].copy()
+            rms.var = arrays[f"{prefix}_var"].copy()
+            rms.count = float(arrays[f"{prefix}_count"])
+
+
+def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progress: dict[str, Any],
+         resumed: list[dict[str, int]]) -> None:
+    """Write a snapshot of ``model`` (an SB3 PPO) to ``folder``, replacing the one there atomically."""
+    tmp, old = folder.with_name(folder.name + ".tmp"), folder.with_name(folder.name + ".old")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    tensors = {f"policy.{k}": v.detach().cpu().contiguous().clone() for k, v in model.policy.state_dict().items()}
+    optim = model.policy.optimizer.state_dict()
+    for index, state in optim["state"].items():
+        for name, value in state.items():
+            tensors[f"optim.{index}.{name}"] = torch.as_tensor(value).detach().cpu().contiguous().clone()
+    save_file(tensors, str(tmp / "weights.safetensors"))
+    save_npz(tmp / "stats.npz", _stats(venv))
+    write_json(tmp / "state.json", {"format": FORMAT, "fingerprint": fingerprint,
+                                    "timesteps": int(model.num_timesteps), "n_updates": int(model._n_updates),
+                                    "param_groups": optim["param_groups"], "progress": progress,
+                                    "resumed": resumed})
+    if folder.exists():
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(folder, old)
+    os.replace(tmp, folder)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def find(folder: Path, fingerprint: str) -> Path | None:
+    """The snapshot to resume from: ``folder`` (or what a crash between two renames left as its ``.old``) if it
+    is complete and was made by a stage with this fingerprint, else ``None``."""
+    for candidate in (folder, folder.with_name(folder.name + ".old")):
+        try:
+            state = read_json(candidate / "state.json")
+        except Exception:  # absent, or half written: not a snapshot to trust
+            continue
+        if (isinstance(state, dict) and state.get("format") == FORMAT and state.get("fingerprint") == fingerprint
+                and (candidate / "weights.safetensors").exists() and (candidate / "stats.npz").exists()):
+            return candidate
+    return None
+
+
+def load(folder: Path, model: Any, venv: VecNormalize) -> dict[str, Any]:
+    """Put the snapshot in ``folder`` into a freshly built ``model`` and ``venv`` (the same settings); returns
+    its ``state.json`` (step count, progress, the resumes before it)."""
+    state: dict[str, Any] = read_json(folder / "state.json")
+    tensors = load_file(str(folder / "weights.safetensors"))
+    model.policy.load_state_dict({k[len("policy."):]: v for k, v in tensors.items() if k.startswith("policy.")})
+    optim_state: dict[int, dict[str, torch.Tensor]] = {}
+    for key, value in tensors.items():
+        if key.startswith("optim."):
+            _, index, name = key.split(".", 2)
+            optim_state.setdefault(int(index), {})[name] = value
+    groups = [{k: tuple(v) if isinstance(v, list) and k != "params" else v for k, v in group.items()}
+              for group in state["param_groups"]]  # JSON gave Adam's betas back as a list
+    model.policy.optimizer.load_state_dict({"state": optim_state, "param_groups": groups})
+    with np.load(folder / "stats.npz", allow_pickle=False) as arrays:
+        _set_stats(venv, {k: arrays[k] for k in arrays.files})
+    model.num_timesteps = int(state["timesteps"])
+    model._n_updates = int(state["n_updates"])
+    return state
+
+
+class Snapshots(BaseCallback):
+    """Every ``every`` steps, between two rollouts, :func:`save` of the run into ``folder``; ``progress``
+    gives the learning curve's state (:meth:`lerp.algorithms.ppo.Progress.state`)."""
+
+    def __init__(self, folder: Path, every: int, fingerprint: str, progress: Any,
+                 resumed: list[dict[str, int]] | None = None) -> None:
+        super().__init__()
+        self.folder, self.every, self.fingerprint = folder, every, fingerprint
+        self.progress, self.resumed = progress, list(resumed or [])
+        self._next = 0
+
+    def _on_training_start(self) -> None:
+        self._next = self.num_timesteps + self.every
+
+    def _on_rollout_start(self) -> None:
+        if self.num_timesteps >= self._next:
+            self._next = self.num_timesteps + self.every
+            venv = self.model.get_env()
+            assert isinstance(venv, VecNormalize)
+            save(self.folder, self.model, venv, self.fingerprint, self.progress.state(), self.resumed)
+
+    def _on_step(self) -> bool:
+        return True
