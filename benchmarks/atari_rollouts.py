@@ -24,6 +24,7 @@ import time
 import numpy as np
 import torch
 
+from lerp.config import resolve
 from lerp.data.rollouts import noise_rollouts
 from lerp.envs import task_spaces
 from lerp.envs.atari import rom_id
@@ -49,11 +50,12 @@ def raw_rate(game: str, envs: int, steps: int) -> float:
 
 
 def untrained_bc(task: str) -> BCPolicy:
-    """BC's Nature CNN over the game's actions, initialised from torch seed 0 (its speed is what is measured)."""
+    """BC's Nature CNN over the game's actions, initialised from torch seed 0 (its speed is what is measured),
+    sampling its action from its softmax as the Atari presets' BC does (``bc.sample``)."""
     obs_space, act_space = task_spaces(task)
     torch.manual_seed(0)
     return BCPolicy(body_for(obs_space, 0, (), bc_outputs(act_space)), np.zeros(1, np.float32),
-                    np.full(1, 255.0, np.float32), obs_space, act_space, ())
+                    np.full(1, 255.0, np.float32), obs_space, act_space, (), sample=resolve(task, "quick").bc.sample)
 
 
 def main() -> None:

@@ -109,19 +109,21 @@ def _bc(task, hidden, precision="float32"):
 
 
 @pytest.mark.skipif(__import__("importlib").util.find_spec("ale_py") is None, reason="ale-py not installed")
-def test_noisy_act_gives_the_episodes_of_acting_on_every_row_then_injecting():
-    """BC's bfloat16 CNN acting greedily takes nothing from the generator and gives a row the same bits at any
-    batch size, so noisy_act tosses eq. (10)'s coins first and runs it on the rows that keep its action only:
-    the same Atari episodes as the policy on every row then inject_noise (what any other policy gets), stack for
-    stack and action for action, from the same seed. BC in float32 is not asked row by row."""
+@pytest.mark.parametrize("sample", [False, True])
+def test_noisy_act_gives_the_episodes_of_acting_on_every_row_then_injecting(sample):
+    """BC's bfloat16 CNN gives a row the same bits at any batch size, so noisy_act draws BC's own random numbers
+    for every row first (sampling: one uniform a row, as act would), tosses eq. (10)'s coins and runs the network
+    on the rows that keep its action only: the same Atari episodes as the policy on every row then inject_noise
+    (what any other policy gets), stack for stack and action for action, from the same seed, greedy or sampling.
+    BC in float32 is not asked row by row."""
+    import torch
+
     from lerp.nets import resolve_precision
 
     assert not _bc("Hopper-v5", (64, 64)).acts_by_row
     assert not _bc("ALE/Pong-v5", ()).acts_by_row
     if resolve_precision("auto") != "bfloat16":
         pytest.skip("no native bfloat16 on this CPU")
-    import torch
-
     bc = _bc("ALE/Pong-v5", ())
     # an untrained CNN gives nearly the same logits on every Pong frame (it would always pick one action, and
     # any batch would agree): centre its last layer on these games' frames and sharpen it, so that the greedy
@@ -130,10 +132,11 @@ def test_noisy_act_gives_the_episodes_of_acting_on_every_row_then_injecting():
     last = [m for m in bc.net.modules() if isinstance(m, torch.nn.Linear)][-1]
     with torch.no_grad():
         centre = bc.logits_or_actions(probe).mean(0)
-        last.weight.mul_(300)
-        last.bias.mul_(300).sub_(300 * centre)
+        last.weight.mul_(300 if not sample else 3)  # sampling: a softmax that is not one-hot
+        last.bias.mul_(300 if not sample else 3).sub_((300 if not sample else 3) * centre)
+    bc.sample = sample
     policy = bc.in_precision("bfloat16")
-    assert policy.acts_by_row
+    assert policy.acts_by_row and policy.sample == sample
     etas = [0.05, 0.25, 0.5, 0.75, 0.95] * 2
     fast = collect("ALE/Pong-v5", policy, 10, seed=3, max_steps=80, eta=etas, batch=10, noise=True)
     slow = collect("ALE/Pong-v5", Hidden(policy), 10, seed=3, max_steps=80, eta=etas, batch=10, noise=True)
@@ -141,8 +144,8 @@ def test_noisy_act_gives_the_episodes_of_acting_on_every_row_then_injecting():
         np.testing.assert_array_equal(x.acts, y.acts)
         np.testing.assert_array_equal(x.obs, y.obs)
         assert x.eta == y.eta
-    greedy = policy.act(np.ascontiguousarray(fast[0].obs), np.random.default_rng(0))
-    assert len(np.unique(greedy)) >= 4  # BC's own choice follows the frames
+    chosen = policy.act(np.ascontiguousarray(fast[0].obs), np.random.default_rng(0))
+    assert len(np.unique(chosen)) >= 4  # BC's own choice follows the frames (or its softmax)
 
 
 def test_noisy_act_shows_the_policy_only_the_rows_that_keep_its_action():
@@ -151,9 +154,15 @@ def test_noisy_act_shows_the_policy_only_the_rows_that_keep_its_action():
     class Counting:
         acts_by_row = True
 
-        def act(self, obs, rng):
+        def draws(self, n, rng):
+            return None
+
+        def act_given(self, obs, draws):
             seen.append(len(obs))
             return np.zeros((len(obs), 2), np.float32) + 0.5
+
+        def act(self, obs, rng):
+            return self.act_given(obs, self.draws(len(obs), rng))
 
     seen: list[int] = []
     space = spaces.Box(-1, 1, (2,))

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import copy
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, cast
 
 import gymnasium as gym
 import numpy as np
@@ -25,12 +25,21 @@ class Policy(Protocol):
     def act(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray: ...
 
 
+class RowPolicy(Policy, Protocol):
+    """A policy that acts row by row (:func:`acts_by_row`)."""
+
+    def draws(self, n: int, rng: np.random.Generator) -> np.ndarray | None: ...
+
+    def act_given(self, obs: np.ndarray, draws: np.ndarray | None) -> np.ndarray: ...
+
+
 def acts_by_row(policy: Policy) -> bool:
-    """Whether ``policy.act`` takes nothing from its generator and gives each row, bit for bit, the action it
-    would give that row alone, whatever else is in the batch (the policy says so with a true ``acts_by_row``
-    attribute). Then :func:`noisy_act` may ask it for some rows only. A policy that does not say is taken not to:
-    a float32 matmul's last bit depends on the batch size here (BC's MLP and CNN both), and one bit is a
-    different MuJoCo episode."""
+    """Whether the policy acts row by row: it says so with a true ``acts_by_row`` attribute, and then has
+    ``draws(n, rng)`` (the random numbers ``act`` would take from the generator for ``n`` rows, or ``None``) and
+    ``act_given(obs, draws)`` (``act`` on those numbers), and gives each row, bit for bit, the action it would
+    give that row alone whatever else is in the batch. Then :func:`noisy_act` may ask it for some rows only. A
+    policy that does not say is taken not to: a float32 matmul's last bit depends on the batch size here (BC's
+    MLP and CNN both), and one bit is a different MuJoCo episode."""
     return bool(getattr(policy, "acts_by_row", False))
 
 
@@ -68,21 +77,25 @@ def noisy_act(policy: Policy, obs: np.ndarray, etas: np.ndarray, space: gym.Spac
               rng: np.random.Generator) -> np.ndarray:
     """One step of pi_eta (eq. 10) on a batch: ``inject_noise(policy.act(obs, rng), etas, space, rng)``.
 
-    Where the policy :func:`acts_by_row` (BC's bfloat16 CNN acting greedily: the Atari rollouts) the coins are
-    tossed first and the policy acts only on the rows that keep its action: the generator gives the same numbers
-    in the same order, so the same actions and episodes (tested), with BC's network on a fraction 1 - eta of the
-    rows, half of them at the Atari levels."""
+    Where the policy :func:`acts_by_row` (BC's bfloat16 CNN, greedy or sampling: the Atari rollouts) it draws its
+    own random numbers for every row first, as ``act`` would, then the coins are tossed and the policy acts only
+    on the rows that keep its action: the generator gives the same numbers in the same order, so the same actions
+    and episodes (tested), with BC's network on a fraction 1 - eta of the rows, half of them at the Atari
+    levels."""
     if not acts_by_row(policy):
         return inject_noise(policy.act(obs, rng), etas, space, rng)
+    rows = cast(RowPolicy, policy)
+    draws = rows.draws(len(obs), rng)  # what act would draw, for every row, before the coins: the same stream
     noisy = rng.random(len(obs)) < _checked_etas(etas, len(obs))
     if not noisy.any():
-        return policy.act(obs, rng)
+        return rows.act_given(obs, draws)
     uniform = uniform_actions(space, int(noisy.sum()), rng)
     if noisy.all():
         return uniform
-    kept = policy.act(obs[~noisy], rng)
+    keep = ~noisy
+    kept = rows.act_given(obs[keep], None if draws is None else draws[keep])
     out = np.empty((len(obs), *kept.shape[1:]), kept.dtype)
-    out[~noisy], out[noisy] = kept, uniform
+    out[keep], out[noisy] = kept, uniform
     return out
 
 
@@ -129,10 +142,8 @@ class BCPolicy:
             body = body.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         net = torch.nn.Sequential(_CastTo(torch.bfloat16), body)
         fast = BCPolicy(net, self.obs_mean, self.obs_std, self.obs_space, self.act_space, self.hidden, self.sample)
-        # oneDNN's bfloat16 convolutions give every row the same bits at any batch size 1-49 (tested); greedy
-        # actions then take nothing from the generator
-        fast.acts_by_row = (any(isinstance(m, torch.nn.Conv2d) for m in body.modules())
-                            and not (self.sample and isinstance(self.act_space, spaces.Discrete)))
+        # oneDNN's bfloat16 convolutions give every row the same bits at any batch size 1-49 (tested)
+        fast.acts_by_row = any(isinstance(m, torch.nn.Conv2d) for m in body.modules())
         return fast
 
     def logits_or_actions(self, obs: np.ndarray) -> torch.Tensor:
@@ -143,12 +154,21 @@ class BCPolicy:
             x = torch.as_tensor((obs - self.obs_mean) / self.obs_std, dtype=torch.float32)
         return self.net(x)
 
+    def draws(self, n: int, rng: np.random.Generator) -> np.ndarray | None:
+        """The random numbers :meth:`act` takes from ``rng`` for ``n`` rows: one uniform per row when it samples
+        a discrete action (inverse-CDF, :func:`sample_categorical`), else none."""
+        return rng.random((n, 1)) if self.sample and isinstance(self.act_space, spaces.Discrete) else None
+
     def act(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        return self.act_given(obs, self.draws(len(obs), rng))
+
+    def act_given(self, obs: np.ndarray, draws: np.ndarray | None) -> np.ndarray:
+        """:meth:`act` with its random numbers given (:meth:`draws`)."""
         with torch.no_grad():
             out = self.logits_or_actions(obs).float().numpy()
         if isinstance(self.act_space, spaces.Discrete):
-            if self.sample:
-                idx = sample_categorical(torch.softmax(torch.from_numpy(out).double(), dim=-1).numpy(), rng)
+            if draws is not None:  # inverse-CDF sampling from the softmax, as sample_categorical does
+                idx = (draws < torch.softmax(torch.from_numpy(out).double(), dim=-1).numpy().cumsum(1)).argmax(1)
             else:
                 idx = out.argmax(1)
             return (idx + self.act_space.start).astype(np.int64)
