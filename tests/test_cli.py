@@ -330,6 +330,8 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     assert json.loads((out / "rl" / "resumed.json").read_text()) == [{"from_timesteps": 1024}]
     assert json.loads((out / "rl" / "policy.json").read_text())["timesteps"] == 2048
     assert not snap.exists()
+    assert main(["report", "--out", str(out)]) == 0
+    assert "went on from its snapshot at 1024 steps" in (out / "report.md").read_text()
 
     trains.clear()  # the same interrupted folder with another PPO draw: another fingerprint, a fresh stage
     assert main([*argv[:-1], str(other), "--rl-draw", "3"]) == 0

@@ -75,6 +75,12 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
     if cfg.demos.max_steps != cfg.eval.max_steps:
         notes.append(f"Demonstrations are capped at {cfg.demos.max_steps} steps and evaluation episodes at "
                      f"{cfg.eval.max_steps}: their returns are not on the same footing.")
+    resumed = (_maybe(root / policy_stage / "resumed.json") if policy_stage and run.is_done(policy_stage)
+               else None)
+    if resumed:
+        notes.append("The learner's PPO was interrupted and went on from its snapshot at "
+                     + ", ".join(f"{r['from_timesteps']}" for r in resumed)
+                     + f" steps (its environments started new episodes there; `{policy_stage}/resumed.json`).")
     if spec.note:
         notes.append(spec.note)
     timing = {s: run.seconds(s) for s in method.stages if run.seconds(s) is not None}

@@ -1,0 +1,82 @@
+"""Issue 11's goal 3: LERP at the paper preset (10M PPO steps on the learned reward), against the paper's Table 1.
+
+Per run: the demonstrations (mean, best, forward progress), BC, random, the learner (stochastic evaluation over
+20 episodes, the deterministic mode beside it, episode length and forward progress), the best point of its
+learning curve, the paper's LERP return and the distance to it, the stage times; one figure with every run's
+learning curve beside its demonstrations and the paper's number. Copies each report under OUT/runs/.
+
+    python results/paper_preset.py OUT RUN...     (e.g. results/paper-preset runs/paper/*-lerp-*)
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+# the paper's Table 1, LERP, mean +- std over nine trials (v2/v3 tasks, about 10M PPO steps)
+PAPER = {"HalfCheetah-v5": (1106.8, 26.3), "Hopper-v5": (2808.6, 471.4), "Walker2d-v5": (1825.7, None)}
+
+
+def main() -> None:
+    out, runs = Path(sys.argv[1]), [Path(p) for p in sys.argv[2:]]
+    rows, done = [], []
+    for run in runs:
+        if not (run / "report.json").exists():
+            continue
+        r = json.loads((run / "report.json").read_text())
+        done.append((run, r))
+        dest = out / "runs" / run.name
+        dest.mkdir(parents=True, exist_ok=True)
+        for name in ("report.json", "report.md", "learning_curve.png", "noise_curve.png", "reward_scatter.png"):
+            if (run / name).exists():
+                shutil.copy(run / name, dest / name)
+        resumed = run / "rl" / "resumed.json"
+        rows.append((r, json.loads(resumed.read_text()) if resumed.exists() else []))
+    lines = ["| task | seed | demonstrations mean (best), m | BC | random | LERP stochastic: return, length, m | "
+             "deterministic | peak of curve (steps) | paper LERP | LERP - paper | beats the demonstrations | "
+             "stage minutes (demonstrator / reward / rl) | resumed |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r, resumed in rows:
+        d, rl, other = r["demos"], r["rl"], r["rl"].get("other_mode", {})
+        peak = max(r["curve"], key=lambda p: p["mean_return"]) if r.get("curve") else None
+        paper = PAPER.get(r["task"])
+        beats = rl["mean"] > d["mean"] and rl["mean_progress"] >= d["mean_progress"]
+        t = r.get("timing", {})
+        lines.append(
+            f"| {r['task']} | {r['seed']} | {d['mean']:.1f} ({d['best']:.1f}), {d['mean_progress']:.1f} | "
+            f"{r['bc']['mean']:.1f} | {r['random']['mean']:.1f} | {rl['mean']:.1f} +- {rl['std']:.1f}, "
+            f"{rl['mean_length']:.0f}, {rl['mean_progress']:.1f} | {other.get('mean', float('nan')):.1f} | "
+            + (f"{peak['mean_return']:.1f} ({peak['timesteps']}) | " if peak else "- | ")
+            + (f"{paper[0]:.1f} | {rl['mean'] - paper[0]:+.1f} | " if paper else "- | - | ")
+            + f"{'yes' if beats else 'no'} | "
+            + " / ".join(f"{t[s] / 60:.0f}" if isinstance(t.get(s), int | float) else "-"
+                         for s in ("demonstrator", "reward", "rl"))
+            + f" | {', '.join(str(x['from_timesteps']) for x in resumed) or 'no'} |")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "tables.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    if done:
+        fig, axes = plt.subplots(1, len(done), figsize=(5 * len(done), 3.6), squeeze=False)
+        for ax, (_run, r) in zip(axes[0], done, strict=True):
+            xs = [p["timesteps"] / 1e6 for p in r["curve"]]
+            ax.plot(xs, [p["mean_return"] for p in r["curve"]], marker=".", label="LERP (true return)")
+            ax.axhline(r["demos"]["mean"], color="gray", ls="--", label="demonstrations")
+            if r["task"] in PAPER:
+                ax.axhline(PAPER[r["task"]][0], color="red", ls=":", label="paper LERP")
+            ax.set_title(f"{r['task']} seed {r['seed']}, paper preset")
+            ax.set_xlabel("PPO steps (millions)")
+            ax.set_ylabel("return")
+            ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / "learning_curves.png", dpi=110)
+
+
+if __name__ == "__main__":
+    main()
