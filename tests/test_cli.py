@@ -220,6 +220,8 @@ def test_bad_options_and_paths(tmp_path):
                    "bc.val_fraction must lie in (0, 1)")
     one_line_error(lerp("run", "--preset", "smoke", "--rl-steps", "0", "--out", str(tmp_path / "b")),
                    "rl.steps must be at least 1")
+    one_line_error(lerp("run", "--preset", "smoke", "--snippet-len-max", "5", "--out", str(tmp_path / "b2")),
+                   "pairs.snippet_len_max must be 0 or at least pairs.snippet_len (20)")
     one_line_error(lerp("run", "--preset", "smoke", "--noise-levels", "0.0,0.5,0.5", "--out", str(tmp_path / "c")),
                    "given more than once")
     (tmp_path / "text.npz").write_text("obs,acts\n1,2\n")

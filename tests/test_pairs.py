@@ -117,3 +117,22 @@ def test_pair_files_written_before_strides_read_as_consecutive_snippets():
     del arrays["train_stride"]
     old = PairSet.from_arrays(arrays, "train_")
     assert (old.stride == 1).all() and len(old) == 30
+
+
+def test_snippet_lengths_drawn_per_pair_between_the_two_bounds():
+    """``snippet_len_max``: each pair's snippets take a length drawn uniformly from snippet_len..snippet_len_max
+    (cut where an episode is shorter), the same on both sides; without it every pair has snippet_len and the
+    generator draws nothing more (the pairs of a run made before the setting are unchanged)."""
+    ts = trajs([400, 380, 300, 390], [0.0, 0.25, 0.5, 0.95])
+    p = make_pairs(ts, 2000, snippet_len=13, rng=np.random.default_rng(5), snippet_len_max=50, stride=4)
+    assert (p.length_better == p.length_worse).all()
+    assert p.length_better.min() == 13 and p.length_better.max() == 50
+    counts = np.bincount(p.length_better, minlength=51)[13:]
+    assert counts.min() > 0.5 * counts.mean()  # about uniform over the 38 lengths
+    spans = (p.length_better - 1) * 4 + 1
+    assert spans.min() == 49 and spans.max() == 197  # the D-REX Atari reference's 50-200 steps, every 4th
+    fixed = make_pairs(ts, 300, snippet_len=13, rng=np.random.default_rng(6), stride=4)
+    same = make_pairs(ts, 300, snippet_len=13, rng=np.random.default_rng(6), stride=4, snippet_len_max=13)
+    assert (fixed.length_better == 13).all()
+    for k in fixed.__dataclass_fields__:
+        np.testing.assert_array_equal(getattr(fixed, k), getattr(same, k))

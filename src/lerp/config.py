@@ -126,6 +126,9 @@ class PairsConfig:
     progress_prior: bool = _f(True, "the better snippet starts no earlier than the worse one (task preset: "
                               "off where episodes end at a fall)")
     absorbing: bool = _f(True, "snippets may run into a fall (terminated episode), counted as reward 0 after it")
+    snippet_len_max: int = _f(0, "longest snippet: each pair draws its snippets' length uniformly from snippet_len "
+                              "to this (0: every pair snippet_len; the D-REX Atari reference: 50 to 200, the "
+                              "Atari paper preset)", added=True)
     snippet_stride: int = _f(1, "a snippet takes every this-many-th state, so it spans (snippet_len - 1) * stride + 1 "
                              "steps (the D-REX Atari reference: 4; not a preset: on Kung Fu Master it did not help "
                              "the learner, results/atari-quick.md)", added=True)
@@ -370,6 +373,9 @@ def validate(cfg: Config) -> None:
         raise LerpError(f"eta_floor must lie in (0, 1), got {cfg.reward.eta_floor}")
     if not 0.0 < cfg.bc.val_fraction < 1.0:
         raise LerpError(f"bc.val_fraction must lie in (0, 1), got {cfg.bc.val_fraction}")
+    if cfg.pairs.snippet_len_max and cfg.pairs.snippet_len_max < cfg.pairs.snippet_len:
+        raise LerpError(f"pairs.snippet_len_max must be 0 or at least pairs.snippet_len ({cfg.pairs.snippet_len}), "
+                        f"got {cfg.pairs.snippet_len_max}")
     if not 0.0 <= cfg.pairs.min_eta_gap <= 1.0:
         raise LerpError(f"pairs.min_eta_gap must lie in [0, 1], got {cfg.pairs.min_eta_gap}")
     positive: list[tuple[str, float]] = [

@@ -96,7 +96,7 @@ def first_steps(lengths: Sequence[int] | np.ndarray) -> np.ndarray:
 
 def make_pairs(trajs: Sequence[Trajectory], n_pairs: int, snippet_len: int, rng: np.random.Generator,
                min_eta_gap: float = 0.05, progress_prior: bool = True, member: int = -1,
-               absorbing: bool = False, stride: int = 1) -> PairSet:
+               absorbing: bool = False, stride: int = 1, snippet_len_max: int = 0) -> PairSet:
     """The fragmenter: ``n_pairs`` random pairs of snippets from trajectories of different noise levels.
 
     Each pair takes two trajectories whose noise levels differ by at least ``min_eta_gap``; the less
@@ -112,6 +112,10 @@ def make_pairs(trajs: Sequence[Trajectory], n_pairs: int, snippet_len: int, rng:
 
     With ``stride`` > 1 a snippet takes every ``stride``-th state (the D-REX Atari reference: 4), so
     ``snippet_len`` states span ``(snippet_len - 1) * stride + 1`` steps of the episode.
+
+    With ``snippet_len_max`` > ``snippet_len`` each pair first draws its nominal length uniformly from
+    ``snippet_len..snippet_len_max`` (the D-REX Atari reference: 50..200, with stride 4); otherwise every pair's
+    is ``snippet_len`` and nothing more is drawn.
     """
     if stride < 1:
         raise LerpError(f"snippet stride must be at least 1, not {stride}")
@@ -134,8 +138,9 @@ def make_pairs(trajs: Sequence[Trajectory], n_pairs: int, snippet_len: int, rng:
         if abs(etas[i] - etas[j]) < min_eta_gap - 1e-9 or etas[i] == etas[j]:
             continue
         b, w = (i, j) if etas[i] < etas[j] else (j, i)
+        nominal = int(rng.integers(snippet_len, snippet_len_max + 1)) if snippet_len_max > snippet_len else snippet_len
         # nominal snippet length: must fit in every episode that cannot be cut at a termination
-        length = int(min([snippet_len, *((lengths[k] - 1) // stride + 1 for k in (b, w) if not term[k])]))
+        length = int(min([nominal, *((lengths[k] - 1) // stride + 1 for k in (b, w) if not term[k])]))
         span = (length - 1) * stride + 1  # steps of the episode a snippet covers
         last_w = lengths[w] - 1 if term[w] else lengths[w] - span
         start_w = int(rng.integers(0, last_w + 1))

@@ -227,7 +227,10 @@ ATARI_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0, "sample": True},
         "rollouts": {"noise_levels": (0.05, 0.25, 0.5, 0.75, 0.95), "episodes_per_level": 20,
                      "heldout_per_level": 3},
-        "pairs": {"pairs_per_member": 5000, "snippet_len": 50, "progress_prior": True, "min_eta_gap": 0.05},
+        # the D-REX Atari reference's snippet rule: a span of 50-200 steps drawn per pair, every 4th stack of it
+        # (13-50 stacks); not measured here (the quick preset's 40 consecutive stacks are: results/atari-quick.md)
+        "pairs": {"pairs_per_member": 5000, "snippet_len": 13, "snippet_len_max": 50, "snippet_stride": 4,
+                  "progress_prior": True, "min_eta_gap": 0.05},
         "reward": {"learning_rate": 1e-4, "batch_size": 16},
         "rl": {"reward_norm": "sigmoid-fixed", "curve_every": 1_000_000},
         "eval": {"episodes": 30},

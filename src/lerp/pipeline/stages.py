@@ -183,7 +183,8 @@ def _pairs(ctx: StageContext) -> None:
     rng = np.random.default_rng(ctx.seed)
     train_trajs, held = load_rollouts(ctx.run), load_rollouts(ctx.run, "heldout")
     kw: dict[str, Any] = {"snippet_len": p.snippet_len, "min_eta_gap": p.min_eta_gap,
-                          "progress_prior": p.progress_prior, "absorbing": p.absorbing, "stride": p.snippet_stride}
+                          "progress_prior": p.progress_prior, "absorbing": p.absorbing, "stride": p.snippet_stride,
+                          "snippet_len_max": p.snippet_len_max}
     members = [make_pairs(train_trajs, p.pairs_per_member, rng=rng, member=m, **kw)
                for m in range(cfg.reward.ensemble)]
     train = PairSet.concat(members)
