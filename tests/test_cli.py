@@ -347,13 +347,16 @@ def test_a_snapshot_puts_back_the_weights_the_optimiser_and_the_statistics(tmp_p
     from lerp.algorithms.ppo import make_ppo, make_venv, train_ppo
     from lerp.config import resolve
 
+    from lerp.rewards.model import RewardModel
+
     cfg = resolve("Hopper-v5", "smoke")
-    ppo, venv, _ = train_ppo(cfg.task, cfg.ppo, 1024, 0, tmp_path / "a")
+    model = RewardModel(11, 3, (8,), 2)  # D-REX's running normalisation: statistics of the learner's states
+    ppo, venv, _ = train_ppo(cfg.task, cfg.ppo, 1024, 0, tmp_path / "a", model=model, reward_norm="running")
     snapshot.save(tmp_path / "snap", ppo, venv, "fp", {"curve": []}, [])
     assert snapshot.find(tmp_path / "snap", "another") is None
     found = snapshot.find(tmp_path / "snap", "fp")
     assert found is not None
-    venv2 = make_venv(cfg.task, cfg.ppo, 1)
+    venv2 = make_venv(cfg.task, cfg.ppo, 1, model, "running")
     ppo2 = make_ppo(cfg.ppo, venv2, 1, None)
     assert not torch.equal(ppo2.policy.state_dict()["action_net.weight"], ppo.policy.state_dict()["action_net.weight"])
     state = snapshot.load(found, ppo2, venv2)
@@ -369,3 +372,5 @@ def test_a_snapshot_puts_back_the_weights_the_optimiser_and_the_statistics(tmp_p
         np.testing.assert_array_equal(getattr(venv2, rms).mean, getattr(venv, rms).mean)
         np.testing.assert_array_equal(getattr(venv2, rms).var, getattr(venv, rms).var)
         assert getattr(venv2, rms).count == getattr(venv, rms).count
+    for a_rms, b_rms in zip(venv.venv.reward.normalizer.rms, venv2.venv.reward.normalizer.rms, strict=True):
+        assert (b_rms.mean, b_rms.var, b_rms.count) == (a_rms.mean, a_rms.var, a_rms.count) and a_rms.count > 1000
