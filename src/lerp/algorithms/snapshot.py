@@ -34,28 +34,25 @@ FORMAT = 1
 _RMS = ("mean", "var", "count")
 
 
-def _stats(venv: VecNormalize) -> dict[str, np.ndarray]:
-    """VecNormalize's running statistics and those of the learned reward's normaliser (``running``)."""
-    out: dict[str, np.ndarray] = {}
+def _running(venv: VecNormalize) -> list[tuple[str, Any]]:
+    """The running statistics a learner carries: VecNormalize's and those of the learned reward's normaliser
+    (``running``: one per member), by name."""
     named: list[tuple[str, Any]] = [("obs", venv.obs_rms if venv.norm_obs else None), ("ret", venv.ret_rms)]
     reward = getattr(venv.venv, "reward", None)
     named += [(f"reward{m}", rms) for m, rms in enumerate(getattr(getattr(reward, "normalizer", None), "rms", []))]
-    for prefix, rms in named:
-        if rms is not None:
-            for field in _RMS:
-                out[f"{prefix}_{field}"] = np.asarray(getattr(rms, field), dtype=np.float64)
-    return out
+    return [(name, rms) for name, rms in named if rms is not None]
+
+
+def _stats(venv: VecNormalize) -> dict[str, np.ndarray]:
+    return {f"{name}_{field}": np.asarray(getattr(rms, field), dtype=np.float64)
+            for name, rms in _running(venv) for field in _RMS}
 
 
 def _set_stats(venv: VecNormalize, arrays: dict[str, np.ndarray]) -> None:
-    named: list[tuple[str, Any]] = [("obs", venv.obs_rms if venv.norm_obs else None), ("ret", venv.ret_rms)]
-    reward = getattr(venv.venv, "reward", None)
-    named += [(f"reward{m}", rms) for m, rms in enumerate(getattr(getattr(reward, "normalizer", None), "rms", []))]
-    for prefix, rms in named:
-        if rms is not None:
-            rms.mean = arrays[f"{prefix}_mean"].copy()
-            rms.var = arrays[f"{prefix}_var"].copy()
-            rms.count = float(arrays[f"{prefix}_count"])
+    for name, rms in _running(venv):
+        rms.mean = arrays[f"{name}_mean"].copy()
+        rms.var = arrays[f"{name}_var"].copy()
+        rms.count = float(arrays[f"{name}_count"])
 
 
 def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progress: dict[str, Any],
