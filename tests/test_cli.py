@@ -374,3 +374,34 @@ def test_a_snapshot_puts_back_the_weights_the_optimiser_and_the_statistics(tmp_p
         assert getattr(venv2, rms).count == getattr(venv, rms).count
     for a_rms, b_rms in zip(venv.venv.reward.normalizer.rms, venv2.venv.reward.normalizer.rms, strict=True):
         assert (b_rms.mean, b_rms.var, b_rms.count) == (a_rms.mean, a_rms.var, a_rms.count) and a_rms.count > 1000
+
+
+def test_the_demonstrations_stand_in_for_bcs_rollouts_at_eta_zero(smoke_run, tmp_path):
+    """``--demos-at-zero``: the training rollouts at eta = 0 are the demonstrations themselves (relabelled 0),
+    every other level's episodes and the held-out rollouts are those of the run without it; without 0.0 among the
+    levels it is one clear error."""
+    from lerp.data import trajectories as tj
+
+    base, _ = smoke_run
+    out = tmp_path / "demos0"
+    res = lerp("run", "--task", "Hopper-v5", "--preset", "smoke", "--objective", "lerp", "--reuse", str(base),
+               "--demos-at-zero", "true", "--until", "rollouts", "--out", str(out))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "bc: reused" in res.stdout and "rollouts: reused" not in res.stdout
+    new, old = (tj.load(d / "rollouts" / "rollouts.npz") for d in (out, base))
+    demos = tj.load(base / "demos" / "demos.npz")
+    at_zero = [t for t in new if t.eta == 0.0]
+    assert len(at_zero) == len(demos)
+    assert not np.array_equal(next(t for t in old if t.eta == 0.0).acts, demos[0].acts)  # BC's own, before
+    for t, d in zip(at_zero, demos, strict=True):
+        np.testing.assert_array_equal(t.obs, d.obs)
+        np.testing.assert_array_equal(t.acts, d.acts)
+    rest_new, rest_old = ([t for t in ts if t.eta != 0.0] for ts in (new, old))
+    assert len(rest_new) == len(rest_old) > 0
+    for x, y in zip(rest_new, rest_old, strict=True):
+        assert x.eta == y.eta
+        np.testing.assert_array_equal(x.obs, y.obs)
+    for x, y in zip(*(tj.load(d / "rollouts" / "heldout.npz") for d in (out, base)), strict=True):
+        np.testing.assert_array_equal(x.obs, y.obs)
+    one_line_error(lerp("run", "--preset", "smoke", "--demos-at-zero", "true", "--noise-levels", "0.25,0.75",
+                        "--out", str(tmp_path / "bad")), "demos_at_zero needs 0.0 among the noise levels")

@@ -106,6 +106,10 @@ class RolloutsConfig:
     episodes_per_level: int = _f(5, "training rollouts per level (the paper: 10)")
     heldout_per_level: int = _f(2, "extra rollouts per level kept out of training (for analysis)")
     max_steps: int = _f(1000, "episode length cap")
+    demos_at_zero: bool = _f(False, "the demonstrations stand in for BC's training rollouts at eta = 0 (they are "
+                             "samples of pi_0 itself, where BC may not imitate it); needs 0.0 among the levels; the "
+                             "other levels' rollouts and the held-out ones are unchanged (a lever of "
+                             "results/levers.md, not a preset)", added=True)
     precision: str = _f("float32", "arithmetic of BC's forward pass in the rollouts: float32, bfloat16 (a bfloat16 "
                         "copy of the network, the numbers of torch autocast: 2-3x faster for a CNN on CPUs "
                         "with AMX; the rollouts are noise-injected data, BC's own evaluation stays float32) or "
@@ -373,6 +377,8 @@ def validate(cfg: Config) -> None:
         raise LerpError(f"eta_floor must lie in (0, 1), got {cfg.reward.eta_floor}")
     if not 0.0 < cfg.bc.val_fraction < 1.0:
         raise LerpError(f"bc.val_fraction must lie in (0, 1), got {cfg.bc.val_fraction}")
+    if cfg.rollouts.demos_at_zero and 0.0 not in cfg.rollouts.noise_levels:
+        raise LerpError("rollouts.demos_at_zero needs 0.0 among the noise levels (the demonstrations are its rollouts)")
     if cfg.pairs.snippet_len_max and cfg.pairs.snippet_len_max < cfg.pairs.snippet_len:
         raise LerpError(f"pairs.snippet_len_max must be 0 or at least pairs.snippet_len ({cfg.pairs.snippet_len}), "
                         f"got {cfg.pairs.snippet_len_max}")

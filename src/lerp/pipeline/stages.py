@@ -9,6 +9,7 @@ A method with other stages defines them in its own module and adds them with :fu
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from collections.abc import Sequence
 from pathlib import Path
@@ -166,6 +167,9 @@ def _rollouts(ctx: StageContext) -> None:
     ctx.log(f"{len(r.noise_levels)} noise levels x {r.episodes_per_level} (+{r.heldout_per_level} held out)"
             + (f", BC in {precision}" if precision != "float32" else ""))
     train = noise_rollouts(cfg.task, policy, r.noise_levels, r.episodes_per_level, ctx.seed, r.max_steps)
+    if r.demos_at_zero:  # made and dropped, so that every other level's episodes are those of a run without it
+        train = [t for t in train if t.eta != 0.0] + [dataclasses.replace(t, eta=0.0) for t in load_demos(ctx.run)]
+        ctx.log("the demonstrations stand in for BC's rollouts at eta = 0")
     tj.save(ctx.out / "rollouts.npz", train, {"task": cfg.task, "split": "train"})
     if r.heldout_per_level > 0:
         # A seed stream of their own: the episodes reset with seed + i, so the training stream's seed + 7
