@@ -246,7 +246,7 @@ and 5990 against 4350, 950 and 2730 (results/atari-quick.md, session 9)."""
 
 
 TARGETS: dict[str, float | None] = {"KungFuMaster": 2000.0, "SpaceInvaders": 250.0, "Qbert": 300.0,
-                                    "MsPacman": 500.0, "Enduro": None, "Pong": None, "Seaquest": None}
+                                    "MsPacman": 500.0, "Enduro": None, "Pong": None, "Seaquest": 400.0}
 """Per game, the demonstrator's freeze level: the mean score of a checkpoint (stochastic policy,
 :data:`CHECKPOINT_SCORE`: 8 full games) at which PPO on the true score stops, a clearly suboptimal level
 read off PPO's checkpoints here (seed 0, 25.6k steps apart, scored over their first 1000 agent steps,
@@ -255,8 +255,10 @@ climbing: the game where the method can show its effect soonest); its weak full 
 steps and score about 1.3 times their first 1000 steps, hence 2000 here (1500 over the first 1000 steps
 before). Ms Pac-Man 243-657 over 154k steps; Space Invaders and Q*bert stay near random for 200k steps and
 pass theirs at about 230k and 256k; their weak games mostly end within 1000 agent steps, and their targets
-were not measured again on full games. Enduro, Pong and Seaquest: not measured here (None: frozen at the
-preset's step budget)."""
+were not measured again on full games. Seaquest (session 14, seed 0, 8 full games a checkpoint every 25.6k
+steps, ``results/atari-quick.md``): 240 at 25.6k steps, 437 at 51.2k, then a plateau of 280-505 up to 300k (random
+play scores about 70, the D-REX reference's demonstrators 524), hence 400. Enduro and Pong: not measured here
+(None: frozen at the preset's step budget)."""
 
 
 def _spec(game: str) -> TaskSpec:
