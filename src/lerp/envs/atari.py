@@ -246,7 +246,7 @@ and 5990 against 4350, 950 and 2730 (results/atari-quick.md, session 9)."""
 
 
 TARGETS: dict[str, float | None] = {"KungFuMaster": 2000.0, "SpaceInvaders": 250.0, "Qbert": 300.0,
-                                    "MsPacman": 500.0, "Enduro": None, "Pong": None, "Seaquest": 400.0}
+                                    "MsPacman": 500.0, "Enduro": 85.0, "Pong": 0.0, "Seaquest": 400.0}
 """Per game, the demonstrator's freeze level: the mean score of a checkpoint (stochastic policy,
 :data:`CHECKPOINT_SCORE`: 8 full games) at which PPO on the true score stops, a clearly suboptimal level
 read off PPO's checkpoints here (seed 0, 25.6k steps apart, scored over their first 1000 agent steps,
@@ -257,8 +257,12 @@ before). Ms Pac-Man 243-657 over 154k steps; Space Invaders and Q*bert stay near
 pass theirs at about 230k and 256k; their weak games mostly end within 1000 agent steps, and their targets
 were not measured again on full games. Seaquest (session 14, seed 0, 8 full games a checkpoint every 25.6k
 steps, ``results/atari-quick.md``): 240 at 25.6k steps, 437 at 51.2k, then a plateau of 280-505 up to 300k (random
-play scores about 70, the D-REX reference's demonstrators 524), hence 400. Enduro and Pong: not measured here
-(None: frozen at the preset's step budget)."""
+play scores about 70, the D-REX reference's demonstrators 524), hence 400. Enduro and Pong (session 14, the same
+test): PPO does not leave random play's score within the quick budget here (Enduro 0 at every checkpoint to 300k
+steps, Pong -20.0 to -20.8), so at the quick preset their demonstrators are frozen at 300k steps as random
+players; their targets are the reference demonstrators' levels (Enduro 85.5, Pong 3.7), which only the paper
+preset's budget can reach (not measured here): 85 and 0, so that the paper preset's demonstrator stops there
+instead of training for 10M steps."""
 
 
 def _spec(game: str) -> TaskSpec:
