@@ -346,7 +346,6 @@ def test_a_snapshot_puts_back_the_weights_the_optimiser_and_the_statistics(tmp_p
     from lerp.algorithms import snapshot
     from lerp.algorithms.ppo import make_ppo, make_venv, train_ppo
     from lerp.config import resolve
-
     from lerp.rewards.model import RewardModel
 
     cfg = resolve("Hopper-v5", "smoke")
