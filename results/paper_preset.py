@@ -26,9 +26,12 @@ PAPER = {"HalfCheetah-v5": (1106.8, 26.3), "Hopper-v5": (2808.6, 471.4), "Walker
 
 def main() -> None:
     out, runs = Path(sys.argv[1]), [Path(p) for p in sys.argv[2:]]
-    rows, done = [], []
+    rows, done, running = [], [], []
     for run in runs:
         if not (run / "report.json").exists():
+            snap = run / ".rl.snapshot" / "state.json"
+            if snap.exists():  # an rl stage still going: its curve so far, from its last snapshot
+                running.append((run, json.loads(snap.read_text())))
             continue
         r = json.loads((run / "report.json").read_text())
         done.append((run, r))
@@ -59,6 +62,18 @@ def main() -> None:
             + " / ".join(f"{t[s] / 60:.0f}" if isinstance(t.get(s), int | float) else "-"
                          for s in ("demonstrator", "reward", "rl"))
             + f" | {', '.join(str(x['from_timesteps']) for x in resumed) or 'no'} |")
+    if running:
+        lines += ["", "Still running (the learner's curve so far, from its last snapshot; stochastic policy, 5 "
+                  "episodes a point):", "",
+                  "| run | steps so far | curve (steps: return, m) | demonstrations (return, m) |", "|---|---|---|---|"]
+        for run, state in running:
+            demos = json.loads((run / "demos" / "demos.json").read_text())
+            curve = state["progress"]["curve"]
+            shown = ", ".join(f"{p['timesteps'] // 1000}k: {p['mean_return']:.0f}, {p['mean_progress']:.1f}"
+                              for p in curve[:: max(1, len(curve) // 8)])
+            lines.append(f"| {run.name} | {state['timesteps']} | {shown} | "
+                         f"{sum(demos['returns']) / len(demos['returns']):.1f}, "
+                         f"{sum(demos['progress']) / len(demos['progress']):.1f} |")
     out.mkdir(parents=True, exist_ok=True)
     (out / "tables.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
