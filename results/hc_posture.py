@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lerp.analysis.table import beats_with_progress
 from lerp.data.rollouts import collect
 from lerp.pipeline.runs import RunFolder
 from lerp.pipeline.stages import load_demos, load_rollouts
@@ -42,11 +43,10 @@ def main() -> None:
         rollouts = load_rollouts(rf)
         low = min(t.eta for t in rollouts)
         learner = collect(r["task"], PPOPolicy.load(run / "rl", deterministic=False), 2, seed=123, max_steps=1000)
-        beats = r["rl"]["mean"] > r["demos"]["mean"] and r["rl"]["mean_progress"] >= r["demos"]["mean_progress"]
         rows.append({"run": str(run), "seed": r["seed"], "demos": upside_down(load_demos(rf)),
                      "bc0": upside_down([t for t in rollouts if t.eta == low]),
                      "learner": upside_down(learner), "return": r["rl"]["mean"],
-                     "progress": r["rl"]["mean_progress"], "beats": bool(beats)})
+                     "progress": r["rl"]["mean_progress"], "beats": beats_with_progress(r)})
     lines = ["| run | seed | demonstrations upside down | BC's eta-0 rollouts upside down | learner upside down | "
              "learner return, m | beats |", "|---|---|---|---|---|---|---|"]
     lines += [f"| {w['run']} | {w['seed']} | {w['demos']:.2f} | {w['bc0']:.2f} | {w['learner']:.2f} | "

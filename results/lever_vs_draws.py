@@ -14,14 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
+from lerp.analysis.table import beats_with_progress as beats
+
 
 def report(folder: Path, task: str, seed: int) -> dict | None:
     path = folder / f"{task}-lerp-{seed}" / "report.json"
     return json.loads(path.read_text()) if path.exists() else None
-
-
-def beats(r: dict) -> bool:
-    return bool(r["rl"]["mean"] > r["demos"]["mean"] and r["rl"]["mean_progress"] >= r["demos"]["mean_progress"])
 
 
 def main() -> None:

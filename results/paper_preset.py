@@ -20,6 +20,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from lerp.analysis.table import beats_with_progress  # noqa: E402
+
 # the paper's Table 1, LERP, mean +- std over nine trials (v2/v3 tasks, about 10M PPO steps)
 PAPER = {"HalfCheetah-v5": (1106.8, 26.3), "Hopper-v5": (2808.6, 471.4), "Walker2d-v5": (1825.7, None)}
 
@@ -50,7 +52,6 @@ def main() -> None:
         d, rl, other = r["demos"], r["rl"], r["rl"].get("other_mode", {})
         peak = max(r["curve"], key=lambda p: p["mean_return"]) if r.get("curve") else None
         paper = PAPER.get(r["task"])
-        beats = rl["mean"] > d["mean"] and rl["mean_progress"] >= d["mean_progress"]
         t = r.get("timing", {})
         lines.append(
             f"| {r['task']} | {r['seed']} | {d['mean']:.1f} ({d['best']:.1f}), {d['mean_progress']:.1f} | "
@@ -58,7 +59,7 @@ def main() -> None:
             f"{rl['mean_length']:.0f}, {rl['mean_progress']:.1f} | {other.get('mean', float('nan')):.1f} | "
             + (f"{peak['mean_return']:.1f} ({peak['timesteps']}) | " if peak else "- | ")
             + (f"{paper[0]:.1f} | {rl['mean'] - paper[0]:+.1f} | " if paper else "- | - | ")
-            + f"{'yes' if beats else 'no'} | "
+            + f"{'yes' if beats_with_progress(r) else 'no'} | "
             + " / ".join(f"{t[s] / 60:.0f}" if isinstance(t.get(s), int | float) else "-"
                          for s in ("demonstrator", "reward", "rl"))
             + f" | {', '.join(str(x['from_timesteps']) for x in resumed) or 'no'} |")

@@ -57,20 +57,25 @@ def inject_noise(actions: np.ndarray, etas: np.ndarray, space: gym.Space[Any],
                  rng: np.random.Generator) -> np.ndarray:
     """Eq. (10), pi_eta(a|s) = eta U(a) + (1 - eta) pi_0(a|s): each row's action is replaced with
     probability ``etas[row]`` by a uniform one (epsilon-greedy with epsilon = eta). The one implementation
-    of noise injection; :func:`lerp.data.rollouts.collect` calls it at every step."""
-    noisy = rng.random(len(actions)) < _checked_etas(etas, len(actions))
-    if not noisy.any():
+    of noise injection (:func:`_toss`); :func:`lerp.data.rollouts.collect` applies it at every step through
+    :func:`noisy_act`."""
+    noisy, uniform = _toss(etas, len(actions), space, rng)
+    if uniform is None:
         return actions
     out = actions.copy()
-    out[noisy] = uniform_actions(space, int(noisy.sum()), rng)
+    out[noisy] = uniform
     return out
 
 
-def _checked_etas(etas: np.ndarray, n: int) -> np.ndarray:
+def _toss(etas: np.ndarray, n: int, space: gym.Space[Any],
+          rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray | None]:
+    """Eq. (10)'s coins for ``n`` rows (which rows take a uniform action) and those uniform actions (``None``
+    where no row does: then nothing more is drawn)."""
     etas = np.broadcast_to(np.asarray(etas, dtype=np.float64), (n,))
     if np.isnan(etas).any() or (etas < 0).any() or (etas > 1).any():
         raise LerpError("noise levels eta must lie in [0, 1]")
-    return etas
+    noisy = rng.random(n) < etas
+    return noisy, (uniform_actions(space, int(noisy.sum()), rng) if noisy.any() else None)
 
 
 def noisy_act(policy: Policy, obs: np.ndarray, etas: np.ndarray, space: gym.Space[Any],
@@ -86,10 +91,9 @@ def noisy_act(policy: Policy, obs: np.ndarray, etas: np.ndarray, space: gym.Spac
         return inject_noise(policy.act(obs, rng), etas, space, rng)
     rows = cast(RowPolicy, policy)
     draws = rows.draws(len(obs), rng)  # what act would draw, for every row, before the coins: the same stream
-    noisy = rng.random(len(obs)) < _checked_etas(etas, len(obs))
-    if not noisy.any():
+    noisy, uniform = _toss(etas, len(obs), space, rng)
+    if uniform is None:
         return rows.act_given(obs, draws)
-    uniform = uniform_actions(space, int(noisy.sum()), rng)
     if noisy.all():
         return uniform
     keep = ~noisy
@@ -101,7 +105,12 @@ def noisy_act(policy: Policy, obs: np.ndarray, etas: np.ndarray, space: gym.Spac
 
 def sample_categorical(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """One index per row of ``probs`` [N, K], drawn by inverse-CDF sampling with the caller's generator."""
-    return (rng.random((len(probs), 1)) < probs.cumsum(1)).argmax(1)
+    return categorical_given(probs, rng.random((len(probs), 1)))
+
+
+def categorical_given(probs: np.ndarray, uniforms: np.ndarray) -> np.ndarray:
+    """:func:`sample_categorical` on its uniforms [N, 1], drawn before."""
+    return (uniforms < probs.cumsum(1)).argmax(1)
 
 
 class _CastTo(torch.nn.Module):
@@ -167,8 +176,8 @@ class BCPolicy:
         with torch.no_grad():
             out = self.logits_or_actions(obs).float().numpy()
         if isinstance(self.act_space, spaces.Discrete):
-            if draws is not None:  # inverse-CDF sampling from the softmax, as sample_categorical does
-                idx = (draws < torch.softmax(torch.from_numpy(out).double(), dim=-1).numpy().cumsum(1)).argmax(1)
+            if draws is not None:  # inverse-CDF sampling from the softmax
+                idx = categorical_given(torch.softmax(torch.from_numpy(out).double(), dim=-1).numpy(), draws)
             else:
                 idx = out.argmax(1)
             return (idx + self.act_space.start).astype(np.int64)

@@ -55,10 +55,21 @@ def _set_stats(venv: VecNormalize, arrays: dict[str, np.ndarray]) -> None:
         rms.count = float(arrays[f"{name}_count"])
 
 
+def _beside(folder: Path, suffix: str) -> Path:
+    """The snapshot being written (``.tmp``) or the one being replaced (``.old``)."""
+    return folder.with_name(folder.name + suffix)
+
+
+def discard(folder: Path) -> None:
+    """Remove the snapshot in ``folder`` and what a write of it may have left beside it."""
+    for path in (folder, _beside(folder, ".tmp"), _beside(folder, ".old")):
+        shutil.rmtree(path, ignore_errors=True)
+
+
 def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progress: dict[str, Any],
          resumed: list[dict[str, int]]) -> None:
     """Write a snapshot of ``model`` (an SB3 PPO) to ``folder``, replacing the one there atomically."""
-    tmp, old = folder.with_name(folder.name + ".tmp"), folder.with_name(folder.name + ".old")
+    tmp, old = _beside(folder, ".tmp"), _beside(folder, ".old")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     tensors = {f"policy.{k}": v.detach().cpu().contiguous().clone() for k, v in model.policy.state_dict().items()}
@@ -82,7 +93,7 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
 def find(folder: Path, fingerprint: str) -> Path | None:
     """The snapshot to resume from: ``folder`` (or what a crash between two renames left as its ``.old``) if it
     is complete and was made by a stage with this fingerprint, else ``None``."""
-    for candidate in (folder, folder.with_name(folder.name + ".old")):
+    for candidate in (folder, _beside(folder, ".old")):
         try:
             state = read_json(candidate / "state.json")
         except Exception:  # absent, or half written: not a snapshot to trust

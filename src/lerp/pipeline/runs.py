@@ -228,8 +228,9 @@ class RunFolder:
         return self.root / f".{name}.snapshot"
 
     def drop_snapshot(self, name: str) -> None:
-        for suffix in ("", ".tmp", ".old"):
-            shutil.rmtree(self.snapshot_dir(name).with_name(self.snapshot_dir(name).name + suffix), ignore_errors=True)
+        from lerp.algorithms.snapshot import discard  # here: the run folder's own module needs no torch or SB3
+
+        discard(self.snapshot_dir(name))
 
     def check_unchanged(self, name: str, config: dict[str, Any], inputs: list[str], overwrite: bool = False) -> bool:
         """Whether the finished stage ``name`` has this config's fingerprint; if it has not, a
