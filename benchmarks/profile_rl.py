@@ -23,10 +23,10 @@ from lerp.config import PPOConfig
 from lerp.envs import task_spaces
 from lerp.rewards.model import RewardModel
 
-# (label, substring of "file:function" in the profile); cumulative times, so parts may nest in "update"
+# (label, "file:function" keys in the profile: gymnasium's step or the lean one); cumulative times, so parts nest
 PARTS = [
-    ("MuJoCo physics (env.step)", "mujoco_env.py:do_simulation"),
-    ("task envs incl. wrappers (DummyVecEnv step)", "ppo.py:step_wait"),
+    ("MuJoCo physics (env.step, or the lean step's simulator loop)", "mujoco_env.py:do_simulation|mujoco.py:_simulate"),
+    ("task envs incl. wrappers (the vectorised env's step)", "ppo.py:step_wait|batch.py:step_wait"),
     ("learned reward (LearnedReward)", "normalizers.py:__call__"),
     ("reward wrapper (RewardVecEnv.step_wait)", "vecenv.py:step_wait"),
     ("VecNormalize (step_wait)", "vec_normalize.py:step_wait"),
@@ -41,6 +41,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--task", default="HalfCheetah-v5")
     ap.add_argument("--steps", type=int, default=40_960)
+    ap.add_argument("--top", type=int, default=0, help="also print the N functions with the most own time")
     args = ap.parse_args()
     obs_space, act_space = task_spaces(args.task)
     d = obs_space.shape[0]
@@ -61,8 +62,10 @@ def main() -> None:
     print(f"{args.steps} PPO steps in {wall:.1f} s ({args.steps / wall:.0f} steps/s, profiled)")
     print("| part | seconds | share |\n|---|---|---|")
     for label, key in PARTS:
-        t = sum(v for k, v in cum.items() if k == key)
+        t = sum(v for k, v in cum.items() if k in key.split("|"))
         print(f"| {label} | {t:.1f} | {100 * t / wall:.0f}% |")
+    if args.top:
+        st.sort_stats("tottime").print_stats(args.top)
 
 
 if __name__ == "__main__":

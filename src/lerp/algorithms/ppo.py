@@ -24,7 +24,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from lerp.algorithms import snapshot
 from lerp.config import PPOConfig
 from lerp.data.rollouts import collect
-from lerp.envs import make_env
+from lerp.envs import make_batch
+from lerp.envs.batch import BatchVecEnv
 from lerp.io import write_json
 from lerp.nets import resolve_precision, sb3_policy_for
 from lerp.policies import PPOPolicy, actor_head
@@ -57,8 +58,11 @@ class InfoCopyVecEnv(DummyVecEnv):
 def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = None,
               reward_norm: str = "scale", ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0,
               reward_fn: Any = None, record: bool = False) -> VecNormalize:
-    """Task envs -> :class:`RewardVecEnv` -> VecNormalize."""
-    venv = InfoCopyVecEnv([lambda: make_env(task) for _ in range(cfg.n_envs)])
+    """Task envs -> :class:`RewardVecEnv` -> VecNormalize. The task envs are a :class:`BatchVecEnv` where the
+    task's family has a lean step for it (the same numbers, one call per step), else :class:`InfoCopyVecEnv`."""
+    batch = make_batch(task, n=cfg.n_envs)
+    venv: DummyVecEnv = (BatchVecEnv(batch) if batch.lean is not None
+                         else InfoCopyVecEnv([lambda env=env: env for env in batch.envs]))  # type: ignore[misc]
     venv.seed(seed)
     wrapped = RewardVecEnv(venv, model, reward_norm, ctrl_cost, ensemble_penalty, reward_fn=reward_fn, record=record)
     return VecNormalize(wrapped, norm_obs=cfg.norm_obs, norm_reward=cfg.norm_reward, gamma=cfg.gamma)

@@ -9,7 +9,7 @@ import numpy as np
 
 from lerp.data.frames import ObsBuffer
 from lerp.data.trajectories import Trajectory
-from lerp.envs import family_of, get_task, make_env, task_spaces
+from lerp.envs import family_of, get_task, make_batch, make_env, task_spaces
 from lerp.envs.base import Games
 from lerp.errors import LerpError
 from lerp.policies import Policy, noisy_act
@@ -39,9 +39,11 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
     each action is replaced with probability eta by a uniform one (eq. 10, :func:`~lerp.policies.noisy_act`),
     so episodes of many noise levels share one batch. Episode ``i`` resets its environment with seed
     ``seed + i`` and all randomness comes from ``np.random.default_rng(seed)``: the result is a function of
-    the arguments. On a family with a C++ vector environment (Atari) the episodes run there instead
-    (:func:`_collect_games`: the same game frame for frame under the same actions; episodes are then a
-    function of the arguments with ``batch`` among them). Frame stacks are kept as their frames
+    the arguments. The environments are stepped as one :class:`~lerp.envs.batch.EnvBatch` (with the family's
+    lean step where it has one: the same numbers as the environments' own step). On a family with a C++
+    vector environment (Atari) the episodes run there instead (:func:`_collect_games`: the same game frame for
+    frame under the same actions; episodes are then a function of the arguments with ``batch`` among them).
+    Frame stacks are kept as their frames
     (:class:`~lerp.data.frames.ObsBuffer`): a trajectory's ``obs`` is then a read-only view of them.
     """
     rng = np.random.default_rng(seed)
@@ -51,10 +53,10 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
         return _collect_games(task, policy, episodes, seed, max_steps, etas, min(batch, episodes), bar, noise,
                               rng)
     out: list[Trajectory] = []
-    envs = _borrow(task, min(batch, episodes))
-    for start in range(0, episodes, len(envs)):
-        n = min(len(envs), episodes - start)
-        obs = [ObsBuffer(envs[k].reset(seed=seed + start + k)[0]) for k in range(n)]
+    envs = make_batch(task, _borrow(task, min(batch, episodes)))
+    for start in range(0, episodes, envs.num):
+        n = min(envs.num, episodes - start)
+        obs = [ObsBuffer(envs.reset(k, seed=seed + start + k)) for k in range(n)]
         acts: list[list[np.ndarray]] = [[] for _ in range(n)]
         rews: list[list[float]] = [[] for _ in range(n)]
         terminated = [False] * n
@@ -67,15 +69,15 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
             batch_acts = (noisy_act(policy, batch_obs, etas[start + np.asarray(live)], act_space, rng) if noise
                           else policy.act(batch_obs, rng))
             still = []
-            for k, a in zip(live, batch_acts, strict=True):
-                o, r, term, trunc, info = envs[k].step(a.item() if a.ndim == 0 else a)
-                obs[k].append(o)
+            o, r, term, trunc, prog = envs.step(live, batch_acts)
+            for j, (k, a) in enumerate(zip(live, batch_acts, strict=True)):
+                obs[k].append(o[j])
                 acts[k].append(a)
-                rews[k].append(float(r))
-                progress_x[k] = float(info.get("progress", np.nan))
-                if term:
+                rews[k].append(float(r[j]))
+                progress_x[k] = float(prog[j])
+                if term[j]:
                     terminated[k] = True
-                if not (term or trunc or len(acts[k]) >= max_steps):
+                if not (term[j] or trunc[j] or len(acts[k]) >= max_steps):
                     still.append(k)
             if bar is not None:
                 bar.update(len(live))

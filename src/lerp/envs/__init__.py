@@ -16,6 +16,7 @@ from typing import Any
 import gymnasium as gym
 
 from lerp.envs.base import TaskFamily, TaskSpec, check_supported
+from lerp.envs.batch import EnvBatch
 from lerp.errors import LerpError
 
 _FAMILY_MODULES = ("lerp.envs.mujoco", "lerp.envs.classic", "lerp.envs.atari")
@@ -59,6 +60,15 @@ def make_env(name: str, seed: int | None = None) -> gym.Env:
     return env
 
 
+def make_batch(name: str, envs: list[gym.Env] | None = None, n: int = 1) -> EnvBatch:
+    """``envs`` (or ``n`` new environments) of a task as an :class:`EnvBatch`, with the family's lean step for
+    the task where it has one (``LERP_LEAN_STEP=0`` turns the lean steps off, for comparisons)."""
+    spec = get_task(name)
+    envs = envs if envs is not None else [make_env(name) for _ in range(n)]
+    lean = families()[spec.family].lean.get(name) if os.environ.get("LERP_LEAN_STEP", "1") != "0" else None
+    return EnvBatch(envs, lean)
+
+
 @functools.cache
 def task_spaces(name: str) -> tuple[gym.Space[Any], gym.Space[Any]]:
     """(observation space, action space) of a task."""
@@ -70,4 +80,5 @@ def task_spaces(name: str) -> tuple[gym.Space[Any], gym.Space[Any]]:
     return obs_space, act_space
 
 
-__all__ = ["TaskFamily", "TaskSpec", "families", "family_of", "get_task", "make_env", "task_spaces", "tasks"]
+__all__ = ["EnvBatch", "TaskFamily", "TaskSpec", "families", "family_of", "get_task", "make_batch", "make_env",
+           "task_spaces", "tasks"]

@@ -9,7 +9,7 @@ gymnasium space, so a new family adds no branches elsewhere.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -17,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from lerp.envs.batch import Lean
 from lerp.errors import LerpError
 
 
@@ -88,6 +89,9 @@ class TaskFamily:
     progress_is_return: bool = False
     """True where the progress measure is the return itself (the Atari score): a higher return is never
     'only by surviving' there."""
+    lean: Mapping[str, Lean] = field(default_factory=dict)
+    """Per task, where the family has one: its step computed for a whole :class:`~lerp.envs.batch.EnvBatch`
+    at once, bit for bit the environment's own (:mod:`lerp.envs.batch`)."""
 
 
 # ---- action spaces ---------------------------------------------------------------------------------

@@ -9,11 +9,14 @@ comparable with the paper's v2/v3 numbers (Ant-v5 and Humanoid-v5 have other obs
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 from lerp.envs.base import TaskFamily, TaskSpec
+from lerp.envs.batch import Lean
 
 
 class ProgressInfo(gym.Wrapper):
@@ -61,6 +64,76 @@ def make(spec: TaskSpec) -> gym.Env:
     return ProgressInfo(gym.make(spec.name))
 
 
+# ---- the lean step: gymnasium's v5 step of HalfCheetah, Hopper and Walker2d for a whole batch ----------
+#
+# Each environment's ``step`` (``half_cheetah_v5.py``, ``hopper_v5.py``, ``walker2d_v5.py``) sets the
+# controls, steps the simulator ``frame_skip`` times and computes observation, reward and termination from
+# qpos and qvel in Python, one environment at a time, through four wrappers. Here the simulator is stepped
+# environment by environment (the physics is the same call) and the rest is computed for all of them at
+# once, in the same floating-point operations, so the numbers are gymnasium's bit for bit
+# (tests/test_env_batch.py). ``mj_rnePostConstraint``, which gymnasium calls after every step, is left out:
+# it computes contact forces that these three tasks' observations do not read and that no later step
+# reads either. Ant and Humanoid (contact forces in their observations) keep gymnasium's own step.
+
+def _simulate(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step each environment's simulator as gymnasium's ``do_simulation`` does; (x before, x after, qpos,
+    qvel) of all of them."""
+    import mujoco
+
+    before = np.empty(len(raws))
+    for k, (raw, a) in enumerate(zip(raws, actions, strict=True)):
+        data = raw.data
+        before[k] = data.qpos[0]
+        data.ctrl[:] = a
+        mujoco.mj_step(raw.model, data, nstep=raw.frame_skip)
+    qpos = np.stack([raw.data.qpos for raw in raws])
+    qvel = np.stack([raw.data.qvel for raw in raws])
+    return before, qpos[:, 0].copy(), qpos, qvel
+
+
+def _lean(clip_qvel: bool, healthy: Callable[[Any, np.ndarray, np.ndarray], np.ndarray] | None) -> Lean:
+    """The lean step of a planar v5 task: observation (qpos without x, qvel clipped to +-10 where the task
+    clips it), reward ``w_f * x_velocity [+ healthy_reward * healthy] - w_c * sum(a^2)`` and, with
+    ``healthy``, termination when unhealthy (the tasks' defaults, read off the environment)."""
+
+    def step(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        raw = raws[0]
+        before, after, qpos, qvel = _simulate(raws, actions)
+        x_velocity = (after - before) / raw.dt
+        velocity = np.clip(qvel, -10, 10) if clip_qvel else qvel
+        obs = np.concatenate((qpos[:, 1:], velocity), axis=1)
+        forward = raw._forward_reward_weight * x_velocity
+        ctrl_cost = raw._ctrl_cost_weight * np.sum(np.square(actions), axis=1)
+        if healthy is None:
+            return obs, forward - ctrl_cost, np.zeros(len(raws), dtype=bool), after
+        ok = healthy(raw, qpos, qvel)
+        rew = (forward + ok * raw._healthy_reward) - ctrl_cost
+        term = ~ok if raw._terminate_when_unhealthy else np.zeros(len(raws), dtype=bool)
+        return obs, rew, term, after
+
+    return Lean(step=step, position=lambda raw: float(raw.data.qpos[0]))
+
+
+def _upright(raw: Any, qpos: np.ndarray) -> np.ndarray:
+    """Hopper's and Walker2d's healthy height and torso angle (``min < z < max``, ``min < angle < max``)."""
+    (z_lo, z_hi), (a_lo, a_hi) = raw._healthy_z_range, raw._healthy_angle_range
+    z, angle = qpos[:, 1], qpos[:, 2]
+    return (z_lo < z) & (z < z_hi) & (a_lo < angle) & (angle < a_hi)
+
+
+def _hopper_healthy(raw: Any, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+    lo, hi = raw._healthy_state_range
+    state = np.concatenate((qpos, qvel), axis=1)[:, 2:]
+    return np.all(np.logical_and(lo < state, state < hi), axis=1) & _upright(raw, qpos)
+
+
+LEAN = {
+    "HalfCheetah-v5": _lean(clip_qvel=False, healthy=None),
+    "Hopper-v5": _lean(clip_qvel=True, healthy=_hopper_healthy),
+    "Walker2d-v5": _lean(clip_qvel=True, healthy=lambda raw, qpos, qvel: _upright(raw, qpos)),
+}
+
+
 V5_NOTE = ("MuJoCo v5 observations differ from the paper's v2/v3 for this task; returns are not directly "
            "comparable with the paper's.")
 
@@ -81,4 +154,5 @@ FAMILY = TaskFamily(
     ]},
     make=make,
     progress_label="forward progress (m)",
+    lean=LEAN,
 )
