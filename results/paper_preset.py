@@ -62,6 +62,7 @@ def main() -> None:
             + f"{'yes' if beats_with_progress(r) else 'no'} | "
             + " / ".join(f"{t[s] / 60:.0f}" if isinstance(t.get(s), int | float) else "-"
                          for s in ("demonstrator", "reward", "rl"))
+            + (f" (rl: the last process only, from step {resumed[-1]['from_timesteps']})" if resumed else "")
             + f" | {', '.join(str(x['from_timesteps']) for x in resumed) or 'no'} |")
     if running:
         lines += ["", "Still running (the learner's curve so far, from its last snapshot; stochastic policy, 5 "

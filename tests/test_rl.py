@@ -285,3 +285,35 @@ def test_checkpoint_scores_cap_their_episodes_at_the_configured_length(tmp_path)
     train_ppo("CartPole-v1", SMALL, 768, seed=0, out=tmp_path, extra_callbacks=[ckpt])
     assert len(ckpt.saved) == 3 and all(c["eval_return"] <= 12 for c in ckpt.saved)
     assert any(c["eval_return"] == 12 for c in ckpt.saved)
+
+
+def test_the_lean_forward_gives_sb3s_actions_values_and_log_probs_bit_for_bit():
+    """MlpActorCritic (what PPO trains on vector observations) against SB3's own forward on the same weights
+    and the same random stream, sampling and deterministic; the saved file names SB3's class."""
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from lerp.algorithms.ppo import make_ppo
+    from lerp.nets.actor_critic import MlpActorCritic
+
+    venv = make_venv(TASK, SMALL, seed=0)
+    policy = make_ppo(SMALL, venv, seed=0, tensorboard=None).policy
+    assert isinstance(policy, MlpActorCritic) and policy._lean()
+    with torch.no_grad():
+        policy.log_std.fill_(-0.3)
+    obs = torch.randn(7, venv.observation_space.shape[0])
+    for deterministic in (False, True):
+        torch.manual_seed(3)
+        ours = policy(obs, deterministic)
+        after_ours = torch.rand(1)
+        torch.manual_seed(3)
+        theirs = ActorCriticPolicy.forward(policy, obs, deterministic)
+        assert torch.equal(after_ours, torch.rand(1))  # the same draws were taken from the stream
+        for a, b in zip(ours, theirs, strict=True):
+            assert a.shape == b.shape and torch.equal(a, b)
+    assert _sb3_name(policy) == "ActorCriticPolicy"
+
+
+def _sb3_name(policy):
+    from lerp.policies import _sb3_class
+
+    return _sb3_class(policy)

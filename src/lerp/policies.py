@@ -214,6 +214,12 @@ def actor_head(policy: Any, obs: torch.Tensor) -> torch.Tensor:
     return policy.action_net(policy.mlp_extractor.forward_actor(features))
 
 
+def _sb3_class(policy: Any) -> str:
+    """The SB3 class a policy is or extends (lerp's :class:`~lerp.nets.actor_critic.MlpActorCritic` is saved as
+    the ``ActorCriticPolicy`` it extends: the same modules and parameters)."""
+    return next(c.__name__ for c in type(policy).__mro__ if c.__module__.startswith("stable_baselines3"))
+
+
 class PPOPolicy:
     """A Stable-Baselines3 actor-critic policy with the VecNormalize observation statistics it was
     trained with, saved as ``state_dict`` + JSON (no SB3 zip, no pickle).
@@ -265,7 +271,7 @@ class PPOPolicy:
                   extra: dict[str, Any] | None = None) -> None:
         """Save an SB3 ``PPO`` model's policy and its VecNormalize statistics."""
         meta: dict[str, Any] = {
-            "kind": "ppo", "net_arch": list(net_arch), "policy_class": type(model.policy).__name__,
+            "kind": "ppo", "net_arch": list(net_arch), "policy_class": _sb3_class(model.policy),
             "obs_space": space_to_json(model.observation_space), "act_space": space_to_json(model.action_space),
             "obs_mean": None, "obs_var": None, "clip_obs": 10.0, "epsilon": 1e-8, **(extra or {})}
         if vecnorm is not None and vecnorm.norm_obs:

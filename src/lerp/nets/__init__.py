@@ -59,9 +59,14 @@ def body_for(obs_space: gym.Space[Any], n_extra: int, hidden: Sequence[int], n_o
     return mlp(int(obs_space.shape[0]) + n_extra, hidden, n_out)
 
 
-def sb3_policy_for(obs_space: gym.Space[Any]) -> str:
-    """SB3's policy class name for the observation space."""
-    return "CnnPolicy" if is_image(obs_space) else "MlpPolicy"
+def sb3_policy_for(obs_space: gym.Space[Any]) -> Any:
+    """SB3's policy for the observation space: ``CnnPolicy`` on images, else SB3's MLP actor-critic with a
+    leaner rollout forward pass (:class:`~lerp.nets.actor_critic.MlpActorCritic`, the same numbers)."""
+    if is_image(obs_space):
+        return "CnnPolicy"
+    from lerp.nets.actor_critic import MlpActorCritic
+
+    return MlpActorCritic
 
 
 def save_module(folder: Path, name: str, state: dict[str, torch.Tensor], meta: dict[str, Any]) -> None:
