@@ -17,8 +17,8 @@ from lerp.policies import BCPolicy
 LEAN_TASKS = sorted(name for fam in families().values() for name in fam.lean)
 
 
-def test_every_planar_mujoco_task_has_a_lean_step():
-    assert LEAN_TASKS == ["HalfCheetah-v5", "Hopper-v5", "Walker2d-v5"]
+def test_every_mujoco_task_but_humanoid_has_a_lean_step():
+    assert LEAN_TASKS == ["Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5"]
 
 
 @pytest.mark.parametrize("task", LEAN_TASKS)
@@ -48,7 +48,7 @@ def test_lean_step_is_gymnasiums_step_bit_for_bit(task):
     if task == "HalfCheetah-v5":
         assert ends == {"term": 0, "trunc": 2}  # slots 0 and 2, stepped at every t, reach 1000 steps
     else:
-        assert ends["term"] > 10
+        assert ends["term"] >= 5  # falls (Ant: its torso leaving 0.2-1.0 m)
 
 
 def _bc(task: str) -> BCPolicy:
@@ -59,7 +59,7 @@ def _bc(task: str) -> BCPolicy:
                     (32, 32))
 
 
-@pytest.mark.parametrize("task", ["HalfCheetah-v5", "Hopper-v5"])
+@pytest.mark.parametrize("task", ["HalfCheetah-v5", "Hopper-v5", "Ant-v5"])
 def test_noise_rollouts_are_the_same_with_and_without_the_lean_step(task, monkeypatch):
     lean = noise_rollouts(task, _bc(task), [0.0, 0.5, 1.0], 2, seed=3, max_steps=300)
     monkeypatch.setenv("LERP_LEAN_STEP", "0")

@@ -71,9 +71,10 @@ def make(spec: TaskSpec) -> gym.Env:
 # qpos and qvel in Python, one environment at a time, through four wrappers. Here the simulator is stepped
 # environment by environment (the physics is the same call) and the rest is computed for all of them at
 # once, in the same floating-point operations, so the numbers are gymnasium's bit for bit
-# (tests/test_env_batch.py). ``mj_rnePostConstraint``, which gymnasium calls after every step, is left out:
-# it computes contact forces that these three tasks' observations do not read and that no later step
-# reads either. Ant and Humanoid (contact forces in their observations) keep gymnasium's own step.
+# (tests/test_env_batch.py). ``mj_rnePostConstraint``, which gymnasium calls after every step, is left out
+# for the planar tasks: it computes contact forces that their observations do not read and that no later
+# step reads either. Ant-v5 has its own lean step, with the contact forces. Humanoid-v5 keeps gymnasium's
+# step: its physics is most of its step's cost.
 
 def _simulate(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Step each environment's simulator as gymnasium's ``do_simulation`` does; (x before, x after, qpos,
@@ -127,7 +128,38 @@ def _hopper_healthy(raw: Any, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
     return np.all(np.logical_and(lo < state, state < hi), axis=1) & _upright(raw, qpos)
 
 
+def _ant_step(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Ant-v5's step (``ant_v5.py``, its defaults): the torso's xy velocity, the contact forces clipped into
+    the observation and the contact cost, healthy while the state is finite and ``min <= z <= max``. Unlike
+    the planar tasks it needs ``mj_rnePostConstraint`` (the contact forces ``cfrc_ext``)."""
+    import mujoco
+
+    raw = raws[0]
+    body = raw._main_body
+    before = np.stack([r.data.xpos[body, :2].copy() for r in raws])
+    for r, a in zip(raws, actions, strict=True):
+        r.data.ctrl[:] = a
+        mujoco.mj_step(r.model, r.data, nstep=r.frame_skip)
+        mujoco.mj_rnePostConstraint(r.model, r.data)
+    after = np.stack([r.data.xpos[body, :2] for r in raws])
+    qpos = np.stack([r.data.qpos for r in raws])
+    qvel = np.stack([r.data.qvel for r in raws])
+    lo, hi = raw._contact_force_range
+    forces = np.clip(np.stack([r.data.cfrc_ext for r in raws]), lo, hi)  # [N, bodies, 6]
+    x_velocity = ((after - before) / raw.dt)[:, 0]
+    obs = np.concatenate((qpos[:, 2:], qvel, forces[:, 1:].reshape(len(raws), -1)), axis=1)
+    z_lo, z_hi = raw._healthy_z_range
+    z = qpos[:, 2]
+    ok = (np.isfinite(np.concatenate((qpos, qvel), axis=1)).all(axis=1) & (z_lo <= z) & (z <= z_hi))
+    ctrl_cost = raw._ctrl_cost_weight * np.sum(np.square(actions), axis=1)
+    contact_cost = raw._contact_cost_weight * np.sum(np.square(forces).reshape(len(raws), -1), axis=1)
+    rew = (x_velocity * raw._forward_reward_weight + ok * raw._healthy_reward) - (ctrl_cost + contact_cost)
+    term = ~ok if raw._terminate_when_unhealthy else np.zeros(len(raws), dtype=bool)
+    return obs, rew, term, qpos[:, 0].copy()
+
+
 LEAN = {
+    "Ant-v5": Lean(step=_ant_step, position=lambda raw: float(raw.data.qpos[0])),
     "HalfCheetah-v5": _lean(clip_qvel=False, healthy=None),
     "Hopper-v5": _lean(clip_qvel=True, healthy=_hopper_healthy),
     "Walker2d-v5": _lean(clip_qvel=True, healthy=lambda raw, qpos, qvel: _upright(raw, qpos)),
