@@ -91,3 +91,18 @@ def test_ppo_learns_the_same_weights_on_the_lean_step(tmp_path, monkeypatch):
     np.testing.assert_array_equal(venv.obs_rms.mean, venv2.obs_rms.mean)
     assert list(cb.true_returns) == list(cb2.true_returns) and len(cb.true_returns) > 4
     assert list(cb.x_progress) == list(cb2.x_progress)
+
+
+def test_an_environment_made_with_other_options_keeps_gymnasiums_step():
+    """The lean step assumes the task's defaults: made with other options, the batch steps the environment
+    itself (here Hopper with another healthy range, which the lean step would otherwise not know about)."""
+    import gymnasium as gym
+
+    from lerp.envs.mujoco import ProgressInfo
+
+    assert make_batch("Hopper-v5", n=1).lean is not None
+    other = ProgressInfo(gym.make("Hopper-v5", healthy_z_range=(0.9, float("inf"))))
+    batch = make_batch("Hopper-v5", [other])
+    assert batch.lean is None
+    batch.reset(0, seed=0)
+    assert batch.step([0], np.zeros((1, 3), np.float32))[0].shape == (1, 11)

@@ -62,10 +62,13 @@ def make_env(name: str, seed: int | None = None) -> gym.Env:
 
 def make_batch(name: str, envs: list[gym.Env] | None = None, n: int = 1) -> EnvBatch:
     """``envs`` (or ``n`` new environments) of a task as an :class:`EnvBatch`, with the family's lean step for
-    the task where it has one (``LERP_LEAN_STEP=0`` turns the lean steps off, for comparisons)."""
+    the task where it has one and the environments are the ones it was written for (``LERP_LEAN_STEP=0`` turns
+    the lean steps off, for comparisons)."""
     spec = get_task(name)
     envs = envs if envs is not None else [make_env(name) for _ in range(n)]
     lean = families()[spec.family].lean.get(name) if os.environ.get("LERP_LEAN_STEP", "1") != "0" else None
+    if lean is not None and not all(lean.fits(env.unwrapped) for env in envs):
+        lean = None
     return EnvBatch(envs, lean)
 
 

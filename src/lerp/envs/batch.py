@@ -38,6 +38,10 @@ class Lean:
     reading after the step."""
     position: Callable[[Any], float]
     """The progress measure's reading of one unwrapped environment (after a reset: the origin)."""
+    fits: Callable[[Any], bool] = lambda raw: True
+    """Whether an unwrapped environment is the one this step was written for (its class and the options the
+    step assumes); where it is not (another gymnasium version, other options), the environment's own step is
+    used."""
 
 
 class EnvBatch:

@@ -92,10 +92,28 @@ def _simulate(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.
     return before, qpos[:, 0].copy(), qpos, qvel
 
 
-def _lean(clip_qvel: bool, healthy: Callable[[Any, np.ndarray, np.ndarray], np.ndarray] | None) -> Lean:
+_PLANAR_ATTRS = ("_forward_reward_weight", "_ctrl_cost_weight")
+_HEALTHY_ATTRS = ("_healthy_reward", "_terminate_when_unhealthy", "_healthy_z_range")
+
+
+def _fits(*attrs: str, **options: bool) -> Callable[[Any], bool]:
+    """The check of :attr:`Lean.fits`: the attributes the step reads exist, x is left out of the observation,
+    and ``options`` (e.g. Ant's contact forces in the observation) have the given values."""
+    wanted = {"_exclude_current_positions_from_observation": True, **options}
+
+    def fits(raw: Any) -> bool:
+        return (all(hasattr(raw, a) for a in attrs) and all(getattr(raw, k, None) == v for k, v in wanted.items())
+                and raw.spec is not None and raw.spec.kwargs == {})
+
+    return fits
+
+
+def _lean(clip_qvel: bool, healthy: Callable[[Any, np.ndarray, np.ndarray], np.ndarray] | None,
+          reads: tuple[str, ...] = ()) -> Lean:
     """The lean step of a planar v5 task: observation (qpos without x, qvel clipped to +-10 where the task
     clips it), reward ``w_f * x_velocity [+ healthy_reward * healthy] - w_c * sum(a^2)`` and, with
-    ``healthy``, termination when unhealthy (the tasks' defaults, read off the environment)."""
+    ``healthy``, termination when unhealthy (the tasks' defaults, read off the environment: ``reads`` names
+    what ``healthy`` reads beside them)."""
 
     def step(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         raw = raws[0]
@@ -112,7 +130,8 @@ def _lean(clip_qvel: bool, healthy: Callable[[Any, np.ndarray, np.ndarray], np.n
         term = ~ok if raw._terminate_when_unhealthy else np.zeros(len(raws), dtype=bool)
         return obs, rew, term, after
 
-    return Lean(step=step, position=lambda raw: float(raw.data.qpos[0]))
+    attrs = (*_PLANAR_ATTRS, *(_HEALTHY_ATTRS if healthy is not None else ()), *reads)
+    return Lean(step=step, position=lambda raw: float(raw.data.qpos[0]), fits=_fits(*attrs))
 
 
 def _upright(raw: Any, qpos: np.ndarray) -> np.ndarray:
@@ -159,10 +178,14 @@ def _ant_step(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.
 
 
 LEAN = {
-    "Ant-v5": Lean(step=_ant_step, position=lambda raw: float(raw.data.qpos[0])),
+    "Ant-v5": Lean(step=_ant_step, position=lambda raw: float(raw.data.qpos[0]),
+                   fits=_fits(*_PLANAR_ATTRS, *_HEALTHY_ATTRS, "_main_body", "_contact_force_range",
+                              "_contact_cost_weight", _include_cfrc_ext_in_observation=True)),
     "HalfCheetah-v5": _lean(clip_qvel=False, healthy=None),
-    "Hopper-v5": _lean(clip_qvel=True, healthy=_hopper_healthy),
-    "Walker2d-v5": _lean(clip_qvel=True, healthy=lambda raw, qpos, qvel: _upright(raw, qpos)),
+    "Hopper-v5": _lean(clip_qvel=True, healthy=_hopper_healthy,
+                       reads=("_healthy_angle_range", "_healthy_state_range")),
+    "Walker2d-v5": _lean(clip_qvel=True, healthy=lambda raw, qpos, qvel: _upright(raw, qpos),
+                         reads=("_healthy_angle_range",)),
 }
 
 
