@@ -17,8 +17,8 @@ from lerp.policies import BCPolicy
 LEAN_TASKS = sorted(name for fam in families().values() for name in fam.lean)
 
 
-def test_every_mujoco_task_but_humanoid_has_a_lean_step():
-    assert LEAN_TASKS == ["Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Walker2d-v5"]
+def test_every_mujoco_task_has_a_lean_step():
+    assert LEAN_TASKS == ["Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5"]
 
 
 @pytest.mark.parametrize("task", LEAN_TASKS)

@@ -73,8 +73,7 @@ def make(spec: TaskSpec) -> gym.Env:
 # once, in the same floating-point operations, so the numbers are gymnasium's bit for bit
 # (tests/test_env_batch.py). ``mj_rnePostConstraint``, which gymnasium calls after every step, is left out
 # for the planar tasks: it computes contact forces that their observations do not read and that no later
-# step reads either. Ant-v5 has its own lean step, with the contact forces. Humanoid-v5 keeps gymnasium's
-# step: its physics is most of its step's cost.
+# step reads either. Ant-v5 and Humanoid-v5 have their own lean steps, with the contact forces.
 
 def _simulate(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Step each environment's simulator as gymnasium's ``do_simulation`` does; (x before, x after, qpos,
@@ -177,7 +176,47 @@ def _ant_step(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.
     return obs, rew, term, qpos[:, 0].copy()
 
 
+def _humanoid_step(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                      np.ndarray]:
+    """Humanoid-v5's step (``humanoid_v5.py``, its defaults): the centre of mass's x velocity (gymnasium's
+    ``mass_center``, environment by environment), the body inertias, velocities, actuator and contact forces in
+    the observation, the control cost on the controls as the simulator holds them and the clipped contact
+    cost, healthy while ``min < z < max``."""
+    import mujoco
+    from gymnasium.envs.mujoco.humanoid_v5 import mass_center
+
+    raw = raws[0]
+    n = len(raws)
+    before = np.stack([mass_center(r.model, r.data) for r in raws])
+    for r, a in zip(raws, actions, strict=True):
+        r.data.ctrl[:] = a
+        mujoco.mj_step(r.model, r.data, nstep=r.frame_skip)
+        mujoco.mj_rnePostConstraint(r.model, r.data)
+    after = np.stack([mass_center(r.model, r.data) for r in raws])
+    d = [r.data for r in raws]
+    qpos = np.stack([x.qpos for x in d])
+    cfrc = np.stack([x.cfrc_ext for x in d])
+    obs = np.concatenate((qpos[:, 2:], np.stack([x.qvel for x in d]),
+                          np.stack([x.cinert[1:] for x in d]).reshape(n, -1),
+                          np.stack([x.cvel[1:] for x in d]).reshape(n, -1),
+                          np.stack([x.qfrc_actuator[6:] for x in d]), cfrc[:, 1:].reshape(n, -1)), axis=1)
+    x_velocity = ((after - before) / raw.dt)[:, 0]
+    z_lo, z_hi = raw._healthy_z_range
+    ok = (z_lo < qpos[:, 2]) & (qpos[:, 2] < z_hi)
+    ctrl_cost = raw._ctrl_cost_weight * np.sum(np.square(np.stack([x.ctrl for x in d])), axis=1)
+    lo, hi = raw._contact_cost_range
+    contact_cost = np.clip(raw._contact_cost_weight * np.sum(np.square(cfrc).reshape(n, -1), axis=1), lo, hi)
+    rew = (raw._forward_reward_weight * x_velocity + ok * raw._healthy_reward) - (ctrl_cost + contact_cost)
+    term = ~ok if raw._terminate_when_unhealthy else np.zeros(n, dtype=bool)
+    return obs, rew, term, qpos[:, 0].copy()
+
+
 LEAN = {
+    "Humanoid-v5": Lean(step=_humanoid_step, position=lambda raw: float(raw.data.qpos[0]),
+                        fits=_fits(*_PLANAR_ATTRS, *_HEALTHY_ATTRS, "_contact_cost_range", "_contact_cost_weight",
+                                   _include_cinert_in_observation=True, _include_cvel_in_observation=True,
+                                   _include_qfrc_actuator_in_observation=True,
+                                   _include_cfrc_ext_in_observation=True)),
     "Ant-v5": Lean(step=_ant_step, position=lambda raw: float(raw.data.qpos[0]),
                    fits=_fits(*_PLANAR_ATTRS, *_HEALTHY_ATTRS, "_main_body", "_contact_force_range",
                               "_contact_cost_weight", _include_cfrc_ext_in_observation=True)),
