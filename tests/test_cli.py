@@ -104,6 +104,11 @@ def test_smoke_run_end_to_end(smoke_run):
         assert not list((out / stage).rglob("*.pkl")) and not list((out / stage).rglob("*.zip"))
     assert report["schema_version"] == 2 and report["method"] == "lerp"
     assert report["progress_label"] == "forward progress (m)"
+    import mujoco
+
+    assert set(report["stack"]) == set(report["timing"])  # every stage says what made it
+    assert report["stack"]["rl"]["mujoco"] == mujoco.__version__ and "torch" in report["stack"]["rl"]
+    assert f"mujoco {mujoco.__version__}" in (out / "report.md").read_text()
     assert report["reward"]["reward_for_metrics"] == "rl" and "raw_corr_synthetic" in report["reward"]
     # evaluation episodes are capped like the demonstrations (100 steps at smoke scale), and said so
     assert report["rl"]["mean_length"] <= 100 and not any("same footing" in n for n in report["notes"])

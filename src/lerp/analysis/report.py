@@ -11,6 +11,7 @@ stage has not run is ``null``.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -84,6 +85,10 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
     if spec.note:
         notes.append(spec.note)
     timing = {s: run.seconds(s) for s in method.stages if run.seconds(s) is not None}
+    stacks = {s: run.stack(s) for s in method.stages if run.stack(s) is not None}
+    if len({json.dumps(v, sort_keys=True) for v in stacks.values()}) > 1:
+        notes.append("The stages were made on different stacks (package versions differ; `stack` in report.json): "
+                     "its numbers are not those of one installation.")
     analysis = _maybe(root / "analysis.json")
     if reward is not None and analysis:  # written by `lerp analyze` (with unseen trajectories)
         reward.update({k: v for k, v in analysis.items() if k.startswith(("corr_", "spearman_", "pref_acc_", "n_"))})
@@ -95,7 +100,7 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
         "noise_curve": _maybe(root / "rollouts" / "noise_curve.json") if run.is_done("rollouts") else None,
         "reward": reward, "rl": rl,
         "curve": _maybe(root / policy_stage / "curve.json") if policy_stage and run.is_done(policy_stage) else None,
-        "timing": timing, "notes": notes,
+        "timing": timing, "stack": stacks, "notes": notes,
     }, metrics
 
 
@@ -165,6 +170,9 @@ def write_markdown(report: dict[str, Any], path: Path) -> None:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in r["notes"]]
     lines += ["", "## Time per stage (s)", "", "| stage | seconds |", "|---|---|"]
     lines += [f"| {k} | {v:.0f} |" for k, v in r["timing"].items()]
+    stacks = list(r.get("stack", {}).values())
+    if stacks:  # the learner's stack (the last stage's), as the reader most often needs it
+        lines += ["", "Made with " + ", ".join(f"{k} {v}" for k, v in stacks[-1].items()) + "."]
     lines += ["", "Plots: `learning_curve.png`, `noise_curve.png`, `reward_scatter.png`."]
     path.write_text("\n".join(lines) + "\n")
 

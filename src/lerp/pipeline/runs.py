@@ -5,7 +5,8 @@ Layout::
     RUN/run.json                  task and seed the folder belongs to
     RUN/<stage>/config.json       the stage's resolved config and fingerprint
     RUN/<stage>/...               artifacts (npz, safetensors + json, png)
-    RUN/<stage>/DONE              written last: the stage finished, with the sha256 of every file it wrote
+    RUN/<stage>/DONE              written last: the stage finished, with the sha256 of every file it wrote and
+                                  the versions of the stack that made it
     RUN/.lock, RUN/.lock.json     the lock of the process working on the folder, and who holds it
 
 A stage is built in ``RUN/.<stage>.partial`` and renamed into place only once ``DONE`` is written,
@@ -22,15 +23,17 @@ the stages it reads) matches, refused with a clear message when it does not, and
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
+import platform
 import shutil
 import socket
 import sys
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any
 
@@ -213,7 +216,7 @@ class RunFolder:
             raise
         write_json(partial / MARKER, {"format": 2, "seconds": round(time.time() - start, 2),
                                       "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
-                                      "files": file_checksums(partial)})
+                                      "stack": stack_versions(), "files": file_checksums(partial)})
         self._verified.add(name)
         if final.exists():
             backup = self.root / ".replaced" / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
@@ -250,6 +253,29 @@ class RunFolder:
     def seconds(self, name: str) -> float | None:
         marker = self.root / name / MARKER
         return float(read_json(marker)["seconds"]) if marker.exists() else None
+
+    def stack(self, name: str) -> dict[str, str] | None:
+        """The versions of Python and of the packages that made the finished stage ``name`` (None for a stage
+        finished before they were recorded)."""
+        marker = self.root / name / MARKER
+        return read_json(marker).get("stack") if marker.exists() else None
+
+
+STACK_PACKAGES = ("lerp", "numpy", "torch", "gymnasium", "mujoco", "stable-baselines3", "ale-py")
+"""The distributions whose versions decide a stage's numbers (a MuJoCo or SB3 release changes the episodes)."""
+
+
+@functools.cache
+def stack_versions() -> dict[str, str]:
+    """Python's version and those of :data:`STACK_PACKAGES` that are installed, as each stage's marker keeps
+    them: the same seed on another stack gives other numbers, and a result says which stack made it."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for name in STACK_PACKAGES:
+        with suppress(PackageNotFoundError):
+            out[name] = version(name)
+    return out
 
 
 def _known_stage_dirs(root: Path) -> list[str]:
