@@ -84,8 +84,8 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
                      + f" steps (its environments started new episodes there; `{policy_stage}/resumed.json`).")
     if spec.note:
         notes.append(spec.note)
-    timing = {s: run.seconds(s) for s in method.stages if run.seconds(s) is not None}
-    stacks = {s: run.stack(s) for s in method.stages if run.stack(s) is not None}
+    timing = {s: t for s in method.stages if (t := run.seconds(s)) is not None}
+    stacks = {s: made for s in method.stages if (made := run.stack(s)) is not None}
     if len({json.dumps(v, sort_keys=True) for v in stacks.values()}) > 1:
         notes.append("The stages were made on different stacks (package versions differ; `stack` in report.json): "
                      "its numbers are not those of one installation.")

@@ -4,9 +4,9 @@
 :class:`EnvBatch` holds ``n`` task environments (:func:`lerp.envs.make_env`). Every reset goes through the
 environment itself (gymnasium's own ``reset(seed=...)``, so the initial states are gymnasium's), and
 :meth:`EnvBatch.step` steps the given slots. The generic batch calls each environment's ``step``; a task
-family may register a *lean* step for its tasks (:attr:`lerp.envs.base.TaskFamily.lean_step`) that computes
+family may register a *lean* step for its tasks (:attr:`lerp.envs.base.TaskFamily.lean`) that computes
 the same observations, rewards, terminations and progress straight from the simulator for all slots at
-once, without gymnasium's per-step Python (MuJoCo: :func:`lerp.envs.mujoco.lean_step`). A lean step must
+once, without gymnasium's per-step Python (MuJoCo: :data:`lerp.envs.mujoco.LEAN`). A lean step must
 give the environment's numbers bit for bit (``tests/test_env_batch.py`` checks every registered one).
 
 :class:`BatchVecEnv` is SB3's ``DummyVecEnv`` stepping such a batch: the same seeding, resets and
@@ -27,7 +27,6 @@ StepResult = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 """observations [k, ...], rewards [k], terminated [k], truncated [k], progress [k] of the slots stepped."""
 
 
-
 @dataclass(frozen=True)
 class Lean:
     """A family's own step of one task's environments, all given slots at once (see the module docstring)."""
@@ -39,9 +38,9 @@ class Lean:
     position: Callable[[Any], float]
     """The progress measure's reading of one unwrapped environment (after a reset: the origin)."""
     fits: Callable[[Any], bool] = lambda raw: True
-    """Whether an unwrapped environment is the one this step was written for (its class and the options the
-    step assumes); where it is not (another gymnasium version, other options), the environment's own step is
-    used."""
+    """Whether an unwrapped environment is the one this step was written for (the attributes it reads and the
+    options it assumes); where it is not (another gymnasium version, other options), the environment's own
+    step is used."""
 
 
 class EnvBatch:
@@ -120,5 +119,4 @@ class BatchVecEnv(DummyVecEnv):
                 self._save_obs(i, obs[i])
             infos.append(info)
         self.buf_rews[:] = rews
-        self.buf_infos = infos
-        return self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones), [dict(i) for i in infos]
+        return self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones), infos  # fresh dicts

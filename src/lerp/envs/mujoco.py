@@ -19,6 +19,11 @@ from lerp.envs.base import TaskFamily, TaskSpec
 from lerp.envs.batch import Lean
 
 
+def torso_x(raw: Any) -> float:
+    """The torso's x position of an unwrapped MuJoCo environment: what progress measures."""
+    return float(raw.data.qpos[0])
+
+
 class ProgressInfo(gym.Wrapper):
     """Adds ``info["progress"]``: the torso's x displacement since the last reset."""
 
@@ -27,7 +32,7 @@ class ProgressInfo(gym.Wrapper):
         self._x0 = 0.0
 
     def _x(self) -> float:
-        return float(self.env.unwrapped.data.qpos[0])  # type: ignore[attr-defined]
+        return torso_x(self.env.unwrapped)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
@@ -64,28 +69,33 @@ def make(spec: TaskSpec) -> gym.Env:
     return ProgressInfo(gym.make(spec.name))
 
 
-# ---- the lean step: gymnasium's v5 step of HalfCheetah, Hopper and Walker2d for a whole batch ----------
+# ---- the lean steps: gymnasium's v5 step of each task for a whole batch ----------------------------------
 #
-# Each environment's ``step`` (``half_cheetah_v5.py``, ``hopper_v5.py``, ``walker2d_v5.py``) sets the
-# controls, steps the simulator ``frame_skip`` times and computes observation, reward and termination from
-# qpos and qvel in Python, one environment at a time, through four wrappers. Here the simulator is stepped
-# environment by environment (the physics is the same call) and the rest is computed for all of them at
-# once, in the same floating-point operations, so the numbers are gymnasium's bit for bit
-# (tests/test_env_batch.py). ``mj_rnePostConstraint``, which gymnasium calls after every step, is left out
-# for the planar tasks: it computes contact forces that their observations do not read and that no later
-# step reads either. Ant-v5 and Humanoid-v5 have their own lean steps, with the contact forces.
+# Each environment's ``step`` (``half_cheetah_v5.py``, ``hopper_v5.py``, ...) sets the controls, steps the
+# simulator ``frame_skip`` times and computes observation, reward and termination in Python, one environment
+# at a time, through four wrappers. Here the simulator is stepped environment by environment (the physics is
+# the same call, :func:`_advance`) and the rest is computed for all of them at once, in the same
+# floating-point operations, so the numbers are gymnasium's bit for bit (tests/test_env_batch.py).
+# ``mj_rnePostConstraint``, which gymnasium calls after every step, is left out for the planar tasks: it
+# computes contact forces that their observations do not read and that no later step reads either. Ant-v5 and
+# Humanoid-v5 read them, and keep it.
 
-def _simulate(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Step each environment's simulator as gymnasium's ``do_simulation`` does; (x before, x after, qpos,
-    qvel) of all of them."""
+def _advance(raws: Sequence[Any], actions: np.ndarray, contact_forces: bool = False) -> None:
+    """Step each environment's simulator as gymnasium's ``do_simulation`` does (with ``contact_forces``, then
+    ``mj_rnePostConstraint`` too)."""
     import mujoco
 
-    before = np.empty(len(raws))
-    for k, (raw, a) in enumerate(zip(raws, actions, strict=True)):
-        data = raw.data
-        before[k] = data.qpos[0]
-        data.ctrl[:] = a
-        mujoco.mj_step(raw.model, data, nstep=raw.frame_skip)
+    for raw, a in zip(raws, actions, strict=True):
+        raw.data.ctrl[:] = a
+        mujoco.mj_step(raw.model, raw.data, nstep=raw.frame_skip)
+        if contact_forces:
+            mujoco.mj_rnePostConstraint(raw.model, raw.data)
+
+
+def _simulate(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_advance` for the planar tasks; (x before, x after, qpos, qvel) of all of them."""
+    before = np.asarray([raw.data.qpos[0] for raw in raws], dtype=np.float64)
+    _advance(raws, actions)
     qpos = np.stack([raw.data.qpos for raw in raws])
     qvel = np.stack([raw.data.qvel for raw in raws])
     return before, qpos[:, 0].copy(), qpos, qvel
@@ -130,7 +140,7 @@ def _lean(clip_qvel: bool, healthy: Callable[[Any, np.ndarray, np.ndarray], np.n
         return obs, rew, term, after
 
     attrs = (*_PLANAR_ATTRS, *(_HEALTHY_ATTRS if healthy is not None else ()), *reads)
-    return Lean(step=step, position=lambda raw: float(raw.data.qpos[0]), fits=_fits(*attrs))
+    return Lean(step=step, position=torso_x, fits=_fits(*attrs))
 
 
 def _upright(raw: Any, qpos: np.ndarray) -> np.ndarray:
@@ -150,15 +160,10 @@ def _ant_step(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray, np.
     """Ant-v5's step (``ant_v5.py``, its defaults): the torso's xy velocity, the contact forces clipped into
     the observation and the contact cost, healthy while the state is finite and ``min <= z <= max``. Unlike
     the planar tasks it needs ``mj_rnePostConstraint`` (the contact forces ``cfrc_ext``)."""
-    import mujoco
-
     raw = raws[0]
     body = raw._main_body
     before = np.stack([r.data.xpos[body, :2].copy() for r in raws])
-    for r, a in zip(raws, actions, strict=True):
-        r.data.ctrl[:] = a
-        mujoco.mj_step(r.model, r.data, nstep=r.frame_skip)
-        mujoco.mj_rnePostConstraint(r.model, r.data)
+    _advance(raws, actions, contact_forces=True)
     after = np.stack([r.data.xpos[body, :2] for r in raws])
     qpos = np.stack([r.data.qpos for r in raws])
     qvel = np.stack([r.data.qvel for r in raws])
@@ -182,16 +187,12 @@ def _humanoid_step(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray
     ``mass_center``, environment by environment), the body inertias, velocities, actuator and contact forces in
     the observation, the control cost on the controls as the simulator holds them and the clipped contact
     cost, healthy while ``min < z < max``."""
-    import mujoco
     from gymnasium.envs.mujoco.humanoid_v5 import mass_center
 
     raw = raws[0]
     n = len(raws)
     before = np.stack([mass_center(r.model, r.data) for r in raws])
-    for r, a in zip(raws, actions, strict=True):
-        r.data.ctrl[:] = a
-        mujoco.mj_step(r.model, r.data, nstep=r.frame_skip)
-        mujoco.mj_rnePostConstraint(r.model, r.data)
+    _advance(raws, actions, contact_forces=True)
     after = np.stack([mass_center(r.model, r.data) for r in raws])
     d = [r.data for r in raws]
     qpos = np.stack([x.qpos for x in d])
@@ -212,12 +213,12 @@ def _humanoid_step(raws: Sequence[Any], actions: np.ndarray) -> tuple[np.ndarray
 
 
 LEAN = {
-    "Humanoid-v5": Lean(step=_humanoid_step, position=lambda raw: float(raw.data.qpos[0]),
+    "Humanoid-v5": Lean(step=_humanoid_step, position=torso_x,
                         fits=_fits(*_PLANAR_ATTRS, *_HEALTHY_ATTRS, "_contact_cost_range", "_contact_cost_weight",
                                    _include_cinert_in_observation=True, _include_cvel_in_observation=True,
                                    _include_qfrc_actuator_in_observation=True,
                                    _include_cfrc_ext_in_observation=True)),
-    "Ant-v5": Lean(step=_ant_step, position=lambda raw: float(raw.data.qpos[0]),
+    "Ant-v5": Lean(step=_ant_step, position=torso_x,
                    fits=_fits(*_PLANAR_ATTRS, *_HEALTHY_ATTRS, "_main_body", "_contact_force_range",
                               "_contact_cost_weight", _include_cfrc_ext_in_observation=True)),
     "HalfCheetah-v5": _lean(clip_qvel=False, healthy=None),
