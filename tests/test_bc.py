@@ -107,8 +107,9 @@ def test_bc_with_sample_draws_actions_at_its_softmax_probabilities_and_keeps_the
 @pytest.mark.parametrize("kind", ["atari", "mujoco"])
 def test_bc_in_bfloat16_gives_autocasts_outputs_bit_for_bit(kind):
     """The rollouts stage runs BC through ``in_precision("bfloat16")`` (weights cast once) instead of autocast
-    (weights cast at every call): the logits and the sampled actions must be the same, bit for bit."""
-    from lerp.nets import body_for
+    (weights cast at every call): the logits and the sampled actions must be the same, bit for bit (a CNN's on a
+    CPU with native bfloat16, where the rollouts' ``auto`` takes it; elsewhere within bfloat16's rounding)."""
+    from lerp.nets import body_for, resolve_precision
     from lerp.policies import BCPolicy, bc_outputs
 
     torch.manual_seed(0)
@@ -131,7 +132,11 @@ def test_bc_in_bfloat16_gives_autocasts_outputs_bit_for_bit(kind):
         got = fast.logits_or_actions(obs)
         full = policy.logits_or_actions(obs)
     assert got.dtype == want.dtype == torch.bfloat16
-    assert torch.equal(got, want)
+    if kind == "mujoco" or resolve_precision("auto") == "bfloat16":
+        assert torch.equal(got, want)
+    else:  # no native bfloat16 (an AVX2 CPU): the channels-last convolution sums in another order
+        torch.testing.assert_close(got.float(), want.float(), rtol=2 ** -7, atol=2 ** -7 * float(want.abs().max()))
+        assert (got != want).float().mean() < 0.1
     assert not torch.equal(got.float(), full)  # it is bfloat16 arithmetic, not the float32 network
     with torch.autocast("cpu", dtype=torch.bfloat16):
         a = policy.act(obs, np.random.default_rng(1))
@@ -139,3 +144,24 @@ def test_bc_in_bfloat16_gives_autocasts_outputs_bit_for_bit(kind):
     assert policy.in_precision("float32") is policy
     with pytest.raises(LerpError, match="unknown precision"):
         policy.in_precision("float16")
+
+
+def test_demonstration_mmd_is_zero_on_the_same_states_and_grows_with_a_shift():
+    from lerp.algorithms.bc import demonstration_mmd
+
+    rng = np.random.default_rng(0)
+    demo = rng.normal(size=(800, 5))
+    same = demonstration_mmd(demo, demo, np.random.default_rng(1), n=800)
+    near = demonstration_mmd(rng.normal(size=(800, 5)), demo, np.random.default_rng(1))
+    far = demonstration_mmd(rng.normal(size=(800, 5)) + np.array([2.0, 0, 0, 0, 0]), demo, np.random.default_rng(1))
+    half = np.concatenate([rng.normal(size=(400, 5)), rng.normal(size=(400, 5)) + 2.0])
+    assert abs(same) < 1e-12
+    assert 0 <= near < 0.01 < far
+    assert near < demonstration_mmd(half, demo, np.random.default_rng(1)) < far * 2
+    # measured in the demonstrations' units: rescaling a feature of both sets changes nothing
+    scale = np.array([100.0, 1, 1, 1, 1])
+    x = rng.normal(size=(300, 5)) + 0.5
+    assert demonstration_mmd(x * scale, demo * scale, np.random.default_rng(2)) == pytest.approx(
+        demonstration_mmd(x, demo, np.random.default_rng(2)), rel=1e-6)
+    with pytest.raises(LerpError):
+        demonstration_mmd(np.zeros((0, 5)), demo, rng)

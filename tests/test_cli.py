@@ -1,6 +1,7 @@
 """The command line: bad input gives one line and exit 2; the smoke preset runs end to end."""
 
 import json
+import platform
 import subprocess
 import sys
 
@@ -108,6 +109,7 @@ def test_smoke_run_end_to_end(smoke_run):
 
     assert set(report["stack"]) == set(report["timing"])  # every stage says what made it
     assert report["stack"]["rl"]["mujoco"] == mujoco.__version__ and "torch" in report["stack"]["rl"]
+    assert report["stack"]["rl"]["cpu"].startswith(platform.machine())
     assert f"mujoco {mujoco.__version__}" in (out / "report.md").read_text()
     assert report["reward"]["reward_for_metrics"] == "rl" and "raw_corr_synthetic" in report["reward"]
     # evaluation episodes are capped like the demonstrations (100 steps at smoke scale), and said so
@@ -409,3 +411,43 @@ def test_the_demonstrations_stand_in_for_bcs_rollouts_at_eta_zero(smoke_run, tmp
         np.testing.assert_array_equal(x.obs, y.obs)
     one_line_error(lerp("run", "--preset", "smoke", "--demos-at-zero", "true", "--noise-levels", "0.25,0.75",
                         "--out", str(tmp_path / "bad")), "demos_at_zero needs 0.0 among the noise levels")
+
+
+def test_bc_candidates_keep_the_one_whose_episodes_look_most_like_the_demonstrations(smoke_run, tmp_path):
+    """``--bc-candidates K``: K BC networks on their own seeds; the stage keeps the one with the smallest MMD
+    between its noise-free episodes and the demonstrations, records every candidate, and candidate 0 is the
+    network a single-candidate run trains (so the default run's stage is reused, fingerprint unchanged)."""
+    import torch
+
+    from lerp.algorithms.bc import train_bc
+    from lerp.config import resolve
+    from lerp.envs import task_spaces
+    from lerp.pipeline.stage import stage_seed
+    from lerp.policies import BCPolicy
+
+    base, _ = smoke_run
+    same = lerp("run", "--task", "Hopper-v5", "--preset", "smoke", "--objective", "lerp", "--reuse", str(base),
+                "--candidates", "1", "--until", "bc", "--out", str(tmp_path / "one"))
+    assert same.returncode == 0 and "bc: reused" in same.stdout, same.stderr[-2000:]
+    out = tmp_path / "three"
+    res = lerp("run", "--task", "Hopper-v5", "--preset", "smoke", "--objective", "lerp", "--reuse", str(base),
+               "--candidates", "3", "--candidate-episodes", "2", "--until", "bc", "--out", str(out))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "bc: reused" not in res.stdout and "3 candidates, kept candidate" in res.stdout
+    info = json.loads((out / "bc" / "training.json").read_text())
+    rows = info["candidates"]
+    assert [r["candidate"] for r in rows] == [0, 1, 2] and len({r["seed"] for r in rows}) == 3
+    assert all(len(r["lengths"]) == 2 for r in rows)
+    assert info["chosen_candidate"] == int(np.argmin([r["mmd"] for r in rows]))
+    assert len({round(r["mmd"], 12) for r in rows}) == 3
+    chosen = rows[info["chosen_candidate"]]
+    assert info["best_val_loss"] == chosen["best_val_loss"]
+    # the stored network is the chosen candidate's, retrained here from its seed
+    cfg = resolve("Hopper-v5", "smoke", 0)
+    policy, _ = train_bc(tj.load(base / "demos" / "demos.npz"), cfg.bc, *task_spaces("Hopper-v5"), chosen["seed"])
+    kept = BCPolicy.load(out / "bc")
+    for a, b in zip(policy.net.parameters(), kept.net.parameters(), strict=True):
+        assert torch.equal(a, b)
+    assert rows[0]["seed"] == stage_seed(0, "bc")
+    one_line_error(lerp("run", "--task", "ALE/Pong-v5", "--preset", "smoke", "--candidates", "2",
+                        "--out", str(tmp_path / "bad")), "bc.candidates > 1 compares state distributions")

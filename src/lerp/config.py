@@ -95,6 +95,13 @@ class BCConfig:
     sample: bool = _f(False, "discrete actions: BC samples from its softmax instead of acting greedily (the "
                       "reference's greedy BC of a demonstrator that still acts nearly at random is one fixed "
                       "action, which noise then improves: results/atari-quick.md)", added=True)
+    candidates: int = _f(1, "BC networks trained, each on its own seed and held-out split (candidate 0 is the one a "
+                         "single-candidate run trains); with more than one, the run keeps the candidate whose "
+                         "noise-free rollouts' states lie nearest the demonstrations' states (an RBF-kernel MMD on "
+                         "states standardised by the demonstrations: no reward is read). Vector observations only "
+                         "(a lever of results/levers.md, not a preset)", added=True)
+    candidate_episodes: int = _f(3, "noise-free rollouts per candidate that the selection compares with the "
+                              "demonstrations (as long as the longest demonstration)", added=True)
 
 
 @dataclass(frozen=True)
@@ -377,6 +384,12 @@ def validate(cfg: Config) -> None:
         raise LerpError(f"eta_floor must lie in (0, 1), got {cfg.reward.eta_floor}")
     if not 0.0 < cfg.bc.val_fraction < 1.0:
         raise LerpError(f"bc.val_fraction must lie in (0, 1), got {cfg.bc.val_fraction}")
+    if cfg.bc.candidates < 1 or cfg.bc.candidate_episodes < 1:
+        raise LerpError(f"bc.candidates and bc.candidate_episodes must be at least 1, got {cfg.bc.candidates} and "
+                        f"{cfg.bc.candidate_episodes}")
+    if cfg.bc.candidates > 1 and families()[get_task(cfg.task).family].image_observations:
+        raise LerpError(f"bc.candidates > 1 compares state distributions of vector observations; {cfg.task} has "
+                        "image observations")
     if cfg.rollouts.demos_at_zero and 0.0 not in cfg.rollouts.noise_levels:
         raise LerpError("rollouts.demos_at_zero needs 0.0 among the noise levels (the demonstrations are its rollouts)")
     if cfg.pairs.snippet_len_max and cfg.pairs.snippet_len_max < cfg.pairs.snippet_len:

@@ -110,3 +110,30 @@ def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, obs_space: Any, act_spa
     info = {"loss": "cross-entropy" if discrete else "mse", "best_val_loss": best, "epochs": len(history),
             "train_steps": len(xt), "val_steps": len(xv), "history": history}
     return BCPolicy(net, mean, std, obs_space, act_space, tuple(cfg.hidden), sample=cfg.sample), info
+
+
+def demonstration_mmd(states: np.ndarray, demo_states: np.ndarray, rng: np.random.Generator,
+                      n: int = 1000) -> float:
+    """Squared maximum mean discrepancy between a policy's states and the demonstrations' states.
+
+    The model selection of ``bc.candidates``: early stopping (above) asks how well BC predicts held-out
+    demonstration actions, this asks where BC's own episodes go, which is what its noise-injected rollouts
+    (eq. 10) rank. Both sets are standardised by the demonstrations' per-feature mean and std, up to ``n``
+    states are drawn from each without replacement, and the biased (V-statistic) estimate of MMD^2 with a
+    Gaussian kernel exp(-|x - y|^2 / h) is returned, h the median squared distance of the pooled draws
+    (Gretton et al. 2012, the median heuristic). 0 for identical samples; reads no reward.
+    """
+    x, y = np.asarray(states, dtype=np.float64), np.asarray(demo_states, dtype=np.float64)
+    if len(x) == 0 or len(y) == 0 or x.shape[1:] != y.shape[1:]:
+        raise LerpError(f"demonstration_mmd needs two non-empty state sets of one shape, got {x.shape} and {y.shape}")
+    x, y = x.reshape(len(x), -1), y.reshape(len(y), -1)
+    mean, std = y.mean(0), y.std(0) + 1e-6
+    x = (x[rng.choice(len(x), min(n, len(x)), replace=False)] - mean) / std
+    y = (y[rng.choice(len(y), min(n, len(y)), replace=False)] - mean) / std
+    z = np.concatenate([x, y])
+    sq = (z * z).sum(1)
+    d2 = np.maximum(sq[:, None] + sq[None, :] - 2.0 * z @ z.T, 0.0)
+    h = float(np.median(d2[np.triu_indices(len(z), 1)]))
+    k = np.exp(-d2 / max(h, 1e-12))
+    m = len(x)
+    return float(k[:m, :m].mean() + k[m:, m:].mean() - 2.0 * k[:m, m:].mean())

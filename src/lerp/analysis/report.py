@@ -87,8 +87,8 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
     timing = {s: t for s in method.stages if (t := run.seconds(s)) is not None}
     stacks = {s: made for s in method.stages if (made := run.stack(s)) is not None}
     if len({json.dumps(v, sort_keys=True) for v in stacks.values()}) > 1:
-        notes.append("The stages were made on different stacks (package versions differ; `stack` in report.json): "
-                     "its numbers are not those of one installation.")
+        notes.append("The stages were made on different stacks (package versions or the CPU differ; `stack` in "
+                     "report.json): its numbers are not those of one installation.")
     analysis = _maybe(root / "analysis.json")
     if reward is not None and analysis:  # written by `lerp analyze` (with unseen trajectories)
         reward.update({k: v for k, v in analysis.items() if k.startswith(("corr_", "spearman_", "pref_acc_", "n_"))})

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from lerp.algorithms.bc import train_bc
+from lerp.algorithms.bc import demonstration_mmd, train_bc
 from lerp.algorithms.ppo import ActorInit, Checkpoints, Snapshotting, train_ppo
 from lerp.analysis.metrics import reward_metrics
 from lerp.config import Config
@@ -150,13 +150,33 @@ def _unseen(ctx: StageContext) -> None:
 
 
 def _bc(ctx: StageContext) -> None:
+    cfg, b = ctx.cfg, ctx.cfg.bc
     demos = load_demos(ctx.run)
-    policy, info = train_bc(demos, ctx.cfg.bc, *task_spaces(ctx.cfg.task), ctx.seed)
-    if not np.isfinite(info["best_val_loss"]) or not all(torch.isfinite(p).all() for p in policy.net.parameters()):
-        raise LerpError(f"bc: training diverged (best validation loss {info['best_val_loss']}); not storing it "
-                        "(try a lower --bc-learning-rate)")
+    seeds = [ctx.seed] + [stage_seed(cfg.seed, f"bc#candidate{k}") for k in range(1, b.candidates)]
+    candidates = [train_bc(demos, b, *task_spaces(cfg.task), seed) for seed in seeds]
+    for policy, info in candidates:
+        if not np.isfinite(info["best_val_loss"]) or not all(torch.isfinite(p).all() for p in policy.net.parameters()):
+            raise LerpError(f"bc: training diverged (best validation loss {info['best_val_loss']}); not storing it "
+                            "(try a lower --bc-learning-rate)")
+    chosen, extra = 0, {}
+    if b.candidates > 1:  # keep the candidate whose own episodes look most like the demonstrations
+        rng = np.random.default_rng(stage_seed(cfg.seed, "bc#select"))
+        demo_states = np.concatenate([d.obs for d in demos])
+        horizon, start = max(len(d) for d in demos), stage_seed(cfg.seed, "bc#select-episodes")
+        rows = []
+        for k, (policy, info) in enumerate(candidates):
+            trajs = collect(cfg.task, policy, b.candidate_episodes, start, horizon)  # the same starts for every one
+            rows.append({"candidate": k, "seed": seeds[k], "best_val_loss": info["best_val_loss"],
+                         "epochs": info["epochs"],
+                         "mmd": demonstration_mmd(np.concatenate([t.obs for t in trajs]), demo_states, rng),
+                         "returns_not_used": [t.ret for t in trajs], "lengths": [len(t) for t in trajs]})
+        chosen = int(np.argmin([r["mmd"] for r in rows]))
+        extra = {"chosen_candidate": chosen, "candidates": rows}
+        ctx.log(f"{b.candidates} candidates, kept candidate {chosen}: MMD to the demonstrations "
+                + ", ".join(f"{r['mmd']:.4f}" for r in rows))
+    policy, info = candidates[chosen]
     policy.save(ctx.out)
-    write_json(ctx.out / "training.json", info)
+    write_json(ctx.out / "training.json", {**info, **extra})
     ctx.log(f"{info['epochs']} epochs, best validation {info['loss']} {info['best_val_loss']:.4f}")
 
 
