@@ -138,8 +138,9 @@ class BCPolicy:
         """This policy for inference in ``precision`` (``float32``: itself; ``bfloat16``: a copy whose weights
         are bfloat16, a CNN's in the channels-last layout). Its outputs are those of the float32 network under CPU
         bfloat16 autocast, bit for bit (the same bfloat16 arithmetic on the same rounded weights and inputs;
-        tested; a CNN's only on a CPU with native bfloat16, elsewhere within bfloat16's rounding), without autocast casting every weight at every call: 1.3-1.7x on BC's forward over 50 Atari
-        stacks here (``benchmarks/bc_precision.py``), and channels-last a further 1.1-1.2x on 20 stacks. For
+        tested; a CNN's only on a CPU with native bfloat16, elsewhere within bfloat16's rounding), without
+        autocast casting every weight at every call: 1.3-1.7x on BC's forward over 50 Atari stacks here
+        (``benchmarks/bc_precision.py``), and channels-last a further 1.1-1.2x on 20 stacks. For
         inference only (save the float32 policy)."""
         if precision == "float32":
             return self
