@@ -70,6 +70,7 @@ def status(out):
 
 
 
+@pytest.mark.slow  # minutes on an AVX2 machine (session 16: the suite took 22 min there)
 def test_smoke_grid_on_local_ray_stopped_and_resumed(tmp_path, capsys):
     out = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "lerp.cli", "sweep", "--tasks", "CartPole-v1,Hopper-v5", "--methods", "lerp,drex",
@@ -100,6 +101,7 @@ def test_smoke_grid_on_local_ray_stopped_and_resumed(tmp_path, capsys):
         assert (tmp_path / "table" / png).stat().st_size > 1000
 
 
+@pytest.mark.slow  # minutes on an AVX2 machine (session 16: the suite took 22 min there)
 def test_failed_runs_are_listed_with_their_error(tmp_path):
     out = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "lerp.cli", "sweep", "--tasks", "CartPole-v1", "--methods", "drex", "--seeds", "0",

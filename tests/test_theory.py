@@ -83,6 +83,7 @@ def test_tabular_method_reports_values():
         assert res["objectives"][obj]["value"] <= v["optimal"] + 1e-9
 
 
+@pytest.mark.slow  # minutes on an AVX2 machine (session 16: the suite took 22 min there)
 def test_lerp_theory_command(tmp_path):
     from lerp.cli import main
 
