@@ -147,7 +147,7 @@ def test_bc_in_bfloat16_gives_autocasts_outputs_bit_for_bit(kind):
 
 
 def test_demonstration_mmd_is_zero_on_the_same_states_and_grows_with_a_shift():
-    from lerp.algorithms.bc import demonstration_mmd
+    from lerp.algorithms.bc import DemonstrationMMD, demonstration_mmd
 
     rng = np.random.default_rng(0)
     demo = rng.normal(size=(800, 5))
@@ -163,5 +163,13 @@ def test_demonstration_mmd_is_zero_on_the_same_states_and_grows_with_a_shift():
     x = rng.normal(size=(300, 5)) + 0.5
     assert demonstration_mmd(x * scale, demo * scale, np.random.default_rng(2)) == pytest.approx(
         demonstration_mmd(x, demo, np.random.default_rng(2)), rel=1e-6)
+    # one reference and one bandwidth for every candidate: the farther a policy's states, the larger the
+    # MMD, up to 2 (a bandwidth from the pooled sets would widen with the shift and flatten this)
+    mmd = DemonstrationMMD(demo, np.random.default_rng(3))
+    base = rng.normal(size=(600, 5))
+    shifts = [mmd(base + np.array([d, 0, 0, 0, 0]), np.random.default_rng(4)) for d in (0.0, 1.0, 3.0, 10.0, 100.0)]
+    assert all(a < b for a, b in zip(shifts, shifts[1:], strict=False)) and shifts[-1] <= 2.0
+    with pytest.raises(LerpError, match="shape"):
+        mmd(rng.normal(size=(10, 4)), np.random.default_rng(0))
     with pytest.raises(LerpError):
         demonstration_mmd(np.zeros((0, 5)), demo, rng)

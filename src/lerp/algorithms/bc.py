@@ -112,28 +112,47 @@ def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, obs_space: Any, act_spa
     return BCPolicy(net, mean, std, obs_space, act_space, tuple(cfg.hidden), sample=cfg.sample), info
 
 
-def demonstration_mmd(states: np.ndarray, demo_states: np.ndarray, rng: np.random.Generator,
-                      n: int = 1000) -> float:
-    """Squared maximum mean discrepancy between a policy's states and the demonstrations' states.
+class DemonstrationMMD:
+    """Squared maximum mean discrepancy of a policy's states to the demonstrations' states.
 
     The model selection of ``bc.candidates``: early stopping (above) asks how well BC predicts held-out
     demonstration actions, this asks where BC's own episodes go, which is what its noise-injected rollouts
-    (eq. 10) rank. Both sets are standardised by the demonstrations' per-feature mean and std, up to ``n``
-    states are drawn from each without replacement, and the biased (V-statistic) estimate of MMD^2 with a
-    Gaussian kernel exp(-|x - y|^2 / h) is returned, h the median squared distance of the pooled draws
-    (Gretton et al. 2012, the median heuristic). 0 for identical samples; reads no reward.
+    (eq. 10) rank. Built once from the demonstrations, so that every candidate is measured against the same
+    reference: their per-feature mean and std standardise both sets, up to ``n`` demonstration states are
+    drawn once without replacement, and the Gaussian kernel exp(-|x - y|^2 / h) takes h, the median squared
+    distance between those draws (Gretton et al. 2012, the median heuristic on the reference alone: a
+    bandwidth taken from the pooled sets would widen for a far candidate and hide how far it is). Calling it
+    with a policy's states draws up to ``n`` of them and returns the biased (V-statistic) estimate of MMD^2:
+    0 for the same sample, rising to at most 2 as the sets separate. Reads no reward.
     """
-    x, y = np.asarray(states, dtype=np.float64), np.asarray(demo_states, dtype=np.float64)
-    if len(x) == 0 or len(y) == 0 or x.shape[1:] != y.shape[1:]:
-        raise LerpError(f"demonstration_mmd needs two non-empty state sets of one shape, got {x.shape} and {y.shape}")
-    x, y = x.reshape(len(x), -1), y.reshape(len(y), -1)
-    mean, std = y.mean(0), y.std(0) + 1e-6
-    x = (x[rng.choice(len(x), min(n, len(x)), replace=False)] - mean) / std
-    y = (y[rng.choice(len(y), min(n, len(y)), replace=False)] - mean) / std
-    z = np.concatenate([x, y])
-    sq = (z * z).sum(1)
-    d2 = np.maximum(sq[:, None] + sq[None, :] - 2.0 * z @ z.T, 0.0)
-    h = float(np.median(d2[np.triu_indices(len(z), 1)]))
-    k = np.exp(-d2 / max(h, 1e-12))
-    m = len(x)
-    return float(k[:m, :m].mean() + k[m:, m:].mean() - 2.0 * k[:m, m:].mean())
+
+    def __init__(self, demo_states: np.ndarray, rng: np.random.Generator, n: int = 1000) -> None:
+        y = np.asarray(demo_states, dtype=np.float64)
+        if len(y) == 0:
+            raise LerpError("demonstration MMD needs demonstration states, got none")
+        y = y.reshape(len(y), -1)
+        self.n, self.shape = n, np.asarray(demo_states).shape[1:]
+        self.mean, self.std = y.mean(0), y.std(0) + 1e-6
+        self.ref = (y[rng.choice(len(y), min(n, len(y)), replace=False)] - self.mean) / self.std
+        d2 = self._sq_dist(self.ref, self.ref)
+        self.h = max(float(np.median(d2[np.triu_indices(len(self.ref), 1)])) if len(self.ref) > 1 else 1.0, 1e-12)
+        self.k_ref = float(np.exp(-d2 / self.h).mean())
+
+    @staticmethod
+    def _sq_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.maximum((a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T, 0.0)
+
+    def __call__(self, states: np.ndarray, rng: np.random.Generator) -> float:
+        x = np.asarray(states, dtype=np.float64)
+        if len(x) == 0 or x.shape[1:] != self.shape:
+            raise LerpError(f"demonstration MMD needs non-empty states of shape {self.shape}, got {x.shape}")
+        x = (x.reshape(len(x), -1)[rng.choice(len(x), min(self.n, len(x)), replace=False)] - self.mean) / self.std
+        k_xx = float(np.exp(-self._sq_dist(x, x) / self.h).mean())
+        k_xy = float(np.exp(-self._sq_dist(x, self.ref) / self.h).mean())
+        return k_xx + self.k_ref - 2.0 * k_xy
+
+
+def demonstration_mmd(states: np.ndarray, demo_states: np.ndarray, rng: np.random.Generator,
+                      n: int = 1000) -> float:
+    """:class:`DemonstrationMMD` of ``states`` in one call (the reference drawn from ``rng`` first)."""
+    return DemonstrationMMD(demo_states, rng, n)(states, rng)

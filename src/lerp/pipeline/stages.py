@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from lerp.algorithms.bc import demonstration_mmd, train_bc
+from lerp.algorithms.bc import DemonstrationMMD, train_bc
 from lerp.algorithms.ppo import ActorInit, Checkpoints, Snapshotting, train_ppo
 from lerp.analysis.metrics import reward_metrics
 from lerp.config import Config
@@ -161,14 +161,14 @@ def _bc(ctx: StageContext) -> None:
     chosen, extra = 0, {}
     if b.candidates > 1:  # keep the candidate whose own episodes look most like the demonstrations
         rng = np.random.default_rng(stage_seed(cfg.seed, "bc#select"))
-        demo_states = np.concatenate([d.obs for d in demos])
+        mmd = DemonstrationMMD(np.concatenate([d.obs for d in demos]), rng)  # one reference for every candidate
         horizon, start = max(len(d) for d in demos), stage_seed(cfg.seed, "bc#select-episodes")
         rows = []
         for k, (policy, info) in enumerate(candidates):
             trajs = collect(cfg.task, policy, b.candidate_episodes, start, horizon)  # the same starts for every one
             rows.append({"candidate": k, "seed": seeds[k], "best_val_loss": info["best_val_loss"],
                          "epochs": info["epochs"],
-                         "mmd": demonstration_mmd(np.concatenate([t.obs for t in trajs]), demo_states, rng),
+                         "mmd": mmd(np.concatenate([t.obs for t in trajs]), rng),
                          "returns_not_used": [t.ret for t in trajs], "lengths": [len(t) for t in trajs]})
         chosen = int(np.argmin([r["mmd"] for r in rows]))
         extra = {"chosen_candidate": chosen, "candidates": rows}
