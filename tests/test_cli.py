@@ -1,5 +1,7 @@
 """The command line: bad input gives one line and exit 2; the smoke preset runs end to end."""
 
+import contextlib
+import io
 import json
 import platform
 import subprocess
@@ -16,6 +18,19 @@ from lerp.data.trajectories import Trajectory
 def lerp(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "lerp.cli", *args], capture_output=True, text=True, cwd=cwd,
                           timeout=900)
+
+
+def cli(*args):
+    """``lerp ARGS`` in this process (``main``, as the console script calls it): what a refused command prints
+    and returns, without the seconds a new interpreter spends importing torch. Runs that do work go through
+    :func:`lerp`, a process of their own; ``test_unknown_task`` keeps the error path's process too."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as exc:  # argparse's own refusals
+            code = exc.code if isinstance(exc.code, int) else 2
+    return subprocess.CompletedProcess(["lerp", *args], code, out.getvalue(), err.getvalue())
 
 
 def one_line_error(res, pattern):
@@ -39,24 +54,24 @@ def test_unknown_task(tmp_path):
 
 
 def test_eta_outside_unit_interval(tmp_path):
-    one_line_error(lerp("run", "--preset", "smoke", "--noise-levels", "0.0,0.5,1.5", "--out", str(tmp_path)),
+    one_line_error(cli("run", "--preset", "smoke", "--noise-levels", "0.0,0.5,1.5", "--out", str(tmp_path)),
                    "noise level 1.5 is outside [0, 1]")
 
 
 def test_bad_demonstration_files(tmp_path):
     write_demos(tmp_path / "wrong.npz", obs_dim=5, act_dim=3)
-    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "wrong.npz"), "--out",
+    one_line_error(cli("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "wrong.npz"), "--out",
                         str(tmp_path / "a")), "observations have 5 features, the task has 11")
     (tmp_path / "corrupt.npz").write_bytes(b"PK\x03\x04 not really a zip")
-    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "corrupt.npz"), "--out",
+    one_line_error(cli("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "corrupt.npz"), "--out",
                         str(tmp_path / "b")), "not a readable .npz")
     np.savez(tmp_path / "empty.npz", obs=np.zeros((0, 11)), acts=np.zeros((0, 3)), lengths=np.zeros(0))
-    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "empty.npz"), "--out",
+    one_line_error(cli("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "empty.npz"), "--out",
                         str(tmp_path / "c")), "holds no episodes")
     np.savez(tmp_path / "foreign.npz", images=np.zeros((3, 4)))
-    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "foreign.npz"), "--out",
+    one_line_error(cli("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "foreign.npz"), "--out",
                         str(tmp_path / "d")), "missing array(s) obs, acts, lengths")
-    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "nope.npz"), "--out",
+    one_line_error(cli("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "nope.npz"), "--out",
                         str(tmp_path / "e")), "no such file")
 
 
@@ -71,7 +86,7 @@ def test_user_demos_start_at_bc(tmp_path):
 
 
 def test_help_lists_every_option_with_default():
-    res = lerp("rl", "--help")
+    res = cli("rl", "--help")
     assert res.returncode == 0
     for opt in ("--rl-steps", "--reward-norm", "--objective", "--noise-levels", "--eta-floor", "--ctrl-cost"):
         assert opt in res.stdout
@@ -134,9 +149,9 @@ def test_rerun_skips_finished_stages_and_refuses_changes(smoke_run):
     res = lerp("run", "--out", str(out))
     assert res.returncode == 0, res.stderr[-2000:]
     assert (out / "rl" / "policy.safetensors").stat().st_mtime_ns == before
-    one_line_error(lerp("reward", "--out", str(out), "--objective", "drex"), "different config")
+    one_line_error(cli("reward", "--out", str(out), "--objective", "drex"), "different config")
     assert (out / "reward" / "DONE").exists()
-    one_line_error(lerp("run", "--task", "HalfCheetah-v5", "--out", str(out)), "made for Hopper-v5")
+    one_line_error(cli("run", "--task", "HalfCheetah-v5", "--out", str(out)), "made for Hopper-v5")
 
 
 def test_analyze_end_to_end(smoke_run, tmp_path):
@@ -151,7 +166,7 @@ def test_analyze_end_to_end(smoke_run, tmp_path):
     assert (tmp_path / "an" / "preference_accuracy.png").stat().st_size > 1000
     assert "Table 2" in (tmp_path / "an" / "report.md").read_text()
     assert json.loads((out / "analysis.json").read_text())["n_unseen"] == 3
-    one_line_error(lerp("analyze", str(tmp_path), "--out", str(tmp_path / "x")), "no finished reward stage")
+    one_line_error(cli("analyze", str(tmp_path), "--out", str(tmp_path / "x")), "no finished reward stage")
 
 
 def test_reuse_copies_matching_stages(smoke_run, tmp_path):
@@ -174,7 +189,7 @@ def test_until_stops_after_the_named_stage(smoke_run, tmp_path):
     assert not (dest / "rl").exists() and not (dest / "eval").exists()
     report = json.loads((dest / "report.json").read_text())
     assert report["objective"] == "lerp-l" and report["reward"]["pref_acc_entire"] is not None
-    one_line_error(lerp("run", "--preset", "smoke", "--until", "nowhere", "--out", str(tmp_path / "x")),
+    one_line_error(cli("run", "--preset", "smoke", "--until", "nowhere", "--out", str(tmp_path / "x")),
                    "unknown stage 'nowhere'")
 
 
@@ -206,39 +221,39 @@ def test_draws_retrain_one_stage_on_the_same_inputs(smoke_run, tmp_path):
     res = lerp(*common, "--reward-draw", "0", "--rl-draw", "0", "--out", str(tmp_path / "own"))
     assert res.returncode == 0, res.stderr[-2000:]
     assert "reward: reused" in res.stdout and "rl: reused" in res.stdout and "eval: reused" in res.stdout
-    one_line_error(lerp("run", "--preset", "smoke", "--rl-draw", "-1", "--out", str(tmp_path / "bad")),
+    one_line_error(cli("run", "--preset", "smoke", "--rl-draw", "-1", "--out", str(tmp_path / "bad")),
                    "rl.draw must be 0")
 
 
 def test_methods_are_listed_and_chosen_by_name(tmp_path):
-    res = lerp("methods")
+    res = cli("methods")
     assert res.returncode == 0
     names = [line.split()[0] for line in res.stdout.splitlines()]
     assert names[:4] == ["drex", "lerp", "lerp-l", "less"]  # the preference methods first (all: test_giril.py)
-    one_line_error(lerp("run", "--method", "gail2", "--out", str(tmp_path / "x")), "unknown method 'gail2'")
-    one_line_error(lerp("run", "--method", "drex", "--objective", "lerp", "--out", str(tmp_path / "y")),
+    one_line_error(cli("run", "--method", "gail2", "--out", str(tmp_path / "x")), "unknown method 'gail2'")
+    one_line_error(cli("run", "--method", "drex", "--objective", "lerp", "--out", str(tmp_path / "y")),
                    "give one of --method and --objective")
 
 
 def test_bad_options_and_paths(tmp_path):
     (tmp_path / "afile").write_text("x")
-    one_line_error(lerp("run", "--preset", "smoke", "--out", str(tmp_path / "afile")), "is a file")
-    one_line_error(lerp("run", "--preset", "smoke", "--val-fraction", "1.5", "--out", str(tmp_path / "a")),
+    one_line_error(cli("run", "--preset", "smoke", "--out", str(tmp_path / "afile")), "is a file")
+    one_line_error(cli("run", "--preset", "smoke", "--val-fraction", "1.5", "--out", str(tmp_path / "a")),
                    "bc.val_fraction must lie in (0, 1)")
-    one_line_error(lerp("run", "--preset", "smoke", "--rl-steps", "0", "--out", str(tmp_path / "b")),
+    one_line_error(cli("run", "--preset", "smoke", "--rl-steps", "0", "--out", str(tmp_path / "b")),
                    "rl.steps must be at least 1")
-    one_line_error(lerp("run", "--preset", "smoke", "--snippet-len-max", "5", "--out", str(tmp_path / "b2")),
+    one_line_error(cli("run", "--preset", "smoke", "--snippet-len-max", "5", "--out", str(tmp_path / "b2")),
                    "pairs.snippet_len_max must be 0 or at least pairs.snippet_len (20)")
-    one_line_error(lerp("run", "--preset", "smoke", "--noise-levels", "0.0,0.5,0.5", "--out", str(tmp_path / "c")),
+    one_line_error(cli("run", "--preset", "smoke", "--noise-levels", "0.0,0.5,0.5", "--out", str(tmp_path / "c")),
                    "given more than once")
     (tmp_path / "text.npz").write_text("obs,acts\n1,2\n")
-    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "text.npz"), "--out",
+    one_line_error(cli("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "text.npz"), "--out",
                         str(tmp_path / "d")), "not a zip archive")
     write_demos(tmp_path / "wild.npz", obs_dim=11, act_dim=3)
     data = dict(np.load(tmp_path / "wild.npz"))
     data["acts"] = data["acts"] * 5
     np.savez(tmp_path / "wild.npz", **data)
-    one_line_error(lerp("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "wild.npz"), "--out",
+    one_line_error(cli("bc", "--task", "Hopper-v5", "--demos", str(tmp_path / "wild.npz"), "--out",
                         str(tmp_path / "e")), "outside the task's bounds")
 
 
@@ -409,7 +424,7 @@ def test_the_demonstrations_stand_in_for_bcs_rollouts_at_eta_zero(smoke_run, tmp
         np.testing.assert_array_equal(x.obs, y.obs)
     for x, y in zip(*(tj.load(d / "rollouts" / "heldout.npz") for d in (out, base)), strict=True):
         np.testing.assert_array_equal(x.obs, y.obs)
-    one_line_error(lerp("run", "--preset", "smoke", "--demos-at-zero", "true", "--noise-levels", "0.25,0.75",
+    one_line_error(cli("run", "--preset", "smoke", "--demos-at-zero", "true", "--noise-levels", "0.25,0.75",
                         "--out", str(tmp_path / "bad")), "demos_at_zero needs 0.0 among the noise levels")
 
 
@@ -449,5 +464,5 @@ def test_bc_candidates_keep_the_one_whose_episodes_look_most_like_the_demonstrat
     for a, b in zip(policy.net.parameters(), kept.net.parameters(), strict=True):
         assert torch.equal(a, b)
     assert rows[0]["seed"] == stage_seed(0, "bc")
-    one_line_error(lerp("run", "--task", "ALE/Pong-v5", "--preset", "smoke", "--candidates", "2",
+    one_line_error(cli("run", "--task", "ALE/Pong-v5", "--preset", "smoke", "--candidates", "2",
                         "--out", str(tmp_path / "bad")), "bc.candidates > 1 compares state distributions")

@@ -106,8 +106,12 @@ def test_fingerprint_carries_the_code_version_and_every_setting_read(tmp_path):
 
 def test_refused_command_leaves_the_folder_untouched(tmp_path):
     """A run refused for a changed setting writes nothing: not config.json, not any stage."""
+    import contextlib
+    import io
     import subprocess
     import sys
+
+    from lerp.cli import main
 
     out = tmp_path / "cp"
     cmd = [sys.executable, "-m", "lerp.cli", "run", "--task", "CartPole-v1", "--preset", "smoke", "--out", str(out)]
@@ -116,9 +120,10 @@ def test_refused_command_leaves_the_folder_untouched(tmp_path):
         return {p: p.read_bytes() for p in out.rglob("*") if p.is_file() and not p.name.startswith(".lock")}
 
     before = files()
-    res = subprocess.run([*cmd[:3], "run", "--out", str(out), "--rl-steps", "4096"], capture_output=True, text=True,
-                         timeout=600)
-    assert res.returncode == 2 and "different config" in res.stderr
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):  # the refusal in this process: main, as the console script calls it
+        assert main(["run", "--out", str(out), "--rl-steps", "4096"]) == 2
+    assert "different config" in err.getvalue()
     assert files() == before
     res = subprocess.run([*cmd[:3], "run", "--out", str(out)], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
