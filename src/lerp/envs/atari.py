@@ -201,6 +201,7 @@ test, on a game PPO passes within 10k steps."""
 ATARI_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "smoke": {
         "ppo": {**ATARI_PPO, "n_envs": 2, "n_steps": 128, "batch_size": 128, "n_epochs": 1},
+        "demonstrator": {"checkpoint_max_steps": 100},  # the smoke episodes' length (a game of Pong is ~800)
         "demos": {"deterministic": False},
         "bc": {"learning_rate": 1e-4, "batch_size": 32, "weight_decay": 0.0, "max_epochs": 2, "patience": 1},
         "pairs": {"progress_prior": True, "min_eta_gap": 0.05},
