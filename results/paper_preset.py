@@ -28,19 +28,22 @@ PAPER = {"HalfCheetah-v5": (1106.8, 26.3), "Hopper-v5": (2808.6, 471.4), "Walker
 
 def main() -> None:
     out, runs = Path(sys.argv[1]), [Path(p) for p in sys.argv[2:]]
-    rows, done, running = [], [], []
+    rows, done, running, early = [], [], [], []
     for run in runs:
         if not (run / "report.json").exists():
             snap = run / ".rl.snapshot" / "state.json"
             if snap.exists():  # an rl stage still going: its curve so far, from its last snapshot
                 running.append((run, json.loads(snap.read_text())))
+            else:  # not at the learner yet: the stages it has finished
+                finished = sorted(run.glob("*/DONE"), key=lambda p: p.stat().st_mtime)
+                early.append((run, [p.parent.name for p in finished]))
             continue
         r = json.loads((run / "report.json").read_text())
         done.append((run, r))
         dest = out / "runs" / run.name
         dest.mkdir(parents=True, exist_ok=True)
         for name in ("report.json", "report.md", "learning_curve.png", "noise_curve.png", "reward_scatter.png"):
-            if (run / name).exists():
+            if (run / name).exists() and (run / name).resolve() != (dest / name).resolve():  # a copy already there
                 shutil.copy(run / name, dest / name)
         resumed = run / "rl" / "resumed.json"
         rows.append((r, json.loads(resumed.read_text()) if resumed.exists() else []))
@@ -76,6 +79,9 @@ def main() -> None:
             lines.append(f"| {run.name} | {state['timesteps']} | {shown} | "
                          f"{sum(demos['returns']) / len(demos['returns']):.1f}, "
                          f"{sum(demos['progress']) / len(demos['progress']):.1f} |")
+    if early:
+        lines += ["", "Not at the learner yet (a stage before rl is redone from its start if interrupted):", ""]
+        lines += [f"- {run.name}: finished {', '.join(stages) or 'nothing yet'}" for run, stages in early]
     out.mkdir(parents=True, exist_ok=True)
     (out / "tables.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
