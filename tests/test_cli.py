@@ -455,6 +455,8 @@ def test_bc_candidates_keep_the_one_whose_episodes_look_most_like_the_demonstrat
     assert all(len(r["lengths"]) == 2 for r in rows)
     assert info["chosen_candidate"] == int(np.argmin([r["mmd"] for r in rows]))
     assert len({round(r["mmd"], 12) for r in rows}) == 3
+    demo_states = sum(len(t.obs) for t in tj.load(base / "demos" / "demos.npz"))  # one reference, all of them here
+    assert info["selection"]["reference_states"] == min(1000, demo_states) and info["selection"]["bandwidth"] > 0
     chosen = rows[info["chosen_candidate"]]
     assert info["best_val_loss"] == chosen["best_val_loss"]
     # the stored network is the chosen candidate's, retrained here from its seed

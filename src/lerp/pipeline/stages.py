@@ -171,7 +171,9 @@ def _bc(ctx: StageContext) -> None:
                          "mmd": mmd(np.concatenate([t.obs for t in trajs]), rng),
                          "returns_not_used": [t.ret for t in trajs], "lengths": [len(t) for t in trajs]})
         chosen = int(np.argmin([r["mmd"] for r in rows]))
-        extra = {"chosen_candidate": chosen, "candidates": rows}
+        extra = {"chosen_candidate": chosen, "candidates": rows,
+                 "selection": {"criterion": "demonstration MMD", "reference_states": len(mmd.ref),
+                               "bandwidth": mmd.h}}
         ctx.log(f"{b.candidates} candidates, kept candidate {chosen}: MMD to the demonstrations "
                 + ", ".join(f"{r['mmd']:.4f}" for r in rows))
     policy, info = candidates[chosen]
