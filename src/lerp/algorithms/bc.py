@@ -130,8 +130,8 @@ class DemonstrationMMD:
         y = np.asarray(demo_states, dtype=np.float64)
         if len(y) == 0:
             raise LerpError("demonstration MMD needs demonstration states, got none")
+        self.n, self.shape = n, y.shape[1:]
         y = y.reshape(len(y), -1)
-        self.n, self.shape = n, np.asarray(demo_states).shape[1:]
         self.mean, self.std = y.mean(0), y.std(0) + 1e-6
         self.ref = (y[rng.choice(len(y), min(n, len(y)), replace=False)] - self.mean) / self.std
         d2 = self._sq_dist(self.ref, self.ref)
