@@ -389,6 +389,14 @@ def test_a_snapshot_puts_back_the_weights_the_optimiser_and_the_statistics(tmp_p
     for i in a["state"]:
         for name, value in a["state"][i].items():
             assert torch.equal(torch.as_tensor(b["state"][i][name]), torch.as_tensor(value)), (i, name)
+    # a snapshot made before PPO used Adam's foreach loop (session 18) resumes with it: how, not what, it computes
+    state_json = json.loads((found / "state.json").read_text())
+    for group in state_json["param_groups"]:
+        group["foreach"] = None
+    (found / "state.json").write_text(json.dumps(state_json))
+    ppo3 = make_ppo(cfg.ppo, make_venv(cfg.task, cfg.ppo, 1, model, "running"), 1, None)
+    snapshot.load(found, ppo3, ppo3.get_env())
+    assert all(g["foreach"] is True for g in ppo3.policy.optimizer.param_groups)
     for rms in ("obs_rms", "ret_rms"):
         np.testing.assert_array_equal(getattr(venv2, rms).mean, getattr(venv, rms).mean)
         np.testing.assert_array_equal(getattr(venv2, rms).var, getattr(venv, rms).var)

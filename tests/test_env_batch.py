@@ -73,19 +73,23 @@ def test_noise_rollouts_are_the_same_with_and_without_the_lean_step(task, monkey
 
 
 def test_ppo_learns_the_same_weights_on_the_lean_step(tmp_path, monkeypatch):
-    """Two PPO updates on Hopper (episodes end by falls and resets in between), lean step and lean forward
-    pass (:class:`~lerp.nets.actor_critic.MlpActorCritic`) against gymnasium's step and SB3's ``MlpPolicy``:
-    the same weights, the same VecNormalize statistics, the same episodes."""
+    """Two PPO updates on Hopper (episodes end by falls and resets in between), lean step, lean forward pass
+    and lean update (:class:`~lerp.nets.actor_critic.MlpActorCritic`, Adam's ``foreach`` loop) against
+    gymnasium's step, SB3's ``MlpPolicy`` and SB3's optimiser settings: the same weights, the same
+    VecNormalize statistics, the same episodes."""
     import lerp.algorithms.ppo as ppo_module
 
-    cfg = PPOConfig(n_envs=4, n_steps=256, batch_size=256, n_epochs=2)
+    cfg = PPOConfig(n_envs=4, n_steps=256, batch_size=64, n_epochs=2)
     ppo, venv, cb = train_ppo("Hopper-v5", cfg, 2048, seed=1, out=tmp_path / "lean")
     assert isinstance(venv.venv.venv, BatchVecEnv)  # VecNormalize -> RewardVecEnv -> the batch
+    assert ppo.policy.optimizer.param_groups[0]["foreach"] is True
     monkeypatch.setenv("LERP_LEAN_STEP", "0")
     monkeypatch.setattr(ppo_module, "sb3_policy_for", lambda space: "MlpPolicy")
+    monkeypatch.setattr(ppo_module, "ADAM", {"eps": 1e-5})  # SB3's own: on CPU, torch's per-parameter loop
     ppo2, venv2, cb2 = train_ppo("Hopper-v5", cfg, 2048, seed=1, out=tmp_path / "plain")
     assert not isinstance(venv2.venv.venv, BatchVecEnv)
     assert type(ppo.policy).__name__ == "MlpActorCritic" and type(ppo2.policy).__name__ == "ActorCriticPolicy"
+    assert not ppo2.policy.optimizer.param_groups[0]["foreach"]
     for (name, p), (_, q) in zip(ppo.policy.state_dict().items(), ppo2.policy.state_dict().items(), strict=True):
         assert torch.equal(p, q), name
     np.testing.assert_array_equal(venv.obs_rms.mean, venv2.obs_rms.mean)

@@ -217,15 +217,15 @@ def test_bfloat16_updates_run_under_autocast_and_stay_close_to_float32(tmp_path,
     from lerp.algorithms.ppo import AutocastPPO
 
     seen: list[bool] = []
-    original = torch.nn.Linear.forward
+    original = torch.nn.functional.linear
 
-    def spy(self, x):  # type: ignore[no-untyped-def]
+    def spy(x, weight, bias=None):  # type: ignore[no-untyped-def]
         if torch.is_grad_enabled():  # the gradient steps (rollouts run without autograd)
             seen.append(torch.is_autocast_cpu_enabled() if hasattr(torch, "is_autocast_cpu_enabled")
                         else torch.is_autocast_enabled("cpu"))
-        return original(self, x)
+        return original(x, weight, bias)
 
-    monkeypatch.setattr(torch.nn.Linear, "forward", spy)
+    monkeypatch.setattr(torch.nn.functional, "linear", spy)  # what nn.Linear and MlpActorCritic's layers call
     fp32, _, _ = train_ppo("Hopper-v5", SMALL, 128, seed=3, out=tmp_path / "a")
     assert seen and not any(seen) and type(fp32) is not AutocastPPO
     seen.clear()

@@ -78,6 +78,12 @@ class AutocastPPO(PPO):
             super().train()
 
 
+ADAM = {"eps": 1e-5, "foreach": True}
+"""PPO's optimiser settings: SB3's (Adam with eps 1e-5), with torch's ``foreach`` implementation, which updates
+all parameters in a few calls instead of about ten per parameter; on CPU torch otherwise picks the per-parameter
+loop. The same weights bit for bit (``tests/test_env_batch.py``); results/benchmarks.md, session 18."""
+
+
 def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None) -> PPO:
     lr = cfg.learning_rate
     arch = list(cfg.net_arch)
@@ -86,7 +92,7 @@ def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None) 
                n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma,
                gae_lambda=cfg.gae_lambda,
                clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, seed=seed, device="cpu", verbose=0,
-               policy_kwargs={"net_arch": {"pi": arch, "vf": arch}},
+               policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "optimizer_kwargs": dict(ADAM)},
                tensorboard_log=str(tensorboard) if tensorboard else None)
 
 

@@ -117,7 +117,12 @@ def load(folder: Path, model: Any, venv: VecNormalize) -> dict[str, Any]:
             optim_state.setdefault(int(index), {})[name] = value
     groups = [{k: tuple(v) if isinstance(v, list) and k != "params" else v for k, v in group.items()}
               for group in state["param_groups"]]  # JSON gave Adam's betas back as a list
-    model.policy.optimizer.load_state_dict({"state": optim_state, "param_groups": groups})
+    optimizer = model.policy.optimizer
+    optimizer.load_state_dict({"state": optim_state, "param_groups": groups})
+    for group in optimizer.param_groups:  # how it computes is the model's, not the snapshot's (same numbers)
+        for how in ("foreach", "fused"):
+            if how in optimizer.defaults:
+                group[how] = optimizer.defaults[how]
     with np.load(folder / "stats.npz", allow_pickle=False) as arrays:
         _set_stats(venv, {k: arrays[k] for k in arrays.files})
     model.num_timesteps = int(state["timesteps"])

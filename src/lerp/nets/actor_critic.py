@@ -19,6 +19,7 @@ import torch
 import torch.nn.functional as F
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.type_aliases import PyTorchObs
 from torch import nn
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
@@ -35,25 +36,51 @@ def _run(x: torch.Tensor, seq: nn.Module) -> torch.Tensor:
 
 
 class MlpActorCritic(ActorCriticPolicy):
-    """SB3's ``MlpPolicy`` (the same modules and parameters) whose ``forward`` skips the per-call overhead."""
+    """SB3's ``MlpPolicy`` (the same modules and parameters) whose ``forward`` and ``evaluate_actions`` skip the
+    per-call overhead."""
 
     def _lean(self) -> bool:
         ex = self.mlp_extractor
         return (isinstance(self.action_dist, DiagGaussianDistribution) and not self.use_sde
                 and self.share_features_extractor and _plain(ex.policy_net) and _plain(ex.value_net))
 
+    def _latents(self, obs: PyTorchObs) -> tuple[torch.Tensor, torch.Tensor]:
+        features: Any = self.extract_features(obs)  # one tensor: the features extractor is shared
+        return _run(features, self.mlp_extractor.policy_net), _run(features, self.mlp_extractor.value_net)
+
+    def _gaussian(self, latent_pi: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The action mean and std, as ``action_net`` and ``DiagGaussianDistribution.proba_distribution``."""
+        action_net: Any = self.action_net
+        mean = F.linear(latent_pi, action_net.weight, action_net.bias)
+        return mean, torch.ones_like(mean) * self.log_std.exp()
+
+    def _value(self, latent_vf: torch.Tensor) -> torch.Tensor:
+        value_net: Any = self.value_net
+        return F.linear(latent_vf, value_net.weight, value_net.bias)
+
+    def evaluate_actions(self, obs: PyTorchObs, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor,
+                                                                                torch.Tensor | None]:
+        """Values, log-probabilities of ``actions`` and entropies: SB3's ``evaluate_actions``, the same nodes
+        in the same order (``Normal.log_prob`` squares the std before it takes its log, the value head comes
+        between the log-probability and the entropy)."""
+        if not self._lean():
+            return super().evaluate_actions(obs, actions)
+        latent_pi, latent_vf = self._latents(obs)
+        mean, std = self._gaussian(latent_pi)
+        var = std**2
+        log_std = std.log()
+        log_prob = (-((actions - mean) ** 2) / (2 * var) - log_std - _LOG_SQRT_2PI).sum(dim=1)  # Normal.log_prob
+        values = self._value(latent_vf)
+        entropy = (0.5 + 0.5 * math.log(2 * math.pi) + torch.log(std)).sum(dim=1)  # Normal.entropy
+        return values, log_prob, entropy
+
     def forward(self, obs: torch.Tensor, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor,
                                                                                  torch.Tensor]:
         if not self._lean():
             return super().forward(obs, deterministic)
-        features: Any = self.extract_features(obs)  # one tensor: the features extractor is shared
-        latent_pi = _run(features, self.mlp_extractor.policy_net)
-        latent_vf = _run(features, self.mlp_extractor.value_net)
-        value_net: Any = self.value_net
-        action_net: Any = self.action_net
-        values = F.linear(latent_vf, value_net.weight, value_net.bias)
-        mean = F.linear(latent_pi, action_net.weight, action_net.bias)
-        std = torch.ones_like(mean) * self.log_std.exp()  # DiagGaussianDistribution.proba_distribution
+        latent_pi, latent_vf = self._latents(obs)
+        values = self._value(latent_vf)
+        mean, std = self._gaussian(latent_pi)
         if deterministic:
             actions = mean
         else:  # Normal.rsample
