@@ -28,7 +28,7 @@ def soft_value_iteration(mdp: MDP, r: torch.Tensor, iters: int | None = None, to
     for _ in range(cap):
         Q = r[:, None] + mdp.gamma * P @ V
         V_new = torch.logsumexp(Q, dim=1)
-        if iters is None and float((V_new - V).abs().max()) < tol:
+        if iters is None and float((V_new - V).detach().abs().max()) < tol:  # a test, not part of the graph
             V = V_new
             break
         V = V_new
