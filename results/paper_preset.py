@@ -3,7 +3,8 @@
 Per run: the demonstrations (mean, best, forward progress), BC, random, the learner (stochastic evaluation over
 20 episodes, the deterministic mode beside it, episode length and forward progress), the best point of its
 learning curve, the paper's LERP return and the distance to it, the stage times; one figure with every run's
-learning curve beside its demonstrations and the paper's number. Copies each report under OUT/runs/.
+learning curve beside its demonstrations and the paper's number (a run still in its learner: its curve so
+far, from its last snapshot). Copies each report under OUT/runs/.
 
     python results/paper_preset.py OUT RUN...     (e.g. results/paper-preset runs/paper/*-lerp-*)
 """
@@ -85,15 +86,21 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     (out / "tables.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-    if done:
-        fig, axes = plt.subplots(1, len(done), figsize=(5 * len(done), 3.6), squeeze=False)
-        for ax, (_run, r) in zip(axes[0], done, strict=True):
-            xs = [p["timesteps"] / 1e6 for p in r["curve"]]
-            ax.plot(xs, [p["mean_return"] for p in r["curve"]], marker=".", label="LERP (true return)")
-            ax.axhline(r["demos"]["mean"], color="gray", ls="--", label="demonstrations")
-            if r["task"] in PAPER:
-                ax.axhline(PAPER[r["task"]][0], color="red", ls=":", label="paper LERP")
-            ax.set_title(f"{r['task']} seed {r['seed']}, paper preset")
+    panels = [(r["task"], r["seed"], r["curve"], r["demos"]["mean"], "") for _run, r in done]
+    for run, state in running:  # the curve so far, marked as such
+        demos = json.loads((run / "demos" / "demos.json").read_text())
+        cfg = json.loads((run / "config.json").read_text())
+        panels.append((cfg["task"], cfg["seed"], state["progress"]["curve"],
+                       sum(demos["returns"]) / len(demos["returns"]), f", running ({state['timesteps'] / 1e6:.2f}M)"))
+    if panels:
+        fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 3.6), squeeze=False)
+        for ax, (task, seed, curve, demos_mean, note) in zip(axes[0], panels, strict=True):
+            xs = [p["timesteps"] / 1e6 for p in curve]
+            ax.plot(xs, [p["mean_return"] for p in curve], marker=".", label="LERP (true return)")
+            ax.axhline(demos_mean, color="gray", ls="--", label="demonstrations")
+            if task in PAPER:
+                ax.axhline(PAPER[task][0], color="red", ls=":", label="paper LERP")
+            ax.set_title(f"{task} seed {seed}, paper preset{note}", fontsize=9)
             ax.set_xlabel("PPO steps (millions)")
             ax.set_ylabel("return")
             ax.legend(fontsize=7)
