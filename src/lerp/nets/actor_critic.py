@@ -35,6 +35,14 @@ def _run(x: torch.Tensor, seq: nn.Module) -> torch.Tensor:
     return x
 
 
+def _log_prob(actions: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
+    """``Normal(mean, std).log_prob(actions)`` summed over the action's dimensions, in ``Normal.log_prob``'s
+    operations and order (the std squared before its log is taken), so that its gradient is SB3's bit for bit."""
+    var = std**2
+    log_std = std.log()
+    return (-((actions - mean) ** 2) / (2 * var) - log_std - _LOG_SQRT_2PI).sum(dim=1)
+
+
 class MlpActorCritic(ActorCriticPolicy):
     """SB3's ``MlpPolicy`` (the same modules and parameters) whose ``forward`` and ``evaluate_actions`` skip the
     per-call overhead."""
@@ -61,15 +69,12 @@ class MlpActorCritic(ActorCriticPolicy):
     def evaluate_actions(self, obs: PyTorchObs, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor,
                                                                                 torch.Tensor | None]:
         """Values, log-probabilities of ``actions`` and entropies: SB3's ``evaluate_actions``, the same nodes
-        in the same order (``Normal.log_prob`` squares the std before it takes its log, the value head comes
-        between the log-probability and the entropy)."""
+        in the same order (the value head comes between the log-probability and the entropy)."""
         if not self._lean():
             return super().evaluate_actions(obs, actions)
         latent_pi, latent_vf = self._latents(obs)
         mean, std = self._gaussian(latent_pi)
-        var = std**2
-        log_std = std.log()
-        log_prob = (-((actions - mean) ** 2) / (2 * var) - log_std - _LOG_SQRT_2PI).sum(dim=1)  # Normal.log_prob
+        log_prob = _log_prob(actions, mean, std)
         values = self._value(latent_vf)
         entropy = (0.5 + 0.5 * math.log(2 * math.pi) + torch.log(std)).sum(dim=1)  # Normal.entropy
         return values, log_prob, entropy
@@ -85,6 +90,6 @@ class MlpActorCritic(ActorCriticPolicy):
             actions = mean
         else:  # Normal.rsample
             actions = mean + torch.empty(mean.shape, dtype=mean.dtype, device=mean.device).normal_() * std
-        log_prob = (-((actions - mean) ** 2) / (2 * std**2) - std.log() - _LOG_SQRT_2PI).sum(dim=1)  # Normal.log_prob
+        log_prob = _log_prob(actions, mean, std)
         space: Any = self.action_space
         return actions.reshape((-1, *space.shape)), values, log_prob
