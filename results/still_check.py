@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from hc_extrapolation import returns  # type: ignore[import-not-found]
@@ -36,6 +37,11 @@ class Zero:
         return np.zeros((len(obs), self.act_dim), np.float32)
 
 
+def learned(model: RewardModel, cfg: Any, trajs: list[tj.Trajectory]) -> float:
+    """The mean learned return of ``trajs``, the reward as PPO saw it."""
+    return float(np.mean(returns(model, cfg, trajs, "as PPO saw it")))
+
+
 def main() -> None:
     spaces = task_spaces(TASK)
     still = collect(TASK, Zero(spaces[1].shape[0]), 3, seed=123)
@@ -47,16 +53,15 @@ def main() -> None:
     for folder in map(Path, sys.argv[1:]):
         cfg = from_dict(json.loads((folder / "config.json").read_text()))
         demos = tj.load(folder / "demos" / "demos.npz", *spaces)
-        learned_demos = float(np.mean(returns(RewardModel.load(folder / "reward"), cfg, demos, "as PPO saw it")))
-        learned_still = float(np.mean(returns(RewardModel.load(folder / "reward"), cfg, still, "as PPO saw it")))
+        model = RewardModel.load(folder / "reward")  # "as PPO saw it" leaves the model as it is
+        learned_demos, learned_still = learned(model, cfg, demos), learned(model, cfg, still)
         report = folder / "report.json"
         rl = json.loads(report.read_text())["rl"] if report.exists() else {}
         learner = f"{rl['mean']:.0f}, {rl['mean_progress']:.1f}" if rl else "(running)"
         own = "-"
         if (folder / "rl" / "DONE").exists():
             eps = collect(TASK, PPOPolicy.load(folder / "rl", deterministic=False), 3, seed=321)
-            learned_own = float(np.mean(returns(RewardModel.load(folder / "reward"), cfg, eps, "as PPO saw it")))
-            own = (f"{learned_own:.0f} / {np.mean([t.ret for t in eps]):.0f}, "
+            own = (f"{learned(model, cfg, eps):.0f} / {np.mean([t.ret for t in eps]):.0f}, "
                    f"{np.mean([t.progress for t in eps]):.1f}")
         print(f"| {folder.parent.name}/{folder.name} | {learner} | {learned_demos:.0f} / "
               f"{np.mean([t.ret for t in demos]):.0f} | {learned_still:.0f} | {own} |", flush=True)
