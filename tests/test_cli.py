@@ -436,6 +436,33 @@ def test_the_demonstrations_stand_in_for_bcs_rollouts_at_eta_zero(smoke_run, tmp
                         "--out", str(tmp_path / "bad")), "demos_at_zero needs 0.0 among the noise levels")
 
 
+def test_held_noise_redoes_the_rollouts_only_and_holds_each_uniform_action(smoke_run, tmp_path):
+    """``--noise-hold 5``: the rollouts stage is redone (BC reused) with each uniform action held 5 steps (eta = 1:
+    one draw for the first 5 steps; eta = 0: BC's own episode, as before); a run at the default keeps the fingerprint it had before the setting existed;
+    a hold below 1 is one clear error."""
+    from lerp.data import trajectories as tj
+
+    base, _ = smoke_run
+    assert "noise_hold" not in (base / "rollouts" / "config.json").read_text()
+    out = tmp_path / "held"
+    res = lerp("run", "--task", "Hopper-v5", "--preset", "smoke", "--objective", "lerp", "--reuse", str(base),
+               "--noise-hold", "5", "--until", "rollouts", "--out", str(out))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "bc: reused" in res.stdout and "rollouts: reused" not in res.stdout
+    assert "held 5 steps" in res.stdout
+    for name in ("rollouts.npz", "heldout.npz"):
+        for t, before in zip(*(tj.load(d / "rollouts" / name) for d in (out, base)), strict=True):
+            a = t.acts
+            assert t.eta == before.eta
+            if t.eta == 1.0 and len(a) > 5:
+                np.testing.assert_array_equal(a[:5], np.broadcast_to(a[0], a[:5].shape))  # one draw for 5 steps
+                assert not np.array_equal(a[0], a[5])
+            if t.eta == 0.0:  # BC alone, deterministic: the episode of the run without held noise
+                np.testing.assert_array_equal(a, before.acts)
+    one_line_error(cli("run", "--preset", "smoke", "--noise-hold", "0", "--out", str(tmp_path / "bad")),
+                   "rollouts.noise_hold must be at least 1")
+
+
 def test_bc_candidates_keep_the_one_whose_episodes_look_most_like_the_demonstrations(smoke_run, tmp_path):
     """``--bc-candidates K``: K BC networks on their own seeds; the stage keeps the one with the smallest MMD
     between its noise-free episodes and the demonstrations, records every candidate, and candidate 0 is the

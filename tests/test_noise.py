@@ -174,3 +174,63 @@ def test_noisy_act_shows_the_policy_only_the_rows_that_keep_its_action():
     assert seen == [int(kept.sum())]  # eta = 1 on every row: the policy is not asked at all
     with pytest.raises(LerpError, match=r"\[0, 1\]"):
         noisy_act(Counting(), obs[:2], np.array([0.5, -0.1]), space, np.random.default_rng(0))
+
+
+class Still3:
+    """Zero torques on a task with ``dim`` actuators."""
+
+    def __init__(self, dim):
+        self.dim = dim
+
+    def act(self, obs, rng):
+        return np.zeros((len(obs), self.dim), np.float32)
+
+
+def _runs(acts: np.ndarray) -> list[int]:
+    """Lengths of the runs of identical consecutive nonzero actions (Still's own action is exactly zero)."""
+    out, n = [], 0
+    for i in range(len(acts)):
+        if not np.abs(acts[i]).sum():
+            n = 0
+        elif n and np.array_equal(acts[i], acts[i - 1]):
+            n += 1
+        else:
+            if n:
+                out.append(n)
+            n = 1
+        if n and (i == len(acts) - 1 or not np.abs(acts[i + 1]).sum()):
+            out.append(n)
+            n = 0
+    return out
+
+
+@pytest.mark.parametrize("eta", [0.25, 0.75])
+def test_held_noise_replaces_a_share_eta_in_segments_of_hold_steps(eta):
+    """``hold=10``: each uniform action is held 10 steps (a segment cut only by the episode's end or by the next
+    segment beginning right after), and the share of replaced actions is still eta."""
+    trajs = collect("HalfCheetah-v5", Still3(6), 6, seed=0, max_steps=1000, eta=eta, noise=True, hold=10)
+    acts = np.concatenate([t.acts for t in trajs])
+    replaced = (np.abs(acts).sum(1) > 0).mean()
+    assert abs(replaced - eta) < 0.05, (eta, replaced)
+    runs = [r for t in trajs for r in _runs(t.acts)[:-1]]  # the last run of an episode may be cut
+    assert runs and all(r % 10 == 0 for r in runs), sorted(set(runs))  # back-to-back segments join up
+    assert min(runs) == 10
+
+
+def test_held_noise_of_one_step_is_eq_10_and_uniform_at_eta_one():
+    """``hold=1`` gives the episodes of eq. (10) exactly; at eta = 1 held noise is the uniform policy held
+    ``hold`` steps at a time (every action replaced), on a discrete space too."""
+    a = collect("Hopper-v5", Still(), 3, seed=5, max_steps=80, eta=0.4, noise=True)
+    b = collect("Hopper-v5", Still(), 3, seed=5, max_steps=80, eta=0.4, noise=True, hold=1)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x.acts, y.acts)
+    held = collect("CartPole-v1", Left(), 4, seed=0, max_steps=200, eta=1.0, noise=True, hold=5)
+    for t in held:
+        segments = t.acts[: len(t.acts) // 5 * 5].reshape(-1, 5)
+        assert (segments == segments[:, :1]).all()  # one draw per 5 steps
+    assert set(np.unique(np.concatenate([t.acts for t in held]))) == {0, 1}
+
+
+def test_held_noise_rejects_a_hold_below_one():
+    with pytest.raises(LerpError, match="at least 1"):
+        collect("Hopper-v5", Still(), 1, seed=0, max_steps=10, eta=0.5, noise=True, hold=0)

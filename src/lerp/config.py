@@ -117,6 +117,10 @@ class RolloutsConfig:
                              "samples of pi_0 itself, where BC may not imitate it); needs 0.0 among the levels; the "
                              "other levels' rollouts and the held-out ones are unchanged (a lever of "
                              "results/levers.md, not a preset)", added=True)
+    noise_hold: int = _f(1, "steps each uniform action of the noise is held (1: eq. (10)'s noise; k > 1: a "
+                         "segment of k steps of one uniform action starts with the probability that keeps a share "
+                         "eta of the actions uniform, which drives the joints into held postures one-step noise "
+                         "never reaches; a lever of results/levers.md, not a preset)", added=True)
     precision: str = _f("float32", "arithmetic of BC's forward pass in the rollouts: float32, bfloat16 (a bfloat16 "
                         "copy of the network, the numbers of torch autocast: 2-3x faster for a CNN on CPUs "
                         "with AMX; the rollouts are noise-injected data, BC's own evaluation stays float32) or "
@@ -400,7 +404,7 @@ def validate(cfg: Config) -> None:
     positive: list[tuple[str, float]] = [
                 ("demos.episodes", cfg.demos.episodes), ("demos.max_steps", cfg.demos.max_steps),
                 ("rollouts.episodes_per_level", cfg.rollouts.episodes_per_level),
-                ("rollouts.max_steps", cfg.rollouts.max_steps),
+                ("rollouts.max_steps", cfg.rollouts.max_steps), ("rollouts.noise_hold", cfg.rollouts.noise_hold),
                 ("pairs.pairs_per_member", cfg.pairs.pairs_per_member), ("pairs.val_pairs", cfg.pairs.val_pairs),
                 ("pairs.snippet_len", cfg.pairs.snippet_len), ("reward.ensemble", cfg.reward.ensemble),
                 ("reward.batch_size", cfg.reward.batch_size), ("reward.max_updates", cfg.reward.max_updates),

@@ -54,12 +54,14 @@ class RandomPolicy:
 
 
 def inject_noise(actions: np.ndarray, etas: np.ndarray, space: gym.Space[Any],
-                 rng: np.random.Generator) -> np.ndarray:
+                 rng: np.random.Generator, held: HeldNoise | None = None,
+                 episodes: np.ndarray | None = None) -> np.ndarray:
     """Eq. (10), pi_eta(a|s) = eta U(a) + (1 - eta) pi_0(a|s): each row's action is replaced with
     probability ``etas[row]`` by a uniform one (epsilon-greedy with epsilon = eta). The one implementation
     of noise injection (:func:`_toss`); :func:`lerp.data.rollouts.collect` applies it at every step through
-    :func:`noisy_act`."""
-    noisy, uniform = _toss(etas, len(actions), space, rng)
+    :func:`noisy_act`. With ``held`` (and ``episodes``, the episode each row belongs to) each uniform action is held
+    for several steps instead (:class:`HeldNoise`)."""
+    noisy, uniform = _toss(etas, len(actions), space, rng) if held is None else held.toss(episodes, etas, space, rng)
     if uniform is None:
         return actions
     out = actions.copy()
@@ -67,31 +69,82 @@ def inject_noise(actions: np.ndarray, etas: np.ndarray, space: gym.Space[Any],
     return out
 
 
+def _check_etas(etas: np.ndarray, n: int) -> np.ndarray:
+    etas = np.broadcast_to(np.asarray(etas, dtype=np.float64), (n,))
+    if np.isnan(etas).any() or (etas < 0).any() or (etas > 1).any():
+        raise LerpError("noise levels eta must lie in [0, 1]")
+    return etas
+
+
 def _toss(etas: np.ndarray, n: int, space: gym.Space[Any],
           rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray | None]:
     """Eq. (10)'s coins for ``n`` rows (which rows take a uniform action) and those uniform actions (``None``
     where no row does: then nothing more is drawn)."""
-    etas = np.broadcast_to(np.asarray(etas, dtype=np.float64), (n,))
-    if np.isnan(etas).any() or (etas < 0).any() or (etas > 1).any():
-        raise LerpError("noise levels eta must lie in [0, 1]")
+    etas = _check_etas(etas, n)
     noisy = rng.random(n) < etas
     return noisy, (uniform_actions(space, int(noisy.sum()), rng) if noisy.any() else None)
 
 
+class HeldNoise:
+    """Eq. (10)'s noise with every uniform action held for ``hold`` steps (temporally correlated, 'sticky'
+    exploration; not the paper's, which is ``hold = 1``): a lever of ``results/levers.md``.
+
+    One-step uniform noise averages its torques out; held, a random torque drives the joints into postures that
+    the policy and one-step noise never visit, so the rankings see them at the noise levels they belong to. In
+    an episode that is not holding an action, a segment starts with probability ``p = eta / (hold (1 - eta) +
+    eta)`` and replaces the next ``hold`` actions (the episode's end may cut it) by one uniform draw: the share of
+    replaced actions is eta in the long run, as in eq. (10), and eta = 1 is the uniform policy held ``hold`` steps
+    at a time. The state is kept per episode (``episodes`` of them, numbered as
+    :func:`lerp.data.rollouts.collect` numbers them). One generator stream, drawn as :func:`_toss` draws: the
+    coins of all rows, then the new segments' actions.
+    """
+
+    def __init__(self, hold: int, episodes: int) -> None:
+        if hold < 1:
+            raise LerpError(f"the noise's hold must be at least 1 step (got {hold})")
+        self.hold = hold
+        self.left = np.zeros(episodes, np.int64)  # steps each episode's current segment still holds
+        self.actions: np.ndarray | None = None  # each episode's held action, made at the first draw
+
+    def toss(self, episodes: np.ndarray | None, etas: np.ndarray, space: gym.Space[Any],
+             rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray | None]:
+        """:func:`_toss` for rows of the given ``episodes``: which rows act uniformly (those holding a segment and those
+        starting one) and their actions (``None`` where no row does)."""
+        assert episodes is not None, "held noise needs the episode of each row"
+        rows = np.asarray(episodes, dtype=np.int64)
+        etas = _check_etas(etas, len(rows))
+        holding = self.left[rows] > 0
+        start = (rng.random(len(rows)) < etas / (self.hold * (1.0 - etas) + etas)) & ~holding
+        if start.any():
+            new = uniform_actions(space, int(start.sum()), rng)
+            if self.actions is None:
+                self.actions = np.zeros((len(self.left), *new.shape[1:]), new.dtype)
+            self.actions[rows[start]] = new
+        self.left[rows[holding]] -= 1
+        self.left[rows[start]] = self.hold - 1
+        noisy = holding | start
+        if not noisy.any():
+            return noisy, None
+        assert self.actions is not None
+        return noisy, self.actions[rows[noisy]]
+
+
 def noisy_act(policy: Policy, obs: np.ndarray, etas: np.ndarray, space: gym.Space[Any],
-              rng: np.random.Generator) -> np.ndarray:
+              rng: np.random.Generator, held: HeldNoise | None = None,
+              episodes: np.ndarray | None = None) -> np.ndarray:
     """One step of pi_eta (eq. 10) on a batch: ``inject_noise(policy.act(obs, rng), etas, space, rng)``.
 
     Where the policy :func:`acts_by_row` (BC's bfloat16 CNN, greedy or sampling: the Atari rollouts) it draws its
     own random numbers for every row first, as ``act`` would, then the coins are tossed and the policy acts only
     on the rows that keep its action: the generator gives the same numbers in the same order, so the same actions
     and episodes (tested), with BC's network on a fraction 1 - eta of the rows, half of them at the Atari
-    levels."""
+    levels. ``held`` and ``episodes``: :class:`HeldNoise` instead of eq. (10)'s one-step coins."""
     if not acts_by_row(policy):
-        return inject_noise(policy.act(obs, rng), etas, space, rng)
+        return inject_noise(policy.act(obs, rng), etas, space, rng, held, episodes)
     rows = cast(RowPolicy, policy)
     draws = rows.draws(len(obs), rng)  # what act would draw, for every row, before the coins: the same stream
-    noisy, uniform = _toss(etas, len(obs), space, rng)
+    noisy, uniform = (_toss(etas, len(obs), space, rng) if held is None
+                      else held.toss(episodes, etas, space, rng))
     if uniform is None:
         return rows.act_given(obs, draws)
     if noisy.all():

@@ -12,7 +12,7 @@ from lerp.data.trajectories import Trajectory
 from lerp.envs import family_of, get_task, make_batch, make_env, task_spaces
 from lerp.envs.base import Games
 from lerp.errors import LerpError
-from lerp.policies import Policy, noisy_act
+from lerp.policies import HeldNoise, Policy, noisy_act
 from lerp.progress import progress
 
 _POOL: dict[str, list[Any]] = {}
@@ -32,12 +32,13 @@ def _borrow(task: str, n: int) -> list[Any]:
 
 def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int = 1000,
             eta: float | Sequence[float] = float("nan"), batch: int = 16, bar: Any | None = None,
-            noise: bool = False) -> list[Trajectory]:
+            noise: bool = False, hold: int = 1) -> list[Trajectory]:
     """Run ``episodes`` episodes, ``batch`` environments at a time, the policy acting on all at once.
 
     ``eta`` labels the episodes (one value, or one per episode); with ``noise=True`` it is also applied:
     each action is replaced with probability eta by a uniform one (eq. 10, :func:`~lerp.policies.noisy_act`),
-    so episodes of many noise levels share one batch. Episode ``i`` resets its environment with seed
+    so episodes of many noise levels share one batch; ``hold`` > 1 holds each uniform action that many steps
+    (:class:`~lerp.policies.HeldNoise`, not the paper's noise). Episode ``i`` resets its environment with seed
     ``seed + i`` and all randomness comes from ``np.random.default_rng(seed)``: the result is a function of
     the arguments. The environments are stepped as one :class:`~lerp.envs.batch.EnvBatch` (with the family's
     lean step where it has one: the same numbers as the environments' own step). On a family with a C++
@@ -49,9 +50,10 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
     rng = np.random.default_rng(seed)
     etas = np.broadcast_to(np.asarray(eta, dtype=np.float64), (episodes,))
     act_space = task_spaces(task)[1]
+    held = HeldNoise(hold, episodes) if noise and hold != 1 else None
     if family_of(task).make_games is not None and episodes > 0:
         return _collect_games(task, policy, episodes, seed, max_steps, etas, min(batch, episodes), bar, noise,
-                              rng)
+                              rng, held)
     out: list[Trajectory] = []
     envs = make_batch(task, _borrow(task, min(batch, episodes)))
     for start in range(0, episodes, envs.num):
@@ -66,7 +68,8 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
             batch_obs = np.stack([obs[k].last for k in live])
             if batch_obs.dtype != np.uint8:
                 batch_obs = batch_obs.astype(np.float32)
-            batch_acts = (noisy_act(policy, batch_obs, etas[start + np.asarray(live)], act_space, rng) if noise
+            ids = start + np.asarray(live)
+            batch_acts = (noisy_act(policy, batch_obs, etas[ids], act_space, rng, held, ids) if noise
                           else policy.act(batch_obs, rng))
             still = []
             o, r, term, trunc, prog = envs.step(live, batch_acts)
@@ -91,7 +94,8 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
 
 
 def _collect_games(task: str, policy: Policy, episodes: int, seed: int, max_steps: int, etas: np.ndarray,
-                   slots: int, bar: Any | None, noise: bool, rng: np.random.Generator) -> list[Trajectory]:
+                   slots: int, bar: Any | None, noise: bool, rng: np.random.Generator,
+                   held: HeldNoise | None = None) -> list[Trajectory]:
     """:func:`collect` on a family's C++ vector environment (:attr:`~lerp.envs.base.TaskFamily.make_games`):
     ``slots`` games stepped together, slot k seeded with ``seed + k``, each slot starting the next episode as
     soon as its own ends (episodes numbered in the order they start), the policy acting on the live slots at
@@ -118,7 +122,8 @@ def _collect_games(task: str, policy: Policy, episodes: int, seed: int, max_step
         live = [k for k in range(slots) if running[k] >= 0]
         eps = np.asarray([running[k] for k in live])
         stacks = current if len(live) == slots else current[live]
-        batch_acts = noisy_act(policy, stacks, etas[eps], act_space, rng) if noise else policy.act(stacks, rng)
+        batch_acts = (noisy_act(policy, stacks, etas[eps], act_space, rng, held, eps) if noise
+                      else policy.act(stacks, rng))
         full = idle.copy()
         full[live] = batch_acts
         o, r, term, trunc, prog = games.step(full)
@@ -144,8 +149,10 @@ def _collect_games(task: str, policy: Policy, episodes: int, seed: int, max_step
 
 
 def noise_rollouts(task: str, base: Policy, noise_levels: Sequence[float], episodes_per_level: int,
-                   seed: int, max_steps: int = 1000, desc: str = "rollouts", batch: int = 100) -> list[Trajectory]:
-    """Eq. (10) at every noise level: ``episodes_per_level`` episodes of pi_eta, labelled with eta.
+                   seed: int, max_steps: int = 1000, desc: str = "rollouts", batch: int = 100,
+                   hold: int = 1) -> list[Trajectory]:
+    """Eq. (10) at every noise level: ``episodes_per_level`` episodes of pi_eta, labelled with eta (``hold``:
+    each uniform action held that many steps, :class:`~lerp.policies.HeldNoise`; 1 is eq. (10)).
 
     All levels run in one batch of environments, so the policy network is called once per time step
     for up to ``batch`` episodes.
@@ -155,7 +162,8 @@ def noise_rollouts(task: str, base: Policy, noise_levels: Sequence[float], episo
             raise LerpError(f"noise level eta={eta} is outside [0, 1]")
     etas = [float(eta) for eta in noise_levels for _ in range(episodes_per_level)]
     with progress(len(etas) * max_steps, desc) as bar:
-        return collect(task, base, len(etas), seed, max_steps, eta=etas, batch=batch, bar=bar, noise=True)
+        return collect(task, base, len(etas), seed, max_steps, eta=etas, batch=batch, bar=bar, noise=True,
+                       hold=hold)
 
 
 def noise_curve(trajs: Sequence[Trajectory]) -> list[dict[str, float]]:

@@ -187,8 +187,10 @@ def _rollouts(ctx: StageContext) -> None:
     precision = resolve_precision(r.precision)
     policy = BCPolicy.load(ctx.input("bc")).in_precision(precision)
     ctx.log(f"{len(r.noise_levels)} noise levels x {r.episodes_per_level} (+{r.heldout_per_level} held out)"
-            + (f", BC in {precision}" if precision != "float32" else ""))
-    train = noise_rollouts(cfg.task, policy, r.noise_levels, r.episodes_per_level, ctx.seed, r.max_steps)
+            + (f", BC in {precision}" if precision != "float32" else "")
+            + (f", each uniform action held {r.noise_hold} steps" if r.noise_hold != 1 else ""))
+    train = noise_rollouts(cfg.task, policy, r.noise_levels, r.episodes_per_level, ctx.seed, r.max_steps,
+                           hold=r.noise_hold)
     if r.demos_at_zero:  # made and dropped, so that every other level's episodes are those of a run without it
         train = [t for t in train if t.eta != 0.0] + [dataclasses.replace(t, eta=0.0) for t in load_demos(ctx.run)]
         ctx.log("the demonstrations stand in for BC's rollouts at eta = 0")
@@ -197,7 +199,8 @@ def _rollouts(ctx: StageContext) -> None:
         # A seed stream of their own: the episodes reset with seed + i, so the training stream's seed + 7
         # (used before) started held-out episode i where training episode i + 7 started.
         held = noise_rollouts(cfg.task, policy, r.noise_levels, r.heldout_per_level,
-                              stage_seed(cfg.seed, "rollouts-heldout"), r.max_steps, desc="held-out")
+                              stage_seed(cfg.seed, "rollouts-heldout"), r.max_steps, desc="held-out",
+                              hold=r.noise_hold)
         tj.save(ctx.out / "heldout.npz", held, {"task": cfg.task, "split": "heldout"})
     curve = noise_curve(train)
     write_json(ctx.out / "noise_curve.json", curve)
