@@ -51,8 +51,15 @@ def snippet_sums(step_rewards: Sequence[np.ndarray], pairs: PairSet) -> tuple[np
     return sums[:, 0], sums[:, 1]
 
 
-def _metrics(step_reward: Callable[[Trajectory], np.ndarray], heldout: Sequence[Trajectory], test_pairs: PairSet,
+def _metrics(reward_of: Callable[[Trajectory], np.ndarray], heldout: Sequence[Trajectory], test_pairs: PairSet,
              sets: dict[str, Sequence[Trajectory]], eta_floor: float, prefix: str) -> dict[str, Any]:
+    done: dict[int, np.ndarray] = {}  # the sets share trajectories (held-out = synthetic, better within unseen)
+
+    def step_reward(t: Trajectory) -> np.ndarray:
+        if id(t) not in done:
+            done[id(t)] = reward_of(t)
+        return done[id(t)]
+
     better, worse = snippet_sums([step_reward(t) for t in heldout], test_pairs)
     acc = preference_accuracy(better > worse, test_pairs.eta_better, test_pairs.eta_worse, eta_floor)
     out: dict[str, Any] = {f"{prefix}pref_acc_entire": acc["entire"], f"{prefix}pref_acc_similar": acc["similar"]}
