@@ -70,7 +70,7 @@ def _noise(ctx: StageContext) -> None:
     policy = PPOPolicy.load(ctx.input("airl"), deterministic=False)
     airl = RewardModel.load(ctx.input("airl"))
     trajs = noise_rollouts(cfg.task, policy, r.noise_levels, r.episodes_per_level, ctx.seed, r.max_steps,
-                           desc="ssrr noise")
+                           desc="ssrr noise", hold=r.noise_hold)
     scores = np.array([airl.predict_return(t) for t in trajs])
     levels, rescaled = level_scores(trajs, scores)
     params = fit_sigmoid(levels, rescaled)
