@@ -44,16 +44,16 @@ def main() -> None:
         mean = np.concatenate([d.obs for d in demos]).mean(0)
         better = [t for t in unseen if t.ret > max(d.ret for d in demos)]
         true = [t.ret for t in better]
+        states = np.concatenate([t.obs[1:] for t in better])  # every better agent's s_{t+1}, predicted at once
+        starts = np.cumsum([0] + [len(t) for t in better[:-1]])
         cells = []
         for v in variants:
-            pred = []
-            for t in better:
-                obs = t.obs[1:].copy()
-                for g, sl in GROUPS.items():
-                    if v == f"{g} held" or (v.endswith(" only") and v != f"{g} only"):
-                        obs[:, sl] = mean[sl]
-                pred.append(float(model.predict(obs).sum()))
-            cells.append(correlation(pred, true)["pearson"])
+            obs = states.copy()
+            for g, sl in GROUPS.items():
+                if v == f"{g} held" or (v.endswith(" only") and v != f"{g} only"):
+                    obs[:, sl] = mean[sl]
+            pred = np.add.reduceat(model.predict(obs).astype(np.float64), starts)
+            cells.append(correlation(list(pred), true)["pearson"])
         rows.append(cells)
         print(f"| {folder.parent.name}/{folder.name} | {len(better)} | " + " | ".join(f"{c:.2f}" for c in cells)
               + " |", flush=True)
