@@ -438,8 +438,8 @@ def test_the_demonstrations_stand_in_for_bcs_rollouts_at_eta_zero(smoke_run, tmp
 
 def test_held_noise_redoes_the_rollouts_only_and_holds_each_uniform_action(smoke_run, tmp_path):
     """``--noise-hold 5``: the rollouts stage is redone (BC reused) with each uniform action held 5 steps (eta = 1:
-    one draw for the first 5 steps; eta = 0: BC's own episode, as before); a run at the default keeps the fingerprint it had before the setting existed;
-    a hold below 1 is one clear error."""
+    one draw for the first 5 steps; eta = 0: BC's own episode, as before); a run at the default keeps the
+    fingerprint it had before the setting existed; a hold below 1 is one clear error."""
     from lerp.data import trajectories as tj
 
     base, _ = smoke_run
