@@ -11,10 +11,14 @@ from lerp.policies import inject_noise
 
 
 class Still:
-    """Zero torques: on Hopper-v5 it stays up for about 150 steps; random torques topple it sooner."""
+    """Zero torques (``dim`` actuators, Hopper-v5's 3 by default): on Hopper-v5 it stays up for about 150 steps;
+    random torques topple it sooner."""
+
+    def __init__(self, dim=3):
+        self.dim = dim
 
     def act(self, obs, rng):
-        return np.zeros((len(obs), 3), np.float32)
+        return np.zeros((len(obs), self.dim), np.float32)
 
 
 class Left:
@@ -176,39 +180,17 @@ def test_noisy_act_shows_the_policy_only_the_rows_that_keep_its_action():
         noisy_act(Counting(), obs[:2], np.array([0.5, -0.1]), space, np.random.default_rng(0))
 
 
-class Still3:
-    """Zero torques on a task with ``dim`` actuators."""
-
-    def __init__(self, dim):
-        self.dim = dim
-
-    def act(self, obs, rng):
-        return np.zeros((len(obs), self.dim), np.float32)
-
-
 def _runs(acts: np.ndarray) -> list[int]:
     """Lengths of the runs of identical consecutive nonzero actions (Still's own action is exactly zero)."""
-    out, n = [], 0
-    for i in range(len(acts)):
-        if not np.abs(acts[i]).sum():
-            n = 0
-        elif n and np.array_equal(acts[i], acts[i - 1]):
-            n += 1
-        else:
-            if n:
-                out.append(n)
-            n = 1
-        if n and (i == len(acts) - 1 or not np.abs(acts[i + 1]).sum()):
-            out.append(n)
-            n = 0
-    return out
+    bounds = np.r_[0, np.flatnonzero((acts[1:] != acts[:-1]).any(1)) + 1, len(acts)]
+    return [int(end - begin) for begin, end in zip(bounds[:-1], bounds[1:], strict=True) if np.abs(acts[begin]).sum()]
 
 
 @pytest.mark.parametrize("eta", [0.25, 0.75])
 def test_held_noise_replaces_a_share_eta_in_segments_of_hold_steps(eta):
     """``hold=10``: each uniform action is held 10 steps (a segment cut only by the episode's end or by the next
     segment beginning right after), and the share of replaced actions is still eta."""
-    trajs = collect("HalfCheetah-v5", Still3(6), 6, seed=0, max_steps=1000, eta=eta, noise=True, hold=10)
+    trajs = collect("HalfCheetah-v5", Still(6), 6, seed=0, max_steps=1000, eta=eta, noise=True, hold=10)
     acts = np.concatenate([t.acts for t in trajs])
     replaced = (np.abs(acts).sum(1) > 0).mean()
     assert abs(replaced - eta) < 0.05, (eta, replaced)
