@@ -34,8 +34,10 @@ def main() -> None:
     args = ap.parse_args()
     spaces = task_spaces(TASK)
     unseen = tj.load(args.unseen, *spaces)
-    variants = ["all inputs", *(f"{g} held" for g in GROUPS), *(f"{g} only" for g in GROUPS)]
-    print("| run | better agents | " + " | ".join(variants) + " |")
+    # each variant: its name and the groups held at the demonstrations' mean
+    variants = [("all inputs", ()), *((f"{g} held", (g,)) for g in GROUPS),
+                *((f"{g} only", tuple(o for o in GROUPS if o != g)) for g in GROUPS)]
+    print("| run | better agents | " + " | ".join(name for name, _ in variants) + " |")
     print("|---|---|" + "---|" * len(variants))
     rows = []
     for folder in args.runs:
@@ -47,11 +49,10 @@ def main() -> None:
         states = np.concatenate([t.obs[1:] for t in better])  # every better agent's s_{t+1}, predicted at once
         starts = np.cumsum([0] + [len(t) for t in better[:-1]])
         cells = []
-        for v in variants:
+        for _, held in variants:
             obs = states.copy()
-            for g, sl in GROUPS.items():
-                if v == f"{g} held" or (v.endswith(" only") and v != f"{g} only"):
-                    obs[:, sl] = mean[sl]
+            for g in held:
+                obs[:, GROUPS[g]] = mean[GROUPS[g]]
             pred = np.add.reduceat(model.predict(obs).astype(np.float64), starts)
             cells.append(correlation(list(pred), true)["pearson"])
         rows.append(cells)

@@ -12,15 +12,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
+from stall_pose import TASK, learner_pose, level_cell  # type: ignore[import-not-found]
 
-from lerp.data.rollouts import collect, noise_rollouts
-from lerp.policies import BCPolicy, PPOPolicy
-from lerp.rewards.model import RewardModel
+from lerp.data.rollouts import noise_rollouts
+from lerp.policies import BCPolicy
 
-TASK = "HalfCheetah-v5"
-POSTURE = slice(1, 8)
-JOINT_VELOCITIES = slice(11, 17)
 LEVELS = (0.0, 0.1, 0.3, 0.5, 0.75, 0.95)
 HOLDS = (1, 10, 30)
 
@@ -29,20 +25,11 @@ def main() -> None:
     print("| run | hold | " + " | ".join(f"eta {e:g}: near / return / vel" for e in LEVELS) + " |")
     print("|---|---|" + "---|" * len(LEVELS))
     for folder in map(Path, sys.argv[1:]):
-        model = RewardModel.load(folder / "reward")
-        mean, std = model.in_mean.numpy(), model.in_std.numpy()
-        episodes = collect(TASK, PPOPolicy.load(folder / "rl", deterministic=False), 2, seed=321)
-        pose = np.concatenate([(t.obs - mean) / std for t in episodes])[:, POSTURE].mean(0)
+        mean, std, _, pose = learner_pose(folder)
         bc = BCPolicy.load(folder / "bc")
         for hold in HOLDS:
             trajs = noise_rollouts(TASK, bc, LEVELS, 3, seed=5, hold=hold)
-            cells = []
-            for eta in LEVELS:
-                sel = [t for t in trajs if t.eta == eta]
-                z = np.concatenate([(t.obs - mean) / std for t in sel])
-                near = float((np.linalg.norm(z[:, POSTURE] - pose, axis=1) < 1.0).mean())
-                cells.append(f"{near:.2f} / {np.mean([t.ret for t in sel]):.0f} / "
-                             f"{np.abs(z[:, JOINT_VELOCITIES]).mean():.2f}")
+            cells = [level_cell([t for t in trajs if t.eta == eta], mean, std, pose) for eta in LEVELS]
             print(f"| {folder.parent.name}/{folder.name} | {hold} | " + " | ".join(cells) + " |", flush=True)
 
 
