@@ -1,5 +1,5 @@
 """Two `lerp analyze` reports of the same seeds, one reward metric side by side: per seed, then mean +- std and
-a 95% bootstrap interval (scipy) of the mean paired difference.
+the 95% bootstrap interval of the mean paired difference that results/compare_lever.py gives.
 
     python results/compare_analysis.py --base BASE/report.json --lever LEVER/report.json --name NAME \
         [--metric corr_better]
@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import bootstrap
+from compare_lever import paired_interval  # type: ignore[import-not-found]
 
 
 def by_seed(path: Path, metric: str) -> dict[tuple[str, int], float]:
@@ -34,9 +34,9 @@ def main() -> None:
     for k in keys:
         print(f"| {k[0]} | {k[1]} | {base[k]:.2f} | {lever[k]:.2f} |")
     b, v = np.array([base[k] for k in keys]), np.array([lever[k] for k in keys])
-    ci = bootstrap((v - b,), np.mean, confidence_level=0.95, random_state=0).confidence_interval
+    low, high = paired_interval(v - b)
     print(f"\n{len(keys)} seeds: base {b.mean():.2f} +- {b.std():.2f}, {args.name} {v.mean():.2f} +- {v.std():.2f}; "
-          f"paired difference {np.mean(v - b):+.2f} [{ci.low:+.2f}, {ci.high:+.2f}]; "
+          f"paired difference {np.mean(v - b):+.2f} [{low:+.2f}, {high:+.2f}]; "
           f"higher on {int((v > b).sum())} of {len(keys)}")
 
 

@@ -20,6 +20,14 @@ from scipy.stats import bootstrap
 from lerp.analysis.table import beats_with_progress
 
 
+def paired_interval(diff: np.ndarray) -> tuple[float, float]:
+    """The 95% bootstrap interval of the mean of paired differences (percentile, 10000 resamples, seed 0): the
+    interval of every lever table in results/levers.md."""
+    ci = bootstrap((np.asarray(diff),), np.mean, n_resamples=10_000, method="percentile",
+                   rng=np.random.default_rng(0)).confidence_interval
+    return float(ci.low), float(ci.high)
+
+
 def load(folder: str) -> dict:
     r = json.loads((Path(folder) / "report.json").read_text())
     rl, d = r["rl"], r["demos"]
@@ -58,9 +66,8 @@ def main() -> None:
         v = np.array([lever[k]["ret"] for k in ks])
         diff = v - b
         if len(ks) > 1:
-            ci = bootstrap((diff,), np.mean, n_resamples=10_000, method="percentile",
-                           rng=np.random.default_rng(0)).confidence_interval
-            interval = f"{diff.mean():+.0f} [{ci.low:+.0f}, {ci.high:+.0f}]"
+            low, high = paired_interval(diff)
+            interval = f"{diff.mean():+.0f} [{low:+.0f}, {high:+.0f}]"
         else:
             interval = f"{diff.mean():+.0f}"
         print(f"| {task} | {len(ks)} | {b.mean():.0f} +- {b.std(ddof=1) if len(b) > 1 else 0:.0f} "

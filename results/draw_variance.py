@@ -17,7 +17,7 @@ import json
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import bootstrap
+from compare_lever import paired_interval  # type: ignore[import-not-found]
 
 from lerp.analysis.table import beats_with_progress
 
@@ -77,10 +77,8 @@ def main() -> None:
         diffs = [row[name][0] - row["base"][0] for row in table.values() if name in row and "base" in row]
         if len(diffs) < 2:
             continue
-        ci = bootstrap((np.asarray(diffs),), np.mean, n_resamples=10_000, method="percentile",
-                       rng=np.random.default_rng(0)).confidence_interval  # as results/compare_lever.py
-        print(f"{name} minus base, paired over {len(diffs)} seeds: {np.mean(diffs):+.0f} "
-              f"[{ci.low:+.0f}, {ci.high:+.0f}]")
+        low, high = paired_interval(np.asarray(diffs))
+        print(f"{name} minus base, paired over {len(diffs)} seeds: {np.mean(diffs):+.0f} [{low:+.0f}, {high:+.0f}]")
     every = [g for row in table.values() for g in row.values()]
     print(f"every draw of the base's config pooled: {len(every)} runs, mean {np.mean([g[0] for g in every]):.0f}, "
           f"{sum(g[1] for g in every)} beat ({np.mean([g[1] for g in every]):.0%})")
