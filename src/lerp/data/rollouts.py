@@ -68,9 +68,11 @@ def collect(task: str, policy: Policy, episodes: int, seed: int, max_steps: int 
             batch_obs = np.stack([obs[k].last for k in live])
             if batch_obs.dtype != np.uint8:
                 batch_obs = batch_obs.astype(np.float32)
-            ids = start + np.asarray(live)
-            batch_acts = (noisy_act(policy, batch_obs, etas[ids], act_space, rng, held, ids) if noise
-                          else policy.act(batch_obs, rng))
+            if noise:
+                ids = start + np.asarray(live)
+                batch_acts = noisy_act(policy, batch_obs, etas[ids], act_space, rng, held, ids)
+            else:
+                batch_acts = policy.act(batch_obs, rng)
             still = []
             o, r, term, trunc, prog = envs.step(live, batch_acts)
             for j, (k, a) in enumerate(zip(live, batch_acts, strict=True)):
