@@ -10,11 +10,12 @@ from tqdm import tqdm
 
 
 class LineProgress:
-    """The subset of tqdm's interface we use, printing one line every ``interval`` seconds."""
+    """The subset of tqdm's interface we use, printing one line every ``interval`` seconds. ``initial`` is where
+    the count starts (a resumed run's steps so far); the rate counts only what was done since, as tqdm's does."""
 
-    def __init__(self, total: int, desc: str, unit: str, interval: float = 30.0) -> None:
+    def __init__(self, total: int, desc: str, unit: str, interval: float = 30.0, initial: int = 0) -> None:
         self.total, self.desc, self.unit, self.interval = total, desc, unit, interval
-        self.n = 0
+        self.n = self.initial = initial
         self.postfix: dict[str, Any] = {}
         self.start = self.last = time.time()
 
@@ -29,14 +30,14 @@ class LineProgress:
         self.postfix = {**(postfix or {}), **kw}
 
     def _print(self, now: float) -> None:
-        rate = self.n / max(now - self.start, 1e-9)
+        rate = (self.n - self.initial) / max(now - self.start, 1e-9)
         extra = ", ".join(f"{k}={v}" for k, v in self.postfix.items())
         pct = f" ({100 * self.n / self.total:.0f}%)" if self.total else ""
         print(f"{self.desc}: {self.n}/{self.total} {self.unit}{pct}, {rate:.0f} {self.unit}/s"
               + (f", {extra}" if extra else ""), file=sys.stderr, flush=True)
 
     def close(self) -> None:
-        if self.n:
+        if self.n > self.initial:
             self._print(time.time())
 
     def __enter__(self) -> LineProgress:
@@ -46,10 +47,11 @@ class LineProgress:
         self.close()
 
 
-def progress(total: int, desc: str, unit: str = "step", disable: bool = False) -> Any:
-    """A progress bar with steps/s; plain periodic lines when stderr is not a terminal."""
+def progress(total: int, desc: str, unit: str = "step", disable: bool = False, initial: int = 0) -> Any:
+    """A progress bar with steps/s from ``initial`` on (where a resumed run starts); plain periodic lines when
+    stderr is not a terminal."""
     if disable:
-        return tqdm(total=total, disable=True)
+        return tqdm(total=total, initial=initial, disable=True)
     if sys.stderr.isatty():
-        return tqdm(total=total, desc=desc, unit=unit, mininterval=1.0, leave=False)
-    return LineProgress(total, desc, unit)
+        return tqdm(total=total, initial=initial, desc=desc, unit=unit, mininterval=1.0, leave=False)
+    return LineProgress(total, desc, unit, initial=initial)

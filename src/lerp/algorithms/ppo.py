@@ -141,8 +141,7 @@ class Progress(BaseCallback):
             write_json(self.curve_path, self.curve)
 
     def _on_training_start(self) -> None:
-        self.bar = progress(self.total, self.desc)
-        self.bar.update(self.num_timesteps)  # where a resumed run starts
+        self.bar = progress(self.total, self.desc, initial=self.num_timesteps)  # where a resumed run starts
         self._last = self.num_timesteps
         if self.eval_every and not self.resumed:
             self.evaluate()
