@@ -257,6 +257,37 @@ def test_bad_options_and_paths(tmp_path):
                         str(tmp_path / "e")), "outside the task's bounds")
 
 
+@pytest.mark.parametrize("args, pattern", [
+    (("--rl-steps", "inf"), "argument --rl-steps: 'inf' is not a valid int (see `lerp run --help`)"),
+    (("--rl-steps", "1e400"), "'1e400' is not a valid int"),
+    (("--target-return", "nan"), "'nan' is not a valid finite number"),
+    (("--ppo-learning-rate", "inf"), "'inf' is not a valid finite number"),
+    (("--seed", "abc"), "argument --seed: invalid int value: 'abc'"),
+    (("--preset", "bogus"), "argument --preset: invalid choice: 'bogus'"),
+    (("--bogus", "1"), "unrecognized arguments: --bogus 1"),
+    (("--seed", "-1"), "seed must be at least 0, got -1"),
+    (("--threads", "0"), "threads must be at least 1, got 0"),
+    (("--snippet-stride", "0"), "pairs.snippet_stride must be at least 1"),
+    (("--clip-range", "0"), "ppo.clip_range must be positive"),
+    (("--ent-coef", "-1"), "ppo.ent_coef must be at least 0"),
+    (("--checkpoint-episodes", "0"), "demonstrator.checkpoint_episodes must be at least 1"),
+    (("--curve-episodes", "0"), "rl.curve_episodes must be at least 1"),
+    (("--reward-patience", "0"), "reward.patience must be at least 1"),
+    (("--net-arch", "64,0"), "ppo.net_arch: every size must be at least 1, got 0"),
+    (("--bc-hidden", "-5"), "bc.hidden: every size must be at least 1, got -5"),
+    (("--method", "ssrr", "--ssrr-l2", "-1"), "l2 >= 0"),
+    (("--method", "giril", "--giril-kl-weight", "-1"), "kl_weight >= 0"),
+    (("--method", "gail", "--objective", "drex"), "--objective is for the preference methods"),
+    (("--reuse", "nowhere"), "--reuse nowhere is not a lerp run folder"),
+])
+def test_a_bad_value_is_refused_in_one_line_before_anything_runs(tmp_path, args, pattern):
+    """Values argparse refuses (a parse error, an integer option given inf) come out as lerp's own one-line error,
+    and values a run could not use are refused before its first stage, not hours into it."""
+    res = cli("run", "--preset", "smoke", *args, "--out", str(tmp_path / "x"))
+    one_line_error(res, pattern)
+    assert "usage:" not in res.stderr and not (tmp_path / "x").exists()
+
+
 def test_resolve_rejects_a_misspelled_section():
     from lerp import LerpError, resolve
 

@@ -114,6 +114,21 @@ def test_failed_runs_are_listed_with_their_error(tmp_path):
     assert bad.returncode == 2 and "rollouts.episodes_per_level must be at least 1" in bad.stderr
 
 
+@pytest.mark.parametrize("options, pattern", [
+    (("--noise-hold", "abc"), "--set --noise-hold abc: argument --noise-hold: 'abc' is not a valid int"),
+    (("--bogus", "1"), "--set --bogus 1: unrecognized arguments: --bogus 1"),
+])
+def test_a_bad_set_option_is_named_with_its_own_reason(options, pattern):
+    """A grid's `--set` options are checked before Ray starts, with the parser's reason (a bad value of a real
+    option is not reported as an unknown option)."""
+    from lerp.errors import LerpError
+    from lerp.sweep import SweepSpec, validate
+
+    with pytest.raises(LerpError) as exc:
+        validate(SweepSpec(("Hopper-v5",), ("lerp",), (0,), "smoke", options))
+    assert pattern in str(exc.value) and "\n" not in str(exc.value)
+
+
 def test_shared_stages_are_made_by_a_run_with_them_whatever_the_grid(tmp_path):
     """A grid of GIRIL (no rollouts or pairs stages) and GAIL still makes one shared folder up to the pairs,
     with a method that has those stages, and each cell copies from it."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import errno
+import math
 import os
 import sys
 import typing
@@ -19,8 +20,16 @@ from typing import Any
 from lerp.config import PRESETS, SECTIONS, Config, resolve
 from lerp.envs import tasks
 from lerp.errors import LerpError
-from lerp.methods import methods
+from lerp.methods import get_method, methods
 from lerp.rewards.objectives import objectives
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse refusing as the rest of lerp refuses: a :class:`LerpError` (one ``lerp: error:`` line, exit 2,
+    from :func:`main`) naming where to look, instead of a usage block and ``lerp run: error:``."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        raise LerpError(f"{message} (see `{self.prog} --help`)")
 
 
 def _sections(shown: Config) -> list[tuple[str, Any]]:
@@ -68,17 +77,21 @@ def _parse_value(text: str, typ: Any) -> Any:
             raise ValueError(text)
         if typ is int:
             value = float(text)
-            if value != int(value):
+            if not math.isfinite(value) or value != int(value):
                 raise ValueError(text)
             return int(value)
         if typ is float:
-            return float(text)
+            value = float(text)
+            if not math.isfinite(value):
+                raise ValueError(text)
+            return value
         if origin is tuple:
             inner = typing.get_args(typ)[0]
             return tuple(_parse_value(t.strip(), inner) for t in text.split(",") if t.strip())
         return text
     except ValueError:
-        kind = "true/false" if typ is bool else getattr(typ, "__name__", "comma-separated list")
+        kind = ("true/false" if typ is bool else "finite number" if typ is float
+                else getattr(typ, "__name__", "comma-separated list"))
         raise argparse.ArgumentTypeError(f"{text!r} is not a valid {kind}") from None
 
 
@@ -96,7 +109,7 @@ def _add_common(p: argparse.ArgumentParser, stage: str | None) -> None:
                    f"lists them: {', '.join(methods())})")
     g.add_argument("--preset", default=None, choices=PRESETS, help="budget preset (default: quick)")
     g.add_argument("--seed", type=int, default=None, help="run seed (default: 0)")
-    g.add_argument("--out", default=None, help="run folder (default: runs/<task>-<objective>-<seed>)")
+    g.add_argument("--out", default=None, help="run folder (default: runs/<task>-<method>-<seed>)")
     g.add_argument("--threads", type=int, default=None, help="torch threads (default: 1)")
     g.add_argument("--overwrite", action="store_true",
                    help="redo a finished stage whose config changed or whose files are damaged, and what depends "
@@ -145,7 +158,7 @@ def _metavar(typ: Any) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="lerp", description="Learn rewards from suboptimal demonstrations (LERP, LERP-L, D-REX, LESS) and "
         "train policies that beat the demonstrator. Defaults shown are those of HalfCheetah-v5 with the quick "
         "preset; --task and --preset change the budgets.")
@@ -212,14 +225,12 @@ def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
     task = args.task or saved.get("task") or "HalfCheetah-v5"
     preset = args.preset or saved.get("preset") or "quick"
     seed = args.seed if args.seed is not None else int(saved.get("seed", 0))
-    threads = args.threads or int(saved.get("threads", 1))
+    threads = args.threads if args.threads is not None else int(saved.get("threads", 1))
     overrides: dict[str, dict[str, Any]] = {}
     if saved and task == saved.get("task") and preset == saved.get("preset"):
         base = resolve(task, preset, seed, method=saved.get("method"))
         saved_sections = [(section, saved.get(section) or {}, getattr(base, section)) for section in SECTIONS]
         if base.method_options is not None:
-            from lerp.methods import get_method
-
             saved_sections.append((get_method(base.method).section, saved.get("method_options") or {},
                                    base.method_options))
         for section, values, defaults in saved_sections:
@@ -239,6 +250,9 @@ def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
     if method is not None and explicit_objective is None:
         overrides.get("reward", {}).pop("objective", None)  # the method decides it
     cfg = resolve(task, preset, seed, overrides, threads, method)
+    if explicit_objective is not None and get_method(cfg.method).objective is None:
+        raise LerpError(f"--objective is for the preference methods (`lerp methods`); method {cfg.method!r} does "
+                        "not train a reward with one")
     if out is None:
         out = Path("runs") / f"{task.replace('/', '_')}-{cfg.method}-{seed}"
     return cfg, out
@@ -248,10 +262,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
         argv = ["run", *argv]
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
-        return _dispatch(args)
+        return _dispatch(build_parser().parse_args(argv))
     except LerpError as exc:
         print(f"lerp: error: {exc}", file=sys.stderr)
         return 2
@@ -336,6 +348,8 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.demos is not None and not Path(args.demos).is_file():
         raise LerpError(f"no such file: {args.demos}")
     if args.command == "run":
+        if args.reuse is not None and not (Path(args.reuse) / "config.json").is_file():
+            raise LerpError(f"--reuse {args.reuse} is not a lerp run folder (no config.json)")
         redo = tuple(s.strip() for s in (args.redo or "").split(",") if s.strip())
         report = pipeline.run_all(out, cfg, args.overwrite, args.reuse, args.demos, args.until, redo, args.wait)
         print((out / "report.md").read_text())

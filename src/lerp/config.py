@@ -8,6 +8,7 @@ explicit overrides. The resolved config of each stage is written beside its arti
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -348,11 +349,27 @@ def require_at_least_one(settings: Any, *names: str) -> None:
             raise LerpError(f"{name} must be at least 1, got {getattr(settings, name)}")
 
 
+def _check_numbers(name: str, settings: Any) -> None:
+    """Every float setting of ``settings`` (a section or a method's options) finite, and every size in a tuple
+    of ints (hidden layers) at least 1, naming the field."""
+    for f in fields(settings):
+        value = getattr(settings, f.name)
+        for v in value if isinstance(value, tuple) else (value,):
+            if isinstance(v, float) and not math.isfinite(v):
+                raise LerpError(f"{name}.{f.name} must be a finite number, got {v}")
+            if isinstance(value, tuple) and isinstance(v, int) and not isinstance(v, bool) and v < 1:
+                raise LerpError(f"{name}.{f.name}: every size must be at least 1, got {v}")
+
+
 def validate(cfg: Config) -> None:
     """Reject values that would fail deep inside a library or give a meaningless run, naming the field."""
     from lerp.rewards.normalizers import NORMALIZERS
     from lerp.rewards.objectives import get_objective
 
+    for section in SECTIONS:
+        _check_numbers(section, getattr(cfg, section))
+    if cfg.method_options is not None:
+        _check_numbers(cfg.method, cfg.method_options)
     get_objective(cfg.reward.objective)
     levels = cfg.rollouts.noise_levels
     for eta in levels:
@@ -414,7 +431,12 @@ def validate(cfg: Config) -> None:
                 ("demonstrator.checkpoint_every", cfg.demonstrator.checkpoint_every),
                 ("rl.steps", cfg.rl.steps), ("eval.episodes", cfg.eval.episodes),
                 ("eval.max_steps", cfg.eval.max_steps), ("bc.max_epochs", cfg.bc.max_epochs),
-                ("bc.batch_size", cfg.bc.batch_size), ("threads", cfg.threads)]
+                ("bc.batch_size", cfg.bc.batch_size), ("threads", cfg.threads),
+                ("pairs.snippet_stride", cfg.pairs.snippet_stride),
+                ("demonstrator.checkpoint_episodes", cfg.demonstrator.checkpoint_episodes),
+                ("demonstrator.checkpoint_max_steps", cfg.demonstrator.checkpoint_max_steps),
+                ("rl.curve_episodes", cfg.rl.curve_episodes), ("reward.patience", cfg.reward.patience),
+                ("bc.patience", cfg.bc.patience)]
     for name, value in positive:
         if value < 1:
             raise LerpError(f"{name} must be at least 1, got {value}")
@@ -422,12 +444,13 @@ def validate(cfg: Config) -> None:
                     ("rollouts.heldout_per_level", cfg.rollouts.heldout_per_level),
                     ("pairs.test_pairs", cfg.pairs.test_pairs), ("unseen.episodes", cfg.unseen.episodes),
                     ("rl.curve_every", cfg.rl.curve_every), ("rl.ensemble_penalty", cfg.rl.ensemble_penalty),
-                    ("reward.weight_decay", cfg.reward.weight_decay), ("bc.weight_decay", cfg.bc.weight_decay)]
+                    ("reward.weight_decay", cfg.reward.weight_decay), ("bc.weight_decay", cfg.bc.weight_decay),
+                    ("seed", cfg.seed), ("ppo.ent_coef", cfg.ppo.ent_coef)]
     for name, value in non_negative:
         if value < 0:
             raise LerpError(f"{name} must be at least 0, got {value}")
     for name, value in (("ppo.learning_rate", cfg.ppo.learning_rate), ("bc.learning_rate", cfg.bc.learning_rate),
-                        ("reward.learning_rate", cfg.reward.learning_rate)):
+                        ("reward.learning_rate", cfg.reward.learning_rate), ("ppo.clip_range", cfg.ppo.clip_range)):
         if not value > 0:
             raise LerpError(f"{name} must be positive, got {value}")
     for name, value in (("ppo.gamma", cfg.ppo.gamma), ("ppo.gae_lambda", cfg.ppo.gae_lambda)):

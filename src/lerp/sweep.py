@@ -87,8 +87,8 @@ def validate(spec: SweepSpec) -> None:
             try:
                 args = parser.parse_args(["run", "--task", task, "--method", method, "--preset", spec.preset,
                                           *spec.options])
-            except SystemExit:
-                raise LerpError(f"the options {' '.join(spec.options)} are not `lerp run` options") from None
+            except LerpError as exc:  # the parser's own refusal, naming the option or value
+                raise LerpError(f"--set {' '.join(spec.options)}: {exc}") from None
             config_from_args(args)
 
 

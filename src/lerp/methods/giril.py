@@ -36,6 +36,9 @@ class GIRILOptions:
 
     def check(self) -> None:
         require_at_least_one(self, "updates", "batch_size")
+        if not (self.learning_rate > 0 and self.kl_weight >= 0 and self.action_weight >= 0):
+            raise LerpError(f"need learning_rate > 0, kl_weight >= 0 and action_weight >= 0, got {self.learning_rate}, "
+                            f"{self.kl_weight}, {self.action_weight}")
 
 
 def preset_options(preset: str, spec: Any) -> dict[str, Any]:

@@ -56,6 +56,9 @@ class SSRROptions(AIRLOptions):
         if not 1 <= self.min_len < self.max_len:
             raise LerpError(f"need 1 <= min_len < max_len, got {self.min_len}, {self.max_len}")
         require_at_least_one(self, "snippets", "reg_batch_size", "reg_updates")
+        if not (self.scale > 0 and self.reg_learning_rate > 0 and self.l2 >= 0):
+            raise LerpError(f"need scale > 0, reg_learning_rate > 0 and l2 >= 0, got {self.scale}, "
+                            f"{self.reg_learning_rate}, {self.l2}")
 
 
 def preset_options(preset: str, spec: Any) -> dict[str, Any]:
