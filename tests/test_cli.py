@@ -264,7 +264,7 @@ def test_bad_options_and_paths(tmp_path):
     (("--ppo-learning-rate", "inf"), "'inf' is not a valid finite number"),
     (("--seed", "abc"), "argument --seed: invalid int value: 'abc'"),
     (("--preset", "bogus"), "argument --preset: invalid choice: 'bogus'"),
-    (("--bogus", "1"), "unrecognized arguments: --bogus 1"),
+    (("--bogus", "1"), "unrecognized arguments: --bogus 1 (see `lerp run --help`)"),
     (("--seed", "-1"), "seed must be at least 0, got -1"),
     (("--threads", "0"), "threads must be at least 1, got 0"),
     (("--snippet-stride", "0"), "pairs.snippet_stride must be at least 1"),

@@ -31,6 +31,15 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> typing.NoReturn:
         raise LerpError(f"{message} (see `{self.prog} --help`)")
 
+    def parse_args(self, args: Any = None, namespace: Any = None) -> Any:
+        """argparse's, with options no subcommand knows pointed at that subcommand's help."""
+        known, extra = self.parse_known_args(args, namespace)
+        if extra:
+            command = getattr(known, "command", None)
+            where = f"{self.prog} {command}" if command else self.prog
+            raise LerpError(f"unrecognized arguments: {' '.join(extra)} (see `{where} --help`)")
+        return known
+
 
 def _sections(shown: Config) -> list[tuple[str, Any]]:
     """(section name, the section's settings with HalfCheetah-v5 quick values) of the core sections and of
