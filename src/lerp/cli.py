@@ -357,8 +357,6 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.demos is not None and not Path(args.demos).is_file():
         raise LerpError(f"no such file: {args.demos}")
     if args.command == "run":
-        if args.reuse is not None and not (Path(args.reuse) / "config.json").is_file():
-            raise LerpError(f"--reuse {args.reuse} is not a lerp run folder (no config.json)")
         redo = tuple(s.strip() for s in (args.redo or "").split(",") if s.strip())
         report = pipeline.run_all(out, cfg, args.overwrite, args.reuse, args.demos, args.until, redo, args.wait)
         print((out / "report.md").read_text())

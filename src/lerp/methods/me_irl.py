@@ -16,8 +16,10 @@ from lerp.methods.gail import AdversarialOptions, adversarial_stage, smoke_optio
 class MaxEntOptions(AdversarialOptions):
     """ME-IRL's reward updates (its network: reward.hidden; PPO: ppo and rl.steps)."""
 
-    updates: int = setting(4, "reward Adam steps after every PPO rollout (GAIL's discriminator count)")
-    batch_size: int = setting(1024, "transitions of each side (demonstrations, the policy's samples) per reward step")
+    updates: int = setting(AdversarialOptions.updates,
+                           "reward Adam steps after every PPO rollout (GAIL's discriminator count)")
+    batch_size: int = setting(AdversarialOptions.batch_size,
+                              "transitions of each side (demonstrations, the policy's samples) per reward step")
     use_actions: bool = setting(False, "reward on (s_{t+1}, a_t); false (default): a reward of states, as LERP's")
     learning_rate: float = setting(1e-4, "reward Adam learning rate (LERP's reward: 1e-4)")
 

@@ -63,6 +63,8 @@ def run_all(out: str | Path, cfg: Config, overwrite: bool = False, reuse: str | 
     for name in (until, *redo):
         if name is not None and name not in names:
             raise LerpError(f"unknown stage {name!r}; the stages of {cfg.method} are: {', '.join(names)}")
+    if reuse is not None and not (Path(reuse) / "config.json").is_file():  # else no stage would be found there
+        raise LerpError(f"--reuse {reuse} is not a lerp run folder (no config.json)")
     run = open_run(out, cfg)
     with run.lock(wait):
         check_stages(stages, run, cfg, options)
