@@ -35,7 +35,7 @@ def half_objective(tmp_path, monkeypatch):
     methods.cache_clear()
 
 
-def test_a_plugin_objective_is_a_method_that_runs_end_to_end(half_objective, tmp_path):
+def test_a_plugin_objective_is_a_method_that_runs_end_to_end(half_objective, tmp_path, capsys):
     from lerp.pipeline import run_all
 
     assert "half" in methods() and methods()["half"].objective == "half"
@@ -47,6 +47,8 @@ def test_a_plugin_objective_is_a_method_that_runs_end_to_end(half_objective, tmp
     assert report["method"] == "half" and report["rl"] is not None
     model = json.loads((tmp_path / "run" / "reward" / "model.json").read_text())
     assert model["objective"] == "half"
+    metrics_line = [ln for ln in capsys.readouterr().out.splitlines() if "reward: pref_acc_entire" in ln]
+    assert len(metrics_line) == 1 and "nan" not in metrics_line[0]  # sets it cannot measure are left out
 
 
 def test_every_task_comes_from_a_family_with_supported_spaces():

@@ -243,7 +243,8 @@ def _reward(ctx: StageContext) -> None:
     write_json(ctx.out / "training.json", info)
     metrics = run_reward_metrics(ctx.run, cfg, model, pairs)
     write_json(ctx.out / "metrics.json", metrics)
-    ctx.log(", ".join(f"{k} {v:.3f}" for k, v in metrics.items() if isinstance(v, float)))
+    ctx.log(", ".join(f"{k} {v:.3f}" for k, v in metrics.items() if isinstance(v, float) and np.isfinite(v))
+            + " (the unseen and better sets: lerp analyze)")
 
 
 def learner_init(ctx: StageContext) -> ActorInit | None:
