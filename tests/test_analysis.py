@@ -48,7 +48,7 @@ def test_summary_groups_seeds():
     md, data = summarize([report(0, 100, 150, 20), report(1, 100, 50, 20)])
     row = data["groups"][0]
     assert row["wins"] == 1 and row["rl"] == [150, 50]
-    assert "100.0 +- 50.0" in md
+    assert "100.0 +- 70.7" in md  # the sample std over seeds
     json.dumps(data)
 
 

@@ -21,6 +21,10 @@ def test_iqm_normalisation_and_improvement_on_known_numbers():
     assert stats.iqm(np.arange(1, 9)) == pytest.approx(4.5)  # the middle half: 3, 4, 5, 6
     assert stats.normalized(150.0, 50.0, 100.0) == pytest.approx(2.0)
     assert stats.normalized(50.0, 50.0, 100.0) == 0.0
+    assert np.isnan(stats.normalized(1500.0, -280.0, -317.0))  # demonstrations below random: no scale to read
+    assert np.isnan(stats.normalized(10.0, 5.0, 5.0))
+    assert stats.mean_std([1.0, 3.0, None, float("nan")]) == (2.0, pytest.approx(np.sqrt(2)), 2)
+    assert np.isnan(stats.mean_std([4.0])[1]) and stats.mean_std([])[2] == 0
     # task A: X = (1, 3) vs Y = (2, 2): pairs (1>2, 1>2, 3>2, 3>2) -> 0.5; task B: (5) vs (5) -> tie 0.5
     assert stats.probability_of_improvement([np.array([1, 3]), np.array([5])],
                                             [np.array([2, 2]), np.array([5])]) == pytest.approx(0.5)
@@ -50,7 +54,8 @@ def test_table_on_known_reports():
             report("A", "drex", 1, 90), report("B", "lerp", 0, 300, demos=200), report("B", "drex", 0, 100, demos=200)]
     t = build(reps, reps=200)
     a = next(r for r in t["rows"] if r["task"] == "A")
-    assert a["methods"]["lerp"]["avg"] == 200 and a["methods"]["lerp"]["stdev"] == 50
+    assert a["methods"]["lerp"]["avg"] == 200
+    assert a["methods"]["lerp"]["stdev"] == pytest.approx(50 * np.sqrt(2))  # the sample std over seeds
     assert a["methods"]["lerp"]["beats_demos"] == 2 and a["methods"]["drex"]["beats_demos"] == 0
     assert a["methods"]["lerp"]["beats_with_progress"] == 1  # seed 1's return came with half the progress
     assert "| A | 100.0 | 120.0 | 1.0 |" in markdown(t) and "2 (2 / 1)" in markdown(t)
@@ -58,6 +63,49 @@ def test_table_on_known_reports():
     # average increase over the demos' mean: A (200 - 100) / 100 = 1.0, B (300 - 200) / 200 = 0.5
     assert t["aggregates"]["lerp"]["increase_over_demos_mean"] == pytest.approx(0.75)
     assert t["improvement"]["lerp>drex"]["p"] == 1.0
+
+
+def test_table_takes_one_mode_counts_each_seed_once_and_leaves_nothing_out_unsaid():
+    """A run evaluated deterministically first gives its stochastic value (never an average of the two); a
+    progress of 0 is a value; a run with no evaluation is listed as left out; demonstrations below random
+    give no normalised score (counted), instead of a score with its sign turned; the demonstrations'
+    columns count a seed once however many methods ran on it."""
+    det_first = report("A", "lerp", 2, 999)
+    det_first["rl"] = {"mean": 999.0, "std": 1.0, "mean_progress": 0.0, "policy_mode": "deterministic",
+                       "other_mode": {"policy_mode": "stochastic", "mean": 120.0, "std": 2.0, "mean_progress": 0.0}}
+    unevaluated = {**report("A", "lerp", 3, 0), "rl": None, "_path": "runs/A-lerp-3"}
+    below_random = report("B", "lerp", 1, 1500, demos=-317, random=-280)
+    reps = [report("A", "lerp", 0, 150), report("A", "lerp", 1, 250), det_first, unevaluated,
+            report("A", "drex", 0, 50), report("A", "drex", 1, 90), report("B", "lerp", 0, 300, demos=200),
+            below_random, report("B", "drex", 1, 100, demos=-317, random=-280)]
+    for r in reps:
+        if r["rl"] and "other_mode" not in r["rl"]:
+            r["rl"]["other_mode"] = {"policy_mode": "deterministic", "mean": 7.0, "std": 0.0, "mean_progress": 1.0}
+    t = build(reps, reps=200, unfinished=["runs/A-drex-4"])
+    assert t["policy_mode"] == "stochastic"
+    a = next(r for r in t["rows"] if r["task"] == "A")
+    assert a["methods"]["lerp"]["returns"] == [150, 250, 120.0] and a["methods"]["lerp"]["trials"] == 3
+    assert a["methods"]["lerp"]["progress"] == pytest.approx((1.0 + 1.0 + 0.0) / 3)  # 0 counts, it is no gap
+    assert t["left_out"] == ["runs/A-drex-4", "runs/A-lerp-3"] and "Left out" in markdown(t)
+    b = next(r for r in t["rows"] if r["task"] == "B")
+    assert b["demos_mean"] == pytest.approx((200 - 317) / 2)  # seed 1 once, though lerp and drex both ran it
+    assert np.isnan(b["methods"]["lerp"]["normalized"][1])
+    assert t["aggregates"]["lerp"]["no_score"] == 1 and t["aggregates"]["lerp"]["runs"] == 4
+    assert np.isfinite(t["aggregates"]["lerp"]["iqm_ci"]).all()
+    assert t["aggregates"]["drex"]["runs"] == 2  # B's drex run has no score: drex is scored on A alone
+    one = build([report("A", "lerp", 0, 150)], reps=50)
+    assert np.isnan(one["rows"][0]["methods"]["lerp"]["stdev"]) and "| 150.0 | n/a |" in markdown(one)
+
+
+def test_find_runs_names_the_folders_without_a_report(tmp_path):
+    from lerp.analysis.table import find_runs
+
+    for name, files in (("a-0", ("run.json", "report.json")), ("a-1", ("run.json",)), ("old-2", ("report.json",))):
+        (tmp_path / "runs" / name).mkdir(parents=True)
+        for f in files:
+            (tmp_path / "runs" / name / f).write_text("{}")
+    found, unfinished = find_runs([tmp_path])
+    assert [p.name for p in found] == ["a-0", "old-2"] and [p.name for p in unfinished] == ["a-1"]
 
 
 def test_seed_ranges():

@@ -10,7 +10,7 @@ three sets, as in Table 2:
   "better" is the part of them whose true return exceeds the demonstrations' best;
 
 and preference accuracy on the held-out test pairs, "entire" and "similar" (Figure 2). Runs are grouped
-by task and objective (mean +- std over seeds). Any objective name is accepted, so baselines added later
+by task and objective (mean +- sample std over seeds). Any objective name is accepted, so baselines added later
 (ME-IRL, ...) appear as further columns without changing this command.
 """
 
@@ -26,6 +26,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from lerp.analysis import stats  # noqa: E402
 from lerp.analysis.report import plot_reward_scatter  # noqa: E402
 from lerp.config import from_dict  # noqa: E402
 from lerp.data import trajectories as tj  # noqa: E402
@@ -73,10 +74,13 @@ def analyze_run(root: Path, unseen_files: dict[str, Path]) -> dict[str, Any]:
 
 
 def _ms(values: list[float | None], digits: int = 3) -> str:
-    v = np.array([x for x in values if x is not None and np.isfinite(x)], dtype=float)
-    if len(v) == 0:
+    """Mean +- sample std over seeds, with "(k of n)" when some seeds have no value (a constant reward has no
+    correlation): a seed is never dropped unseen."""
+    mean, std, n = stats.mean_std(values)
+    if n == 0:
         return "n/a"
-    return f"{v.mean():.{digits}f} +- {v.std():.{digits}f}" if len(v) > 1 else f"{v[0]:.{digits}f}"
+    text = f"{mean:.{digits}f} +- {std:.{digits}f}" if n > 1 else f"{mean:.{digits}f}"
+    return text if n == len(values) else f"{text} ({n} of {len(values)})"
 
 
 def analyze(runs: list[str | Path], out: Path, unseen: list[str] | None = None) -> dict[str, Any]:
@@ -105,9 +109,8 @@ def analyze(runs: list[str | Path], out: Path, unseen: list[str] | None = None) 
         row: dict[str, Any] = {"task": task, "method": obj, "seeds": [m["seed"] for m in ms]}
         for k in keys:
             vals = [m.get(k) for m in ms]
-            finite = [v for v in vals if v is not None and np.isfinite(v)]
-            row[k] = {"mean": float(np.mean(finite)) if finite else None,
-                      "std": float(np.std(finite)) if finite else None, "values": vals}
+            mean, std, n = stats.mean_std(vals)
+            row[k] = {"mean": mean if n else None, "std": std if n > 1 else None, "n": n, "values": vals}
         grouped.append(row)
     report = {"runs": [{k: v for k, v in m.items() if not k.startswith("points_")} for m in per_run],
               "groups": grouped}
@@ -158,7 +161,9 @@ def _figures(out: Path, groups: dict[tuple[str, str], list[dict[str, Any]]], per
     x = np.arange(len(labels))
     fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(labels)), 4))
     for off, vals, name in ((-0.2, sim, "similar pairs"), (0.2, ent, "entire pairs")):
-        ax.bar(x + off, [np.nanmean(v) for v in vals], 0.4, yerr=[np.nanstd(v) for v in vals], capsize=3, label=name)
+        spread = [stats.mean_std(v) for v in vals]
+        ax.bar(x + off, [m for m, _, _ in spread], 0.4, yerr=[s if n > 1 else 0.0 for _, s, n in spread], capsize=3,
+               label=name)
     ax.set_xticks(x, labels, fontsize=7)
     ax.set_ylim(0.4, 1.0)
     ax.set_ylabel("preference accuracy")

@@ -1,6 +1,8 @@
 """Statistics over trials and tasks, as rliable computes them (Agarwal et al. 2021), with numpy and scipy.
 
-* demonstration-normalised score: (R - R_random) / (R_demos - R_random), per run with its own data;
+* mean and spread over seeds: the sample standard deviation (ddof = 1), none for a single seed;
+* demonstration-normalised score: (R - R_random) / (R_demos - R_random), per run with its own data; none
+  where the demonstrations are not above random (the scale means nothing there);
 * IQM: the mean of the middle 50% of all runs' scores (``scipy.stats.trim_mean(x, 0.25)``);
 * stratified bootstrap: runs resampled with replacement within each task, the statistic recomputed on
   every resample, the percentile interval of those;
@@ -10,16 +12,26 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 from scipy import stats
 
 
+def mean_std(values: Iterable[float | None]) -> tuple[float, float, int]:
+    """Mean and sample standard deviation (ddof = 1: the spread over seeds; nan for fewer than two) of the
+    finite values, and how many there were (None and nan are not counted)."""
+    v = np.array([x for x in values if x is not None and np.isfinite(x)], float)
+    if not len(v):
+        return float("nan"), float("nan"), 0
+    return float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else float("nan"), len(v)
+
+
 def normalized(ret: float, random: float, demos: float) -> float:
-    """(R - random) / (demos - random): 0 is random, 1 the demonstrations' mean."""
+    """(R - random) / (demos - random): 0 is random, 1 the demonstrations' mean; nan where the
+    demonstrations are not above random (a negative span would turn the score's sign, a tiny one blow it up)."""
     span = demos - random
-    return float((ret - random) / span) if span != 0 else float("nan")
+    return float((ret - random) / span) if span > 0 else float("nan")
 
 
 def iqm(x: np.ndarray) -> float:
@@ -29,12 +41,13 @@ def iqm(x: np.ndarray) -> float:
 
 def stratified_bootstrap(per_task: Sequence[np.ndarray], statistic: Callable[[np.ndarray], float],
                          rng: np.random.Generator, reps: int = 2000, level: float = 0.95) -> tuple[float, float]:
-    """Percentile interval of ``statistic`` on all tasks' runs, resampling runs within each task."""
+    """Percentile interval of ``statistic`` on all tasks' runs, resampling runs within each task (the values
+    must be finite: leave out, and say so, what has no score before calling this)."""
     per_task = [np.asarray(t, float) for t in per_task if len(t)]
     values = np.empty(reps)
     for r in range(reps):
         values[r] = statistic(np.concatenate([t[rng.integers(len(t), size=len(t))] for t in per_task]))
-    lo, hi = np.nanpercentile(values, [100 * (1 - level) / 2, 100 * (1 + level) / 2])
+    lo, hi = np.percentile(values, [100 * (1 - level) / 2, 100 * (1 + level) / 2])
     return float(lo), float(hi)
 
 

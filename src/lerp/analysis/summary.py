@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from lerp.analysis import stats
 from lerp.errors import LerpError
 from lerp.io import read_json
 
@@ -26,11 +27,34 @@ def load_reports(paths: Sequence[str | Path]) -> list[dict[str, Any]]:
     return reports
 
 
-def _ms(values: list[float], digits: int = 1) -> str:
-    v = np.array([x for x in values if x is not None], dtype=float)
-    if len(v) == 0:
+def _ms(values: list[float | None], digits: int = 1) -> str:
+    """Mean +- sample std over seeds (the value alone for one), with "(k of n)" when some have none."""
+    mean, std, n = stats.mean_std(values)
+    if n == 0:
         return "n/a"
-    return f"{v.mean():.{digits}f} +- {v.std():.{digits}f}" if len(v) > 1 else f"{v[0]:.{digits}f}"
+    text = f"{mean:.{digits}f} +- {std:.{digits}f}" if n > 1 else f"{mean:.{digits}f}"
+    return text if n == len(values) else f"{text} ({n} of {len(values)})"
+
+
+def choose_mode(reports: Sequence[dict[str, Any]]) -> str:
+    """The policy mode a table of these runs reports: the one most of their learned policies were evaluated
+    in first ('stochastic', the reference's protocol, on a tie); each run then gives its value in that mode
+    (:func:`in_mode`), so no row averages the two."""
+    modes = [r["rl"]["policy_mode"] for r in reports if r.get("rl") and r["rl"].get("other_mode")]
+    return max(("stochastic", "deterministic"), key=modes.count)
+
+
+def in_mode(r: dict[str, Any], mode: str) -> dict[str, Any] | None:
+    """A run's evaluation of its learned policy in ``mode``: its ``rl`` or its ``rl.other_mode`` (with the
+    episodes and steps of ``rl``); a policy that has one mode (the bc and random methods) gives its own."""
+    rl = r.get("rl")
+    if not rl:
+        return None
+    other = rl.get("other_mode")
+    if rl.get("policy_mode") == mode or not other:
+        return dict(rl)
+    return {**{k: v for k, v in rl.items() if k != "other_mode"}, **other,
+            "other_mode": {k: v for k, v in rl.items() if k in other}}
 
 
 def _num(x: float) -> str:
@@ -71,13 +95,16 @@ def verdict(r: dict[str, Any]) -> str:
 
 
 def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
-    """Markdown and JSON: one row per (task, objective) with mean +- std over seeds, then one per run."""
+    """Markdown and JSON: one row per (task, method) with mean +- sample std over seeds, then one per run.
+    Every learned policy is reported in one mode first (:func:`choose_mode`), the other beside it."""
+    mode = choose_mode(reports)
+    other = {"stochastic": "deterministic", "deterministic": "stochastic"}[mode]
+    reports = [{**r, "rl": in_mode(r, mode)} for r in reports]
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in reports:
         groups[(r["task"], r.get("method") or r["objective"])].append(r)
-    modes = {(r.get("rl") or {}).get("policy_mode", "") for r in reports} - {""}
-    mode = modes.pop() if len(modes) == 1 else "stated"
-    other = {"stochastic": "deterministic", "deterministic": "stochastic"}.get(mode, "other mode")
+    single = sorted({f"{k[1]} ({r['rl']['policy_mode']})" for k, rs in groups.items() for r in rs
+                     if r.get("rl") and r["rl"].get("policy_mode") not in (mode, None)})
     labels = {r.get("progress_label", "forward progress (m)") for r in reports}
     prog = "progress (m)" if labels == {"forward progress (m)"} else "progress"  # Atari: the score, CartPole: steps
     lines = [f"| task | method | seeds | demos mean | demos best | BC | random | learned policy ({mode}) | length | "
@@ -92,7 +119,8 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
         wins = sum(1 for r in ok if r["rl"]["mean"] > r["demos"]["mean"])
         wall = [sum(v for v in r["timing"].values() if v) / 60 for r in ok]
         row: dict[str, Any] = {"task": task, "objective": obj, "seeds": [r["seed"] for r in ok],
-               "demos_mean": [r["demos"]["mean"] for r in ok], "demos_best": [r["demos"]["best"] for r in ok],
+               "runs": len(rs), "demos_mean": [r["demos"]["mean"] for r in ok],
+               "demos_best": [r["demos"]["best"] for r in ok],
                "bc": [r["bc"]["mean"] for r in ok], "random": [r["random"]["mean"] for r in ok],
                "rl": [r["rl"]["mean"] for r in ok], "rl_length": [r["rl"]["mean_length"] for r in ok],
                "rl_progress": [r["rl"]["mean_progress"] for r in ok],
@@ -103,11 +131,18 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
                "wins_other_mode": sum(1 for r in ok if (r["rl"].get("other_mode") or {}).get("mean", -np.inf)
                                       > r["demos"]["mean"])}
         rows.append(row)
-        lines.append(f"| {task} | {obj} | {len(ok)} | {_ms(row['demos_mean'])} | {_ms(row['demos_best'])} | "
+        seeds = f"{len(ok)}" if len(ok) == len(rs) else f"{len(ok)} of {len(rs)}"
+        lines.append(f"| {task} | {obj} | {seeds} | {_ms(row['demos_mean'])} | {_ms(row['demos_best'])} | "
                      f"{_ms(row['bc'])} | {_ms(row['random'])} | **{_ms(row['rl'])}** | {_ms(row['rl_length'], 0)} | "
                      f"{_ms(row['rl_progress'])} | {_ms(row['demos_progress'])} | {wins}/{len(ok)} | "
                      f"{_ms(row['rl_other_mode'])} | {_ms(row['rl_other_mode_progress'])} | "
                      f"{row['wins_other_mode']}/{len(ok)} | {_ms(wall)} |")
+    lines += ["", "Mean +- sample standard deviation over seeds; `k of n`: runs with a value among those given."]
+    if single:
+        lines.append(f"Policies with one mode, shown in the {mode} column: {', '.join(single)}.")
+    unfinished = [Path(r["_path"]).name for r in reports if not (r.get("rl") and r.get("demos"))]
+    if unfinished:
+        lines.append(f"Not evaluated (left out of the rows): {', '.join(sorted(unfinished))}.")
     lines += ["", "Per run:", "",
               f"| run | demos mean | learned policy ({mode}) | length | {prog} | verdict | "
               f"learned policy ({other}) | verdict |", "|---|---|---|---|---|---|---|---|"]
@@ -121,7 +156,7 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
                          f"{r['rl']['mean_progress']:.1f} | {verdict(r)} | "
                          + (f"{o['mean']:.1f} +- {o['std']:.1f}, {o['mean_progress']:.1f}{unit} | {verdict(alt)} |"
                             if o and alt else "n/a | |"))
-    return "\n".join(lines) + "\n", {"groups": rows}
+    return "\n".join(lines) + "\n", {"groups": rows, "policy_mode": mode}
 
 
 def write_summary(paths: list[str | Path], out: Path, title: str = "Returns") -> str:

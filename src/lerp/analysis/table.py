@@ -26,30 +26,40 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lerp.analysis import stats  # noqa: E402
-from lerp.analysis.summary import load_reports  # noqa: E402
+from lerp.analysis.summary import choose_mode, in_mode, load_reports  # noqa: E402
 from lerp.errors import LerpError  # noqa: E402
 from lerp.io import write_json  # noqa: E402
 
 
-def find_runs(paths: Sequence[str | Path]) -> list[Path]:
-    """Run folders: each path a run folder, or a folder (a sweep's ``runs/`` or above) holding some."""
+def find_runs(paths: Sequence[str | Path]) -> tuple[list[Path], list[Path]]:
+    """Run folders with a report, and those without one (unfinished or failed): each path a run folder, or
+    a folder (a sweep's ``runs/`` or above) holding some."""
     out: list[Path] = []
+    unfinished: list[Path] = []
     for p in map(Path, paths):
         if (p / "report.json").exists():
             out.append(p)
+        elif (p / "run.json").exists():
+            unfinished.append(p)
         elif p.is_dir():
-            out += sorted(r.parent for r in p.glob("runs/*/report.json")) or \
-                sorted(r.parent for r in p.glob("*/report.json"))
+            inner = p / "runs" if (p / "runs").is_dir() else p
+            runs = {f.parent for name in ("report.json", "run.json") for f in inner.glob(f"*/{name}")}
+            for run in sorted(runs):
+                (out if (run / "report.json").exists() else unfinished).append(run)
         else:
             raise LerpError(f"no such run or sweep folder: {p}")
     if not out:
         raise LerpError(f"no run reports under {', '.join(map(str, paths))}")
-    return out
+    return out, unfinished
 
 
 def _ms(v: list[float]) -> tuple[float, float]:
-    a = np.array(v, float)
-    return (float(a.mean()), float(a.std())) if len(a) else (float("nan"), float("nan"))
+    mean, std, _ = stats.mean_std(v)
+    return mean, std
+
+
+def _num(x: float, digits: int = 1) -> str:
+    return "n/a" if not np.isfinite(x) else f"{x:.{digits}f}"
 
 
 def beats_with_progress(r: dict[str, Any]) -> bool:
@@ -63,75 +73,99 @@ def beats_with_progress(r: dict[str, Any]) -> bool:
     return above and bool(prog >= dprog)
 
 
-def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000) -> dict[str, Any]:
+def _value(x: float | None) -> float:
+    return float("nan") if x is None else float(x)
+
+
+def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
+          unfinished: Sequence[str | Path] = ()) -> dict[str, Any]:
+    """Table 1 and the aggregates of ``reports``. Every learned policy is taken in one mode
+    (:func:`~lerp.analysis.summary.choose_mode`); runs without an evaluation, and ``unfinished`` folders,
+    are listed as left out, never averaged silently; runs whose demonstrations are not above random have no
+    normalised score and are left out of the aggregates, counted."""
+    mode = choose_mode(reports)
     by: dict[str, dict[str, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
+    left_out = [str(p) for p in unfinished]
     for r in reports:
+        r = {**r, "rl": in_mode(r, mode)}
         if r.get("rl") and r.get("demos") and r.get("random"):
             by[r["task"]][r.get("method") or r["objective"]].append(r)
+        else:
+            left_out.append(r.get("_path", f"{r.get('task')} seed {r.get('seed')}"))
     if not by:
         raise LerpError("no finished runs (with an evaluated policy) among the reports")
     tasks = sorted(by)
     methods = sorted({m for t in tasks for m in by[t]})
     rows = []
     for t in tasks:
-        everything = [r for m in by[t] for r in by[t][m]]
-        row: dict[str, Any] = {"task": t, "demos_mean": _ms([r["demos"]["mean"] for r in everything])[0],
-                               "demos_best": _ms([r["demos"]["best"] for r in everything])[0],
-                               "bc": _ms([r["bc"]["mean"] for r in everything]),
-                               "random": _ms([r["random"]["mean"] for r in everything])[0],
-                               "demos_progress": _ms([r["demos"].get("mean_progress", np.nan) for r in everything])[0],
+        # the demonstrations and baselines once per seed's data, however many methods ran on it
+        data = list({(r["seed"], r["demos"]["mean"]): r for m in by[t] for r in by[t][m]}.values())
+        row: dict[str, Any] = {"task": t, "demos_mean": _ms([r["demos"]["mean"] for r in data])[0],
+                               "demos_best": _ms([r["demos"]["best"] for r in data])[0],
+                               "bc": _ms([r["bc"]["mean"] for r in data]),
+                               "random": _ms([r["random"]["mean"] for r in data])[0],
+                               "demos_progress": _ms([_value(r["demos"].get("mean_progress")) for r in data])[0],
                                "methods": {}}
         for m in methods:
             rs = by[t].get(m, [])
             rets = [r["rl"]["mean"] for r in rs]
+            own_demos = _ms([r["demos"]["mean"] for r in rs])[0]
+            own_best = _ms([r["demos"]["best"] for r in rs])[0]
             row["methods"][m] = {"avg": _ms(rets)[0], "stdev": _ms(rets)[1], "trials": len(rs),
                                  "seeds": [r["seed"] for r in rs], "returns": rets,
+                                 "policy_modes": sorted({r["rl"]["policy_mode"] for r in rs
+                                                        if r["rl"].get("policy_mode")}),
+                                 "demos_mean": own_demos, "demos_best": own_best,
                                  "beats_demos": sum(r["rl"]["mean"] > r["demos"]["mean"] for r in rs),
                                  "beats_with_progress": sum(beats_with_progress(r) for r in rs),
-                                 "progress": _ms([r["rl"].get("mean_progress") or np.nan for r in rs])[0],
+                                 "progress": _ms([_value(r["rl"].get("mean_progress")) for r in rs])[0],
                                  "normalized": [stats.normalized(r["rl"]["mean"], r["random"]["mean"],
                                                                  r["demos"]["mean"]) for r in rs]}
         rows.append(row)
     rng = np.random.default_rng(seed)
+
+    def scores(row: dict[str, Any], m: str) -> np.ndarray:
+        v = np.array(row["methods"][m]["normalized"], float)
+        return v[np.isfinite(v)]
+
     agg: dict[str, Any] = {}
     for m in methods:
-        per_task = [np.array(row["methods"][m]["normalized"]) for row in rows if row["methods"][m]["trials"]]
+        per_task = [scores(row, m) for row in rows if len(scores(row, m))]
         if not per_task:
             continue
         allv = np.concatenate(per_task)
         lo, hi = stats.stratified_bootstrap(per_task, stats.iqm, rng, reps)
-        inc_mean = [(row["methods"][m]["avg"] - row["demos_mean"]) / abs(row["demos_mean"]) for row in rows
-                    if row["methods"][m]["trials"]]
-        inc_best = [(row["methods"][m]["avg"] - row["demos_best"]) / abs(row["demos_best"]) for row in rows
-                    if row["methods"][m]["trials"]]
+        cells = [row["methods"][m] for row in rows if row["methods"][m]["trials"]]
+        inc_mean = [(c["avg"] - c["demos_mean"]) / abs(c["demos_mean"]) for c in cells if c["demos_mean"]]
+        inc_best = [(c["avg"] - c["demos_best"]) / abs(c["demos_best"]) for c in cells if c["demos_best"]]
         agg[m] = {"iqm": stats.iqm(allv), "iqm_ci": [lo, hi], "mean_normalized": float(np.mean(allv)),
                   "tasks": len(per_task), "runs": int(len(allv)),
-                  "increase_over_demos_mean": float(np.mean(inc_mean)),
-                  "increase_over_demos_best": float(np.mean(inc_best))}
+                  "no_score": sum(c["trials"] for c in cells) - int(len(allv)),
+                  "increase_over_demos_mean": float(np.mean(inc_mean)) if inc_mean else float("nan"),
+                  "increase_over_demos_best": float(np.mean(inc_best)) if inc_best else float("nan")}
     pairs = {}
     for a in methods:
         for b in methods:
             if a == b:
                 continue
-            common = [row for row in rows if row["methods"][a]["trials"] and row["methods"][b]["trials"]]
+            common = [row for row in rows if len(scores(row, a)) and len(scores(row, b))]
             if not common:
                 continue
-            xs = [np.array(row["methods"][a]["normalized"]) for row in common]
-            ys = [np.array(row["methods"][b]["normalized"]) for row in common]
+            xs = [scores(row, a) for row in common]
+            ys = [scores(row, b) for row in common]
             pairs[f"{a}>{b}"] = {"p": stats.probability_of_improvement(xs, ys),
                                  "ci": list(stats.improvement_interval(xs, ys, rng, reps)), "tasks": len(common)}
-    modes = {r["rl"].get("policy_mode") for r in reports if r.get("rl")}
     return {"tasks": tasks, "methods": methods, "rows": rows, "aggregates": agg, "improvement": pairs,
-            "policy_mode": modes.pop() if len(modes) == 1 else "mixed"}
+            "policy_mode": mode, "left_out": left_out}
 
 
 def markdown(t: dict[str, Any]) -> str:
     ms = t["methods"]
     lines = ["# Table 1: returns over trials", "",
              f"Ground-truth return of PPO on each method's learned reward, {t['policy_mode']} policy; Avg. and "
-             "Stdev. over trials (seeds), the mean progress (the task's progress measure) beside it; "
-             "`trials (beats / with progress)`: trials, those above the demonstrations' mean return, and those "
-             "above it with at least the demonstrations' progress.", "",
+             "Stdev. (sample, n - 1) over trials (seeds), the mean progress (the task's progress measure) beside "
+             "it; `trials (beats / with progress)`: trials, those above the demonstrations' mean return, and those "
+             "above it with at least the demonstrations' progress. Demos, BC and random: once per seed's data.", "",
              "| task | demos mean | demos best | demos progress | BC | random | " + " | ".join(
                  f"{m} Avg. | {m} Stdev. | {m} progress | {m} trials (beats / with progress)" for m in ms) + " |",
              "|---|---|---|---|---|---|" + "---|---|---|---|" * len(ms)]
@@ -139,22 +173,30 @@ def markdown(t: dict[str, Any]) -> str:
         cells = []
         for m in ms:
             c = row["methods"][m]
-            cells += ([f"{c['avg']:.1f}", f"{c['stdev']:.1f}", f"{c['progress']:.1f}",
+            cells += ([_num(c["avg"]), _num(c["stdev"]), _num(c["progress"]),
                        f"{c['trials']} ({c['beats_demos']} / {c['beats_with_progress']})"]
                       if c["trials"] else ["", "", "", "0"])
-        lines.append(f"| {row['task']} | {row['demos_mean']:.1f} | {row['demos_best']:.1f} | "
-                     f"{row['demos_progress']:.1f} | {row['bc'][0]:.1f} | "
-                     f"{row['random']:.1f} | " + " | ".join(cells) + " |")
+        lines.append(f"| {row['task']} | {_num(row['demos_mean'])} | {_num(row['demos_best'])} | "
+                     f"{_num(row['demos_progress'])} | {_num(row['bc'][0])} | "
+                     f"{_num(row['random'])} | " + " | ".join(cells) + " |")
+    single = sorted({f"{m} ({mode})" for row in t["rows"] for m, c in row["methods"].items()
+                     for mode in c.get("policy_modes", []) if mode != t["policy_mode"]})
+    if single:
+        lines += ["", f"Policies with one mode, shown as they are: {', '.join(single)}."]
+    if t.get("left_out"):
+        lines += ["", f"Left out (no evaluated policy yet, or failed): {', '.join(t['left_out'])}."]
     lines += ["", "## Aggregates over tasks", "",
-              "Demonstration-normalised score (R - random) / (demos - random) per run. IQM with a 95% stratified "
-              "bootstrap interval; the paper's average increase over the demonstrations' mean and best "
-              "(mean over tasks of (Avg. - D) / |D|).", "",
-              "| method | tasks | runs | IQM | 95% CI | mean | increase over demos mean | over demos best |",
-              "|---|---|---|---|---|---|---|---|"]
+              "Demonstration-normalised score (R - random) / (demos - random) per run (none where the demonstrations "
+              "are not above random: `no score`). IQM with a 95% stratified bootstrap interval; the paper's average "
+              "increase over the demonstrations' mean and best (mean over tasks of (Avg. - D) / |D|, D of the "
+              "method's own runs).", "",
+              "| method | tasks | runs | no score | IQM | 95% CI | mean | increase over demos mean | over demos best |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for m, a in t["aggregates"].items():
-        lines.append(f"| {m} | {a['tasks']} | {a['runs']} | {a['iqm']:.2f} | [{a['iqm_ci'][0]:.2f}, "
-                     f"{a['iqm_ci'][1]:.2f}] | {a['mean_normalized']:.2f} | "
-                     f"{100 * a['increase_over_demos_mean']:.0f}% | {100 * a['increase_over_demos_best']:.0f}% |")
+        lines.append(f"| {m} | {a['tasks']} | {a['runs']} | {a['no_score']} | {a['iqm']:.2f} | "
+                     f"[{a['iqm_ci'][0]:.2f}, {a['iqm_ci'][1]:.2f}] | {a['mean_normalized']:.2f} | "
+                     f"{_num(100 * a['increase_over_demos_mean'], 0)}% | "
+                     f"{_num(100 * a['increase_over_demos_best'], 0)}% |")
     if t["improvement"]:
         lines += ["", "Probability of improvement P(X > Y) (per task over pairs of runs, averaged over tasks; "
                   "95% stratified bootstrap interval):", "", "| X > Y | P | 95% CI | tasks |", "|---|---|---|---|"]
@@ -179,7 +221,7 @@ def figure1(reports: list[dict[str, Any]], t: dict[str, Any], path: Path) -> Non
             n = min(len(c) for c in curves)
             xs = np.array([p["timesteps"] for p in curves[0][:n]])
             ys = np.array([[p["mean_return"] for p in c[:n]] for c in curves])
-            mean, std = ys.mean(0), ys.std(0)
+            mean, std = ys.mean(0), ys.std(0, ddof=1) if len(ys) > 1 else np.zeros(ys.shape[1])
             ax.plot(xs, mean, label=f"{m} ({len(curves)})")
             ax.fill_between(xs, mean - std, mean + std, alpha=0.2)
         ax.axhline(row["demos_mean"], color="k", ls="--", lw=1, label="demos mean")
@@ -213,8 +255,9 @@ def aggregates_plot(t: dict[str, Any], path: Path) -> None:
 
 
 def write_table(paths: Sequence[str | Path], out: Path, seed: int = 0, reps: int = 2000) -> dict[str, Any]:
-    reports = load_reports(find_runs(paths))
-    t = build(reports, seed, reps)
+    found, unfinished = find_runs(paths)
+    reports = load_reports(found)
+    t = build(reports, seed, reps, unfinished)
     out.mkdir(parents=True, exist_ok=True)
     (out / "table1.md").write_text(markdown(t))
     write_json(out / "table1.json", t)
