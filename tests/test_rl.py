@@ -317,3 +317,20 @@ def _sb3_name(policy):
     from lerp.policies import _sb3_class
 
     return _sb3_class(policy)
+
+
+def test_target_kl_stops_a_rollouts_epochs_early():
+    """``--target-kl``: PPO leaves a rollout's remaining epochs once an update's approx_kl passes 1.5 x the
+    target; unset, every epoch runs (the reference)."""
+    import dataclasses
+
+    from lerp.algorithms.ppo import make_ppo
+
+    updates = {}
+    for target in (None, 1e-6):
+        cfg = dataclasses.replace(SMALL, n_epochs=5, target_kl=target)
+        ppo = make_ppo(cfg, make_venv("Hopper-v5", cfg, 0), 0, None)
+        assert ppo.target_kl == target
+        ppo.learn(total_timesteps=2 * cfg.n_envs * cfg.n_steps)
+        updates[target] = ppo._n_updates
+    assert updates[None] == 2 * 5 and 2 <= updates[1e-6] < 2 * 5  # at least one epoch a rollout, then stopped

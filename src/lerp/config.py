@@ -46,6 +46,9 @@ class PPOConfig:
     net_arch: tuple[int, ...] = _f((64, 64), "hidden sizes of policy and value MLPs")
     norm_obs: bool = _f(True, "VecNormalize observations")
     norm_reward: bool = _f(True, "VecNormalize rewards (scaling by the running return std)")
+    target_kl: float | None = setting(None, "stop a rollout's epochs once an update's approx_kl passes 1.5 x this "
+                                      "(SB3's target_kl; none: every epoch, the reference). The paper preset's 32 "
+                                      "minibatches run hot on HalfCheetah: results/ppo-stability.md", added=True)
     precision: str = setting("float32", "arithmetic of PPO's updates: float32, bfloat16 (torch autocast around the "
                              "gradient steps; about 3x faster CNN updates on CPUs with AMX), or auto (bfloat16 where "
                              "the CPU supports it); rollouts and evaluation stay float32", added=True)
@@ -450,7 +453,8 @@ def validate(cfg: Config) -> None:
         if value < 0:
             raise LerpError(f"{name} must be at least 0, got {value}")
     for name, value in (("ppo.learning_rate", cfg.ppo.learning_rate), ("bc.learning_rate", cfg.bc.learning_rate),
-                        ("reward.learning_rate", cfg.reward.learning_rate), ("ppo.clip_range", cfg.ppo.clip_range)):
+                        ("reward.learning_rate", cfg.reward.learning_rate), ("ppo.clip_range", cfg.ppo.clip_range),
+                        *([("ppo.target_kl", cfg.ppo.target_kl)] if cfg.ppo.target_kl is not None else [])):
         if not value > 0:
             raise LerpError(f"{name} must be positive, got {value}")
     for name, value in (("ppo.gamma", cfg.ppo.gamma), ("ppo.gae_lambda", cfg.ppo.gae_lambda)):

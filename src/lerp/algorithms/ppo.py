@@ -91,7 +91,8 @@ def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None) 
     return algo(sb3_policy_for(venv.observation_space), venv, learning_rate=lambda remaining: lr * remaining,
                n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma,
                gae_lambda=cfg.gae_lambda,
-               clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, seed=seed, device="cpu", verbose=0,
+               clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, target_kl=cfg.target_kl, seed=seed, device="cpu",
+               verbose=0,
                policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "optimizer_kwargs": dict(ADAM)},
                tensorboard_log=str(tensorboard) if tensorboard else None)
 
