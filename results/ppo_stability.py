@@ -93,14 +93,16 @@ def main() -> None:
              f"{args.within / 2000:.0f}k after. A spike: an update with approx_kl above {args.spike}.", "",
              f"Falls: {len(b)}; windows with a spike: **{spike_b:.0%}** of the windows around falls, "
              f"**{spike_o:.0%}** of {len(o)} windows of the same width elsewhere in the same runs.", "",
-             "| run | steps logged | updates | approx_kl median | clip fraction median | spikes | falls | action std first / last |",
+             "| run | steps logged | updates | approx_kl median | clip fraction median | spikes | falls "
+             "| action std first / last |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r.get("summary"):
             lines.append(f"| {Path(r['run']).parent.name}/{Path(r['run']).name} | {r['steps'][0]}-{r['steps'][1]} | "
                          f"{r['updates']} | {r['kl_median']:.3f} | {r['clip_median']:.2f} | {r['spikes']} | "
                          f"{r['falls']} | {r['std_first_last'][0]:.3f} / {r['std_first_last'][1]:.3f} |")
-    lines += ["", "| run | fall at step | return from | to | largest approx_kl near it | action std |", "|---|---|---|---|---|---|"]
+    lines += ["", "| run | fall at step | return from | to | largest approx_kl near it | action std |",
+              "|---|---|---|---|---|---|"]
     for r in rows:
         if not r.get("summary"):
             lines.append(f"| {Path(r['run']).parent.name}/{Path(r['run']).name} | {r['step']} | {r['from']} | "
