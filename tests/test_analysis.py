@@ -138,3 +138,37 @@ def test_freeze_note_flags_a_lucky_freeze_test_only():
     assert freeze_note(lucky, 620.0, 3) is None
     assert freeze_note({"eval_return": 90.0, "target_return": 500, "reached_target": False}, 80.0, 3) is None
     assert freeze_note({"eval_return": 90.0, "target_return": None, "reached_target": False}, 80.0, 3) is None
+
+
+def test_pipeline_preference_accuracy_on_a_known_reward():
+    """The accuracy the reward stage and `lerp analyze` report (``reward_metrics``: snippet sums of the test
+    pairs, better > worse), on a reward that is the first input: it ranks 2 of 3 pairs right, for the reward PPO
+    optimises (here scaled, minus nothing) and for the raw ensemble mean alike."""
+    import torch
+
+    from lerp import RewardModel
+    from lerp.analysis.metrics import reward_metrics
+    from lerp.data.pairs import PairSet
+    from lerp.data.trajectories import Trajectory
+    from lerp.rewards.normalizers import LearnedReward
+
+    model = RewardModel(2, 1, hidden=(), ensemble=1, in_mean=np.zeros(2), in_std=np.ones(2))
+    with torch.no_grad():
+        model.members[0][0].weight.copy_(torch.tensor([[1.0, 0.0]]))
+        model.members[0][0].bias.fill_(0.0)
+        model.out_std.fill_(2.0)
+
+    def traj(level, eta):  # r = level at every step; the true reward falls with eta
+        obs = np.column_stack([np.full(11, level), np.zeros(11)]).astype(np.float32)
+        return Trajectory(obs=obs, acts=np.zeros((10, 1), np.float32), rews=np.full(10, 1.0 - eta), eta=eta)
+
+    held = [traj(3.0, 0.0), traj(1.0, 0.5), traj(2.0, 1.0)]  # the reward swaps the two noisier ones
+    n = 3
+    pairs = PairSet(better=np.array([0, 1, 0]), worse=np.array([1, 2, 2]), start_better=np.array([0, 2, 4]),
+                    start_worse=np.array([1, 0, 3]), length_better=np.full(n, 5), length_worse=np.full(n, 5),
+                    eta_better=np.array([0.0, 0.5, 0.0]), eta_worse=np.array([0.5, 1.0, 1.0]),
+                    member=np.full(n, -1), stride=np.ones(n, int))
+    m = reward_metrics(model, held, pairs, held[:1], rl_reward=LearnedReward(model, "scale"))
+    assert m["pref_acc_entire"] == pytest.approx(2 / 3) and m["raw_pref_acc_entire"] == pytest.approx(2 / 3)
+    assert m["pref_acc_similar"] == 0.0  # the pair closest in log eta (0.5 vs 1.0) is the wrong one
+    assert m["corr_synthetic"] == pytest.approx(np.corrcoef([30.0, 10.0, 20.0], [10.0, 5.0, 0.0])[0, 1])

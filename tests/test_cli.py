@@ -104,13 +104,23 @@ def smoke_run(tmp_path_factory):
 def test_smoke_run_end_to_end(smoke_run):
     out, res = smoke_run
     report = json.loads((out / "report.json").read_text())
-    for key in ("task", "objective", "seed", "preset", "demos", "bc", "random", "noise_curve", "reward", "rl",
-                "curve", "timing"):
-        assert key in report, key
+    # the contract (schema 2): a key added, dropped or renamed must come with a schema_version bump
+    assert set(report) == {"schema_version", "task", "method", "objective", "seed", "preset", "progress_label",
+                           "demos", "bc", "random", "noise_curve", "reward", "rl", "curve", "timing", "stack",
+                           "notes"}
     assert report["task"] == "Hopper-v5" and report["objective"] == "lerp"
-    assert set(report["demos"]) >= {"returns", "mean", "best"}
-    assert set(report["rl"]) >= {"mean", "std", "mean_length", "mean_progress", "episodes", "timesteps"}
-    assert set(report["reward"]) >= {"pref_acc_entire", "pref_acc_similar", "corr_synthetic", "corr_initial"}
+    assert set(report["demos"]) >= {"returns", "mean", "best", "std", "mean_length", "mean_progress"}
+    for section in ("bc", "random"):
+        assert set(report[section]) >= {"returns", "mean", "best", "std", "episodes", "mean_length", "mean_progress"}
+    assert set(report["noise_curve"][0]) >= {"eta", "mean_return", "std_return", "mean_length", "episodes"}
+    assert set(report["curve"][0]) >= {"timesteps", "mean_return", "train_true_return"}
+    assert set(report["rl"]) >= {"mean", "std", "mean_length", "mean_progress", "episodes", "timesteps",
+                                 "policy_mode", "other_mode"}
+    # the reward section carries the reward stage's own numbers, finite
+    stage_metrics = json.loads((out / "reward" / "metrics.json").read_text())
+    for key in ("pref_acc_entire", "pref_acc_similar", "corr_synthetic", "raw_pref_acc_entire"):  # smoke: 2 demos
+        assert report["reward"][key] is not None and np.isfinite(report["reward"][key]), (key, report["reward"])
+        assert report["reward"][key] == pytest.approx(stage_metrics[key]), key
     assert [c["eta"] for c in report["noise_curve"]] == [0.0, 0.25, 0.5, 0.75, 1.0]
     assert report["curve"] and "mean_return" in report["curve"][0]
     for png in ("learning_curve.png", "noise_curve.png", "reward_scatter.png"):
@@ -188,7 +198,8 @@ def test_until_stops_after_the_named_stage(smoke_run, tmp_path):
     assert (dest / "reward" / "DONE").exists()
     assert not (dest / "rl").exists() and not (dest / "eval").exists()
     report = json.loads((dest / "report.json").read_text())
-    assert report["objective"] == "lerp-l" and report["reward"]["pref_acc_entire"] is not None
+    assert report["objective"] == "lerp-l" and np.isfinite(report["reward"]["pref_acc_entire"])
+    assert "rl" in report and report["rl"] is None and report["curve"] is None  # a stage not run is null
     one_line_error(cli("run", "--preset", "smoke", "--until", "nowhere", "--out", str(tmp_path / "x")),
                    "unknown stage 'nowhere'")
 
@@ -279,6 +290,7 @@ def test_bad_options_and_paths(tmp_path):
     (("--method", "giril", "--giril-kl-weight", "-1"), "kl_weight >= 0"),
     (("--method", "gail", "--objective", "drex"), "--objective is for the preference methods"),
     (("--reuse", "nowhere"), "--reuse nowhere is not a lerp run folder"),
+    (("--target-kl", "0"), "ppo.target_kl must be positive, got 0.0"),
 ])
 def test_a_bad_value_is_refused_in_one_line_before_anything_runs(tmp_path, args, pattern):
     """Values argparse refuses (a parse error, an integer option given inf) come out as lerp's own one-line error,
@@ -534,3 +546,25 @@ def test_bc_candidates_keep_the_one_whose_episodes_look_most_like_the_demonstrat
     assert rows[0]["seed"] == stage_seed(0, "bc")
     one_line_error(cli("run", "--task", "ALE/Pong-v5", "--preset", "smoke", "--candidates", "2",
                         "--out", str(tmp_path / "bad")), "bc.candidates > 1 compares state distributions")
+
+
+GRID = ("sweep", "--tasks", "Hopper-v5", "--methods", "lerp")
+
+
+@pytest.mark.parametrize("args, pattern", [
+    (("theory", "--mdps", "1"), "--mdps must be at least 2, got 1"),
+    ((*GRID, "--seeds", "0", "--cpus-per-run", "0"), "--cpus-per-run must be at least 1, got 0"),
+    ((*GRID, "--seeds", "0", "--set", "rl-steps"), "--set 'rl-steps': give OPTION=VALUE"),
+    ((*GRID, "--seeds", "5-2"), "--seeds names no seed"),
+    ((*GRID, "--seeds", "a-b"), "give seeds as 0-8, 0,3,5 or 0-2,7"),
+    (("summarize", "nowhere"), "nowhere has no report.json"),
+    (("table", "nowhere"), "no such run or sweep folder: nowhere"),
+    (("report",), "is not a lerp run folder (no config.json)"),
+])
+def test_the_other_commands_refuse_bad_input_in_one_line(tmp_path, args, pattern):
+    """Each subcommand's own checks, before any work: one `lerp: error:` line and exit 2."""
+    out = tmp_path / "out"
+    out.mkdir()
+    res = cli(*args, "--out", str(out))
+    one_line_error(res, pattern)
+    assert not list(out.iterdir())

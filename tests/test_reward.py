@@ -82,6 +82,13 @@ def test_same_seed_same_model_and_save_load(tmp_path):
     np.testing.assert_allclose(out, a.predict_members(obs).mean(0), rtol=1e-6)
     with pytest.raises(LerpError, match=r"shape \[T, 4\]"):
         loaded.predict(obs[:, :3])
+    # everything the rl stage reads after loading: the clamp, the output statistics, the meta (its precision)
+    for (k, va), (k2, vb) in zip(a.state_dict().items(), loaded.state_dict().items(), strict=True):
+        assert k == k2 and torch.equal(va, vb), k
+    assert loaded.meta == a.meta and torch.isfinite(loaded.in_lo).all() and (loaded.in_hi > loaded.in_lo).all()
+    far = np.full((2, 4), 100.0, np.float32)  # beyond the training states: the clamp acts
+    np.testing.assert_allclose(RewardModel.load(tmp_path / "model.json").predict(far), a.predict(far), rtol=1e-6)
+    assert np.allclose(a.predict(far), a.predict(np.full((2, 4), 1e4, np.float32)))
 
 
 def test_a_linear_term_adds_w_dot_z_to_each_member_and_survives_save_load(tmp_path):
