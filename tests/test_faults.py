@@ -97,19 +97,22 @@ def test_overwrite_also_rebuilds_a_damaged_stage_and_what_depends_on_it(clean, t
 
 
 def test_a_second_process_on_a_busy_folder_is_refused_then_waits(tmp_path):
+    """This process holds the folder's lock (as a running `lerp run` would): another is refused at once, naming
+    the holder; with --wait it runs once the lock is released. No timing decides the outcome."""
+    from lerp.pipeline.runs import RunFolder
+
     out = tmp_path / "busy"
     cmd = [sys.executable, "-m", "lerp.cli", "run", *SMOKE, "--out", str(out)]
-    first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 60
-    while not (out / ".lock.json").exists() and time.time() < deadline:
-        time.sleep(0.05)
-    second = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    waited = subprocess.run([*cmd, "--wait"], capture_output=True, text=True, timeout=600)
-    assert first.wait(timeout=600) == 0
+    with RunFolder(out, "CartPole-v1", 0).lock():
+        second = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        waited = subprocess.Popen([*cmd, "--wait"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        time.sleep(1.0)
+        assert waited.poll() is None
     assert second.returncode == 2, second.stderr
-    assert f"in use by another lerp process (pid {first.pid}" in second.stderr
+    assert f"in use by another lerp process (pid {os.getpid()}" in second.stderr
     assert "Traceback" not in second.stderr
-    assert waited.returncode == 0, waited.stderr[-2000:]
+    assert waited.wait(timeout=600) == 0, waited.stderr.read()[-2000:]
+    assert (out / "eval" / "DONE").exists()
 
 
 def test_the_lock_of_a_killed_process_is_taken_over(tmp_path):
