@@ -171,12 +171,25 @@ def test_analyze_end_to_end(smoke_run, tmp_path):
     rep = json.loads((tmp_path / "an" / "report.json").read_text())
     run = rep["runs"][0]
     assert run["n_unseen"] == 3  # the smoke demonstrator keeps one later checkpoint, rolled out 3 times
-    for key in ("pref_acc_entire", "pref_acc_similar", "corr_synthetic", "corr_initial", "corr_unseen"):
-        assert key in run
+    stage = json.loads((out / "reward" / "metrics.json").read_text())  # the model in memory, before it was saved
+    for key in ("pref_acc_entire", "pref_acc_similar", "corr_synthetic"):  # the model loaded from disk
+        assert run[key] is not None and run[key] == pytest.approx(stage[key]), key
+    assert np.isfinite(run["corr_unseen"])
     assert (tmp_path / "an" / "preference_accuracy.png").stat().st_size > 1000
     assert "Table 2" in (tmp_path / "an" / "report.md").read_text()
     assert json.loads((out / "analysis.json").read_text())["n_unseen"] == 3
     one_line_error(cli("analyze", str(tmp_path), "--out", str(tmp_path / "x")), "no finished reward stage")
+    # more trajectories of better agents: TASK=FILE, or a file whose metadata names its task
+    unseen = out / "unseen" / "unseen.npz"
+    assert cli("analyze", str(out), "--unseen", f"Hopper-v5={unseen}", "--out", str(tmp_path / "u")).returncode == 0
+    assert json.loads((tmp_path / "u" / "report.json").read_text())["runs"][0]["n_unseen"] == 6
+    assert cli("analyze", str(out), "--unseen", str(unseen), "--out", str(tmp_path / "u2")).returncode == 0
+    one_line_error(cli("analyze", str(out), "--unseen", str(tmp_path / "gone.npz"), "--out", str(tmp_path / "x")),
+                   "no such file")
+    trajs = tj.load(unseen)
+    tj.save(tmp_path / "anonymous.npz", trajs, {})
+    one_line_error(cli("analyze", str(out), "--unseen", str(tmp_path / "anonymous.npz"), "--out",
+                       str(tmp_path / "x")), "names no task in its metadata; pass --unseen TASK=FILE")
 
 
 def test_reuse_copies_matching_stages(smoke_run, tmp_path):

@@ -78,9 +78,15 @@ def test_tabular_rewards_rank_noisy_policies_correctly(objective):
 def test_tabular_method_reports_values():
     res = tabular_method(random_mdp(10, 3, np.random.default_rng(5)), TabularConfig(n_pairs=300, updates=100), 0)
     v = res["value"]
-    assert v["uniform"] <= v["optimal"] and v["demonstrator"] <= v["optimal"] + 1e-9
-    for obj in ("drex", "lerp", "lerp-l"):
-        assert res["objectives"][obj]["value"] <= v["optimal"] + 1e-9
+    assert v["uniform"] < v["demonstrator"] < v["optimal"]
+    assert set(res["objectives"]) == {"drex", "lerp", "lerp-l", "me-irl"}
+    for r in res["objectives"].values():
+        assert r["value"] <= v["optimal"] + 1e-9 and r["beats_demonstrator"] == (r["value"] > v["demonstrator"] + 1e-9)
+    # on this MDP (seeded) the learned rewards of D-REX and LERP lead past the demonstrator, most of the way to
+    # the optimum (7.61 and 7.63 of 7.70, the demonstrator 5.85): a broken reward or pair set would not
+    for obj in ("drex", "lerp"):
+        assert res["objectives"][obj]["value"] > v["demonstrator"] + 0.5 * (v["optimal"] - v["demonstrator"]), obj
+        assert res["objectives"][obj]["reward_corr"] > 0.2, obj
 
 
 @pytest.mark.slow  # minutes on an AVX2 machine (session 16: the suite took 22 min there)
