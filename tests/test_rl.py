@@ -84,9 +84,9 @@ def test_normalisers_on_known_outputs():
 class RecordRewards(BaseCallback):
     """What PPO's rollout buffer received, against what the wrapper handed out and the truth."""
 
-    def __init__(self, wrapper: RewardVecEnv) -> None:
+    def __init__(self) -> None:
         super().__init__()
-        self.wrapper, self.given, self.truth, self.buffers = wrapper, [], [], []
+        self.given, self.truth, self.buffers = [], [], []
 
     def _on_step(self) -> bool:
         self.given.append(np.array(self.locals["rewards"]))
@@ -98,16 +98,24 @@ class RecordRewards(BaseCallback):
 
 
 def test_ppo_learns_from_the_learned_reward_only(tmp_path):
-    """The rewards in PPO's rollout buffer are those of the learned formula, never the true ones."""
+    """The rewards in PPO's rollout buffer, through ``train_ppo`` as the rl stage calls it, are those of the
+    learned formula on the transitions it made (members minus their floor, over their std, averaged, minus the
+    control penalty), never the true ones."""
     cfg = PPOConfig(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, norm_reward=False)
     model = model_for(TASK)
-    probe = make_venv(TASK, cfg, seed=0, model=model)
-    cb = RecordRewards(probe.venv)
-    train_ppo(TASK, cfg, 128, seed=0, out=tmp_path, model=model, extra_callbacks=[cb])
+    cb = RecordRewards()
+    _, venv, _ = train_ppo(TASK, cfg, 128, seed=0, out=tmp_path, model=model, reward_norm="floor", ctrl_cost=0.5,
+                           record=True, extra_callbacks=[cb])
     buffer = np.concatenate(cb.buffers)  # [steps, envs]
-    given, truth = np.stack(cb.given), np.stack(cb.truth)
-    np.testing.assert_allclose(buffer, given, rtol=1e-5, atol=1e-6)  # no truncation in 64 steps
-    assert np.abs(buffer - truth).min() > 1e-6
+    recorded = venv.venv.recorded
+    assert len(recorded) == len(buffer) == 128 // cfg.n_envs
+    expected = []
+    for _, acts, nxt, _ in recorded:
+        members = (model.predict_members(nxt) - np.array([[0.3], [-0.2]])) / np.array([[2.0], [0.5]])
+        expected.append(members.mean(0) - 0.5 * np.sum(acts.astype(np.float64) ** 2, axis=1))
+    np.testing.assert_allclose(buffer, np.stack(expected), rtol=1e-4, atol=1e-5)  # no truncation in 64 steps
+    np.testing.assert_allclose(buffer, np.stack(cb.given), rtol=1e-5, atol=1e-6)
+    assert np.abs(buffer - np.stack(cb.truth)).min() > 1e-6
 
 
 def test_episode_record_carries_learned_and_true_return():
