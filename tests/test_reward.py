@@ -258,3 +258,33 @@ def test_auto_precision_is_bfloat16_only_where_the_cpu_does_it_natively(monkeypa
     assert training.resolve_precision("auto") == "float32"
     monkeypatch.setattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported", lambda: True)
     assert training.resolve_precision("auto") == ("bfloat16" if torch.backends.mkldnn.is_available() else "float32")
+
+
+@pytest.mark.parametrize("space", ["discrete", "box"])
+def test_a_state_action_reward_reads_the_same_features_in_training_prediction_and_rl(space):
+    """``reward.use_actions``: the inputs the trainer builds (``reward_inputs``), ``predict(obs, acts)`` and the
+    reward PPO gets (``LearnedReward``) agree, for one-hot discrete actions (given as integers or one-hot) and
+    for continuous ones."""
+    from gymnasium import spaces
+
+    from lerp.rewards.normalizers import LearnedReward
+    from lerp.rewards.training import reward_inputs
+
+    rng = np.random.default_rng(0)
+    act_space = spaces.Discrete(3) if space == "discrete" else spaces.Box(-1.0, 1.0, (2,), np.float32)
+    discrete = space == "discrete"
+    act_dim = 3 if discrete else 2
+    torch.manual_seed(0)
+    model = RewardModel(4, act_dim, (8,), 2, use_actions=True, in_mean=rng.normal(size=4 + act_dim),
+                        in_std=rng.uniform(0.5, 2.0, size=4 + act_dim), discrete_actions=discrete)
+    acts = rng.integers(0, 3, size=12) if discrete else rng.uniform(-1, 1, size=(12, 2)).astype(np.float32)
+    traj = Trajectory(obs=rng.normal(size=(13, 4)).astype(np.float32), acts=acts, rews=np.zeros(12))
+    with torch.no_grad():
+        trained_on = model(torch.as_tensor(reward_inputs(traj, True, act_space))).numpy().mean(0)
+    predicted = model.predict(traj.obs[1:], acts)
+    in_rl = LearnedReward(model, "none", act_space=act_space)(traj.obs[1:], acts, learning=False)
+    np.testing.assert_allclose(predicted, trained_on, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(in_rl, trained_on, rtol=1e-5, atol=1e-6)
+    if discrete:
+        np.testing.assert_allclose(model.predict(traj.obs[1:], np.eye(3, dtype=np.float32)[acts]), predicted)
+        assert not np.allclose(model.predict(traj.obs[1:], (acts + 1) % 3), predicted)  # the action matters
