@@ -265,8 +265,6 @@ def test_a_state_action_reward_reads_the_same_features_in_training_prediction_an
     """``reward.use_actions``: the inputs the trainer builds (``reward_inputs``), ``predict(obs, acts)`` and the
     reward PPO gets (``LearnedReward``) agree, for one-hot discrete actions (given as integers or one-hot) and
     for continuous ones."""
-    from gymnasium import spaces
-
     from lerp.rewards.normalizers import LearnedReward
     from lerp.rewards.training import reward_inputs
 
