@@ -396,8 +396,9 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     snap = out / ".rl.snapshot"
     assert not (out / "rl").exists() and (snap / "state.json").exists()
     assert json.loads((snap / "state.json").read_text())["timesteps"] == 1024 and len(trains) == 3
-    other = tmp_path / "other"
-    shutil.copytree(out, other)
+    other, rebuilt, corrupt = tmp_path / "other", tmp_path / "rebuilt", tmp_path / "corrupt"
+    for copy in (other, rebuilt, corrupt):
+        shutil.copytree(out, copy)
 
     monkeypatch.setattr(Progress, "evaluate", evaluate)
     trains.clear()
@@ -416,6 +417,17 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     trains.clear()  # the same interrupted folder with another PPO draw: another fingerprint, a fresh stage
     assert main([*argv[:-1], str(other), "--rl-draw", "3"]) == 0
     assert len(trains) == 4 and not (other / "rl" / "resumed.json").exists() and not (other / ".rl.snapshot").exists()
+    trains.clear()  # the reward it learns from rebuilt (same config, new files): the snapshot is not used
+    assert main([*argv[:-1], str(rebuilt), "--redo", "reward"]) == 0
+    assert len(trains) == 4 and not (rebuilt / "rl" / "resumed.json").exists()
+    trains.clear()  # a snapshot whose tensors were zeroed on disk (the header intact): not used, and said so
+    weights = corrupt / ".rl.snapshot" / "weights.safetensors"
+    raw = bytearray(weights.read_bytes())
+    start = 8 + int.from_bytes(raw[:8], "little")  # safetensors: header length, header, then the data
+    raw[start:] = bytes(len(raw) - start)
+    weights.write_bytes(bytes(raw))
+    assert main([*argv[:-1], str(corrupt)]) == 0
+    assert len(trains) == 4 and not (corrupt / "rl" / "resumed.json").exists()
 
 
 def test_a_snapshot_puts_back_the_weights_the_optimiser_and_the_statistics(tmp_path):

@@ -127,3 +127,15 @@ def test_refused_command_leaves_the_folder_untouched(tmp_path):
     assert files() == before
     res = subprocess.run([*cmd[:3], "run", "--out", str(out)], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
+
+
+def test_two_rebuilds_within_a_second_keep_both_backups(tmp_path):
+    run = RunFolder(tmp_path / "r", "Hopper-v5", 0)
+    for text in ("first", "second", "third"):
+        with run.stage("bc", {"lr": 1}, [], redo=True) as out:
+            (out / "policy.txt").write_text(text)
+    kept = sorted(p.name for p in (tmp_path / "r" / ".replaced").iterdir())
+    assert len(kept) == 2 and (tmp_path / "r" / "bc" / "policy.txt").read_text() == "third"
+    assert sorted((p / "policy.txt").read_text() for p in (tmp_path / "r" / ".replaced").iterdir()) == \
+        ["first", "second"]
+    assert not list((tmp_path / "r").glob("**/*.tmp"))  # no temp file left behind

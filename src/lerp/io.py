@@ -1,7 +1,9 @@
-"""Files written safely: strict JSON and ``.npz`` written atomically (temp file + rename), never pickled."""
+"""Files written safely: strict JSON and ``.npz`` written atomically (temp file + rename), never pickled; what a
+marker vouches for fsynced before it (:func:`sync_tree`)."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -10,20 +12,66 @@ from typing import Any
 from lerp.errors import LerpError
 
 
-def write_json(path: Path, obj: Any) -> None:
-    """Write strict JSON (NaN and infinity become null) atomically (temp file + rename)."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(_finite(obj), indent=2, default=_json_default, allow_nan=False) + "\n")
+def _tmp(path: Path, suffix: str = ".tmp") -> Path:
+    """A temp name beside ``path`` of this process's own, so two processes never write one temp file."""
+    return path.with_name(f"{path.name}.{os.getpid()}{suffix}")
+
+
+def write_json(path: Path, obj: Any, durable: bool = False) -> None:
+    """Write strict JSON (NaN and infinity become null) atomically (temp file + rename); ``durable``: on disk
+    before this returns (the file and its folder fsynced), for a marker that says something else is kept."""
+    tmp = _tmp(path)
+    with open(tmp, "w") as f:
+        f.write(json.dumps(_finite(obj), indent=2, default=_json_default, allow_nan=False) + "\n")
+        if durable:
+            f.flush()
+            os.fsync(f.fileno())
     os.replace(tmp, path)
+    if durable:
+        sync_dir(path.parent)
 
 
 def save_npz(path: Path, arrays: dict[str, Any]) -> None:
     """Write a compressed ``.npz`` atomically (temp file + rename); never pickles."""
     import numpy as np
 
-    tmp = path.with_name(path.name + ".tmp.npz")
+    tmp = _tmp(path, ".tmp.npz")
     np.savez_compressed(tmp, allow_pickle=False, **arrays)  # type: ignore[arg-type]
     os.replace(tmp, path)
+
+
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def sync_dir(path: Path) -> None:
+    """fsync a folder, so the renames and new names in it survive a power loss."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def sync_tree(root: Path) -> None:
+    """fsync every file below ``root``, then its folders from the deepest up: what a marker written next
+    vouches for is on disk first (a rename alone is committed before the data it names)."""
+    folders = [root]
+    for p in sorted(root.rglob("*")):
+        if p.is_dir():
+            folders.append(p)
+        elif p.is_file():
+            fd = os.open(p, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+    for folder in sorted(folders, key=lambda f: len(f.parts), reverse=True):
+        sync_dir(folder)
 
 
 def _finite(obj: Any) -> Any:

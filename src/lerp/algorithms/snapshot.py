@@ -6,8 +6,9 @@ MuJoCo on one core here, 11-13 hours of Atari). :class:`Snapshots` saves, betwee
 update, before the next collection), everything PPO needs to go on: the policy's and Adam's tensors
 (safetensors), the step and update counts, VecNormalize's statistics and a learned reward's running ones
 (``.npz``), the learning curve and the recent training episodes (JSON). The snapshot lives beside the stage
-(``RUN/.rl.snapshot``, outside the partial folder that an interrupted stage loses), is replaced atomically,
-is used only by a stage with the same fingerprint, and is deleted when the stage finishes.
+(``RUN/.rl.snapshot``, outside the partial folder that an interrupted stage loses), is replaced atomically
+(fsynced first), carries its files' checksums, is used only by a stage with the same fingerprint whose files
+check out, and is deleted once the finished stage is on disk (or when a stage it was built on is rebuilt).
 
 A resumed learner is not the run that was not interrupted, bit for bit: its environments start new episodes at
 the snapshot and its random streams are drawn afresh from there (seeded from the run's seed and the number of
@@ -28,9 +29,11 @@ from safetensors.torch import load_file, save_file
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
-from lerp.io import read_json, save_npz, write_json
+from lerp.errors import LerpError
+from lerp.io import read_json, save_npz, sha256_file, sync_dir, sync_tree, write_json
 
 FORMAT = 1
+FILES = ("weights.safetensors", "stats.npz")
 _RMS = ("mean", "var", "count")
 
 
@@ -82,11 +85,13 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
     write_json(tmp / "state.json", {"format": FORMAT, "fingerprint": fingerprint,
                                     "timesteps": int(model.num_timesteps), "n_updates": int(model._n_updates),
                                     "param_groups": optim["param_groups"], "progress": progress,
-                                    "resumed": resumed})
+                                    "resumed": resumed, "files": {f: sha256_file(tmp / f) for f in FILES}})
+    sync_tree(tmp)  # on disk before it replaces the last good one
     if folder.exists():
         shutil.rmtree(old, ignore_errors=True)
         os.replace(folder, old)
     os.replace(tmp, folder)
+    sync_dir(folder.parent)
     shutil.rmtree(old, ignore_errors=True)
 
 
@@ -99,16 +104,28 @@ def find(folder: Path, fingerprint: str) -> Path | None:
         except Exception:  # absent, or half written: not a snapshot to trust
             continue
         if (isinstance(state, dict) and state.get("format") == FORMAT and state.get("fingerprint") == fingerprint
-                and (candidate / "weights.safetensors").exists() and (candidate / "stats.npz").exists()):
-            return candidate
+                and all((candidate / f).exists() for f in FILES)):
+            if _intact(candidate, state):
+                return candidate
+            print(f"[lerp] snapshot {candidate}: its files do not match their checksums; not used", flush=True)
     return None
+
+
+def _intact(folder: Path, state: dict[str, Any]) -> bool:
+    """Whether the snapshot's files are those it was written with (a snapshot from before checksums, 2026-12-17,
+    is trusted: its files load strictly or fail loudly; a zero-filled one would load, which checksums rule out)."""
+    files = state.get("files")
+    return files is None or all(sha256_file(folder / f) == files.get(f) for f in FILES)
 
 
 def load(folder: Path, model: Any, venv: VecNormalize) -> dict[str, Any]:
     """Put the snapshot in ``folder`` into a freshly built ``model`` and ``venv`` (the same settings); returns
     its ``state.json`` (step count, progress, the resumes before it)."""
     state: dict[str, Any] = read_json(folder / "state.json")
-    tensors = load_file(str(folder / "weights.safetensors"))
+    try:
+        tensors = load_file(str(folder / "weights.safetensors"))
+    except Exception as exc:  # SafetensorError and the like: say which snapshot, and how to go without it
+        raise LerpError(f"the snapshot {folder} cannot be read ({exc}); delete it to start the stage afresh") from None
     model.policy.load_state_dict({k[len("policy."):]: v for k, v in tensors.items() if k.startswith("policy.")})
     optim_state: dict[int, dict[str, torch.Tensor]] = {}
     for key, value in tensors.items():

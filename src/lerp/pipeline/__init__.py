@@ -71,8 +71,11 @@ def run_all(out: str | Path, cfg: Config, overwrite: bool = False, reuse: str | 
         write_json(run.root / "config.json", to_dict(cfg))
         rebuilt: set[str] = set()
         for stage in stages:
-            if set(stage.inputs_of(cfg)) & rebuilt and run.is_done(stage.name):  # made from what was just rebuilt
-                options = dataclasses.replace(options, redo=options.redo | {stage.name})
+            if set(stage.inputs_of(cfg)) & rebuilt:  # made from what was just rebuilt
+                if run.is_done(stage.name):
+                    options = dataclasses.replace(options, redo=options.redo | {stage.name})
+                else:  # an interrupted attempt's snapshot was made on the old inputs (same config, other files)
+                    run.drop_snapshot(stage.name)
             if _stage.run_stage(stage, run, cfg, options):
                 rebuilt.add(stage.name)
             if stage.name == until:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import itertools
 import json
 import os
 import platform
@@ -40,22 +41,15 @@ from typing import Any
 import filelock
 
 from lerp.errors import LerpError
-from lerp.io import _json_default, read_json, write_json
+from lerp.io import _json_default, read_json, sha256_file, sync_dir, sync_tree, write_json
 
 MARKER = "DONE"
 
 
 def file_checksums(folder: Path) -> dict[str, str]:
     """sha256 of every file below ``folder`` (but the marker), by POSIX path relative to it."""
-    out = {}
-    for p in sorted(folder.rglob("*")):
-        if p.is_file() and p.name != MARKER:
-            h = hashlib.sha256()
-            with open(p, "rb") as f:
-                for block in iter(lambda: f.read(1 << 20), b""):
-                    h.update(block)
-            out[p.relative_to(folder).as_posix()] = h.hexdigest()
-    return out
+    return {p.relative_to(folder).as_posix(): sha256_file(p) for p in sorted(folder.rglob("*"))
+            if p.is_file() and p.name != MARKER}
 
 
 def stage_damage(root: Path, name: str) -> str | None:
@@ -214,16 +208,23 @@ class RunFolder:
         except BaseException:
             shutil.rmtree(partial, ignore_errors=True)  # nothing half-made is left behind (or counted on)
             raise
+        sync_tree(partial)  # the files on disk before the marker that vouches for them
         write_json(partial / MARKER, {"format": 2, "seconds": round(time.time() - start, 2),
                                       "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
-                                      "stack": stack_versions(), "files": file_checksums(partial)})
+                                      "stack": stack_versions(), "files": file_checksums(partial)}, durable=True)
         self._verified.add(name)
         if final.exists():
-            backup = self.root / ".replaced" / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+            stamp = f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+            backup = self.root / ".replaced" / stamp
+            for k in itertools.count(2):  # two rebuilds within a second: each keeps its own
+                if not backup.exists():
+                    break
+                backup = backup.with_name(f"{stamp}-{k}")
             backup.parent.mkdir(exist_ok=True)
             os.replace(final, backup)
         os.replace(partial, final)
-        self.drop_snapshot(name)
+        sync_dir(self.root)
+        self.drop_snapshot(name)  # only once the stage it would rebuild is on disk
 
     def snapshot_dir(self, name: str) -> Path:
         """Where an unfinished stage keeps what it needs to go on after an interruption
