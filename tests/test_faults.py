@@ -188,7 +188,7 @@ def test_a_folder_that_cannot_be_written_is_one_error_line(tmp_path, capsys, mon
     """As a read-only run folder answers (injected: as root, chmod does not stop writes)."""
     import lerp.pipeline.runs as runs
 
-    def refuse(path, obj):
+    def refuse(path, obj, **kwargs):
         raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(path))
 
     monkeypatch.setattr(runs, "write_json", refuse)

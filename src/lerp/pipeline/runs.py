@@ -99,22 +99,29 @@ class RunFolder:
         self._verified: set[str] = set()
         self._lock: filelock.BaseFileLock | None = None
         meta = self.root / "run.json"
-        if meta.exists():
-            info = read_json(meta)
-            if not isinstance(info, dict) or "task" not in info:
-                raise LerpError(f"{self.root} is not a lerp run folder (run.json has no task)")
-            if info["task"] != task:
-                raise LerpError(f"run folder {self.root} was made for {info['task']}, not {task}; "
-                                "use another --out")
-            if int(info.get("seed", seed)) != seed:
-                raise LerpError(f"run folder {self.root} was made for seed {info['seed']}, not {seed}; "
-                                "use another --out")
-        else:
+        if not meta.exists():
             foreign = self.root.exists() and any(not p.name.startswith(".") for p in self.root.iterdir())
             if foreign and not any((self.root / s / MARKER).exists() for s in _known_stage_dirs(self.root)):
                 raise LerpError(f"{self.root} exists and is not a lerp run folder; use another --out")
             self.root.mkdir(parents=True, exist_ok=True)
-            write_json(meta, {"task": task, "seed": seed, "created": time.strftime("%Y-%m-%dT%H:%M:%S")})
+            tmp = self.root / f".run.json.{os.getpid()}.tmp"
+            write_json(tmp, {"task": task, "seed": seed, "created": time.strftime("%Y-%m-%dT%H:%M:%S")}, durable=True)
+            try:  # two processes making one folder: the first one's name stays, and both check it below
+                os.link(tmp, meta)
+            except FileExistsError:
+                pass
+            except OSError:  # a file system without hard links
+                os.replace(tmp, meta)
+            tmp.unlink(missing_ok=True)
+        info = read_json(meta)
+        if not isinstance(info, dict) or "task" not in info:
+            raise LerpError(f"{self.root} is not a lerp run folder (run.json has no task)")
+        if info["task"] != task:
+            raise LerpError(f"run folder {self.root} was made for {info['task']}, not {task}; "
+                            "use another --out")
+        if int(info.get("seed", seed)) != seed:
+            raise LerpError(f"run folder {self.root} was made for seed {info['seed']}, not {seed}; "
+                            "use another --out")
 
     def stage_dir(self, name: str) -> Path:
         return self.root / name
