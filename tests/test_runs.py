@@ -139,3 +139,40 @@ def test_two_rebuilds_within_a_second_keep_both_backups(tmp_path):
     assert sorted((p / "policy.txt").read_text() for p in (tmp_path / "r" / ".replaced").iterdir()) == \
         ["first", "second"]
     assert not list((tmp_path / "r").glob("**/*.tmp"))  # no temp file left behind
+
+
+def test_a_stage_finished_but_not_renamed_into_place_is_kept(tmp_path, monkeypatch):
+    """The disk fills (or the process is killed) after the marker is written and before the rename: the next
+    run puts the finished partial folder in place instead of redoing the stage; a partial of another config is
+    still redone."""
+    import errno
+    import os
+
+    import lerp.pipeline.runs as runs
+
+    run = RunFolder(tmp_path / "r", "Hopper-v5", 0)
+    real = os.replace
+
+    def full(src, dst):
+        if str(dst).endswith("/bc"):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real(src, dst)
+
+    monkeypatch.setattr(runs.os, "replace", full)
+    with pytest.raises(OSError), run.stage("bc", {"lr": 1}, []) as out:
+        (out / "policy.txt").write_text("hours of work")
+    monkeypatch.setattr(runs.os, "replace", real)
+    assert (tmp_path / "r" / ".bc.partial" / "DONE").exists() and not run.is_done("bc")
+    with RunFolder(tmp_path / "r", "Hopper-v5", 0).stage("bc", {"lr": 1}, []) as out:
+        assert out is None  # not redone
+    assert (tmp_path / "r" / "bc" / "policy.txt").read_text() == "hours of work"
+    assert not (tmp_path / "r" / ".bc.partial").exists()
+    # a finished partial of another config is not this stage's: redone
+    monkeypatch.setattr(runs.os, "replace", full)
+    with pytest.raises(OSError), run.stage("bc", {"lr": 2}, [], overwrite=True) as out:
+        (out / "policy.txt").write_text("lr 2")
+    monkeypatch.setattr(runs.os, "replace", real)
+    with run.stage("bc", {"lr": 3}, [], overwrite=True) as out:
+        assert out is not None and not (out / "policy.txt").exists()
+        (out / "policy.txt").write_text("lr 3")
+    assert (tmp_path / "r" / "bc" / "policy.txt").read_text() == "lr 3"

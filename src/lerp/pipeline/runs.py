@@ -203,6 +203,10 @@ class RunFolder:
                 yield None
                 return
         partial = self.root / f".{name}.partial"
+        if partial.exists() and not redo and self._complete(partial, record):
+            self._install(name, partial)  # finished but not renamed into place (killed, or a full disk, just then)
+            yield None
+            return
         if partial.exists():
             shutil.rmtree(partial)
         if final.exists():  # rebuilt (--redo, --overwrite): not resumed from a snapshot of an earlier attempt
@@ -219,6 +223,20 @@ class RunFolder:
         write_json(partial / MARKER, {"format": 2, "seconds": round(time.time() - start, 2),
                                       "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
                                       "stack": stack_versions(), "files": file_checksums(partial)}, durable=True)
+        self._install(name, partial)
+
+    def _complete(self, partial: Path, record: dict[str, Any]) -> bool:
+        """Whether a partial folder is a finished stage of this record: its marker written, its files intact."""
+        try:
+            made = read_json(partial / "config.json")
+        except LerpError:
+            return False
+        return (partial / MARKER).exists() and made.get("fingerprint") == record["fingerprint"] and \
+            stage_damage(self.root, partial.name) is None
+
+    def _install(self, name: str, partial: Path) -> None:
+        """Put a finished partial folder in place of the stage (the old one, if any, kept in ``.replaced``)."""
+        final = self.root / name
         self._verified.add(name)
         if final.exists():
             stamp = f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
