@@ -6,6 +6,9 @@
 #   (nohup bash results/run_paper_preset.sh HalfCheetah-v5 1 2 > /dev/null 2>&1 &)
 #   (nohup bash results/run_paper_preset.sh Hopper-v5 1 2 > /dev/null 2>&1 &)
 # then: python results/paper_preset.py results/paper-preset results/paper-preset/runs/*-lerp-0 runs/paper/*-lerp-[12]
+# A lever on the same data: EXTRA holds `lerp run` options and SUFFIX names the folders, e.g. PPO with a cap on each
+# rollout's change (results/ppo-stability.md), reusing every stage before the learner from the seed's own run:
+#   (EXTRA="--target-kl 0.05" SUFFIX=-kl005 nohup bash results/run_paper_preset.sh HalfCheetah-v5 2 > /dev/null 2>&1 &)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 [ -f .venv/bin/activate ] && . .venv/bin/activate
@@ -15,9 +18,14 @@ seeds=("$@")
 [ "${#seeds[@]}" -gt 0 ] || seeds=(1 2)
 mkdir -p runs/paper
 for seed in "${seeds[@]}"; do
-  log=runs/paper/log-$task-$seed.txt
-  echo "=== start $(date -u +%FT%T)" >> "$log"
-  lerp run --task "$task" --method lerp --preset paper --seed "$seed" --out "runs/paper/$task-lerp-$seed" >> "$log" 2>&1
+  suffix=${SUFFIX:-}
+  log=runs/paper/log-$task-$seed$suffix.txt
+  reuse=()
+  [ -n "$suffix" ] && [ -d "runs/paper/$task-lerp-$seed" ] && reuse=(--reuse "runs/paper/$task-lerp-$seed")
+  echo "=== start $(date -u +%FT%T) ${EXTRA:-}" >> "$log"
+  # shellcheck disable=SC2086  # EXTRA is a list of options
+  lerp run --task "$task" --method lerp --preset paper --seed "$seed" ${EXTRA:-} "${reuse[@]}" \
+    --out "runs/paper/$task-lerp-$seed$suffix" >> "$log" 2>&1
   rc=$?
   echo "=== exit $rc $(date -u +%FT%T)" >> "$log"
   [ "$rc" -eq 0 ] || exit "$rc"
