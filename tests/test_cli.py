@@ -303,7 +303,7 @@ def test_bad_options_and_paths(tmp_path):
     (("--method", "giril", "--giril-kl-weight", "-1"), "kl_weight >= 0"),
     (("--method", "gail", "--objective", "drex"), "--objective is for the preference methods"),
     (("--reuse", "nowhere"), "--reuse nowhere is not a lerp run folder"),
-    (("--target-kl", "0"), "ppo.target_kl must be positive, got 0.0"),
+    (("--target-kl", "0"), "rl.target_kl must be positive, got 0.0"),
 ])
 def test_a_bad_value_is_refused_in_one_line_before_anything_runs(tmp_path, args, pattern):
     """Values argparse refuses (a parse error, an integer option given inf) come out as lerp's own one-line error,

@@ -335,9 +335,9 @@ def test_target_kl_stops_a_rollouts_epochs_early():
     from lerp.algorithms.ppo import make_ppo
 
     updates = {}
+    cfg = dataclasses.replace(SMALL, n_epochs=5)
     for target in (None, 1e-6):
-        cfg = dataclasses.replace(SMALL, n_epochs=5, target_kl=target)
-        ppo = make_ppo(cfg, make_venv("Hopper-v5", cfg, 0), 0, None)
+        ppo = make_ppo(cfg, make_venv("Hopper-v5", cfg, 0), 0, None, target_kl=target)
         assert ppo.target_kl == target
         ppo.learn(total_timesteps=2 * cfg.n_envs * cfg.n_steps)
         updates[target] = ppo._n_updates

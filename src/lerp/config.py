@@ -46,9 +46,6 @@ class PPOConfig:
     net_arch: tuple[int, ...] = _f((64, 64), "hidden sizes of policy and value MLPs")
     norm_obs: bool = _f(True, "VecNormalize observations")
     norm_reward: bool = _f(True, "VecNormalize rewards (scaling by the running return std)")
-    target_kl: float | None = setting(None, "stop a rollout's epochs once an update's approx_kl passes 1.5 x this "
-                                      "(SB3's target_kl; none: every epoch, the reference). The paper preset's 32 "
-                                      "minibatches run hot on HalfCheetah: results/ppo-stability.md", added=True)
     precision: str = setting("float32", "arithmetic of PPO's updates: float32, bfloat16 (torch autocast around the "
                              "gradient steps; about 3x faster CNN updates on CPUs with AMX), or auto (bfloat16 where "
                              "the CPU supports it); rollouts and evaluation stay float32", added=True)
@@ -204,6 +201,10 @@ class RLConfig:
     draw: int = _f(0, "which draw of the learner's random numbers (PPO's initialisation, actions, environment "
                    "resets) on the same reward: 0 is the run seed's own; another value trains the learner afresh, "
                    "for measuring how much of an outcome is PPO's chance", added=True)
+    target_kl: float | None = _f(None, "the learner's PPO stops a rollout's epochs once an update's approx_kl passes "
+                                 "1.5 x this (SB3's target_kl; none: every epoch, the reference; the demonstrator is "
+                                 "untouched). The paper preset's 32 minibatches run hot on HalfCheetah: "
+                                 "results/ppo-stability.md", added=True)
 
 
 @dataclass(frozen=True)
@@ -454,7 +455,7 @@ def validate(cfg: Config) -> None:
             raise LerpError(f"{name} must be at least 0, got {value}")
     for name, value in (("ppo.learning_rate", cfg.ppo.learning_rate), ("bc.learning_rate", cfg.bc.learning_rate),
                         ("reward.learning_rate", cfg.reward.learning_rate), ("ppo.clip_range", cfg.ppo.clip_range),
-                        *([("ppo.target_kl", cfg.ppo.target_kl)] if cfg.ppo.target_kl is not None else [])):
+                        *([("rl.target_kl", cfg.rl.target_kl)] if cfg.rl.target_kl is not None else [])):
         if not value > 0:
             raise LerpError(f"{name} must be positive, got {value}")
     for name, value in (("ppo.gamma", cfg.ppo.gamma), ("ppo.gae_lambda", cfg.ppo.gae_lambda)):

@@ -84,14 +84,17 @@ all parameters in a few calls instead of about ten per parameter; on CPU torch o
 loop. The same weights bit for bit (``tests/test_env_batch.py``); results/benchmarks.md, session 18."""
 
 
-def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None) -> PPO:
+def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None,
+             target_kl: float | None = None) -> PPO:
+    """SB3's PPO with ``cfg``'s settings; ``target_kl``: a rollout's epochs stop once an update's approx_kl
+    passes 1.5 x it (none: every epoch)."""
     lr = cfg.learning_rate
     arch = list(cfg.net_arch)
     algo = AutocastPPO if resolve_precision(cfg.precision) == "bfloat16" else PPO
     return algo(sb3_policy_for(venv.observation_space), venv, learning_rate=lambda remaining: lr * remaining,
                n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma,
                gae_lambda=cfg.gae_lambda,
-               clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, target_kl=cfg.target_kl, seed=seed, device="cpu",
+               clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, target_kl=target_kl, seed=seed, device="cpu",
                verbose=0,
                policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "optimizer_kwargs": dict(ADAM)},
                tensorboard_log=str(tensorboard) if tensorboard else None)
@@ -300,14 +303,15 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threa
               ensemble_penalty: float = 0.0, eval_every: int = 0, eval_episodes: int = 3, desc: str = "ppo",
               deterministic_eval: bool = True, extra_callbacks: list[BaseCallback] | None = None,
               max_steps: int = 1000, reward_fn: Any = None, record: bool = False, init: ActorInit | None = None,
-              snapshots: Snapshotting | None = None) -> tuple[PPO, VecNormalize, Progress]:
+              snapshots: Snapshotting | None = None, target_kl: float | None = None
+              ) -> tuple[PPO, VecNormalize, Progress]:
     """Train PPO for ``steps`` steps on the true reward (``model=None``), on ``model``'s reward, or on
     ``reward_fn``'s (see :class:`~lerp.rewards.vecenv.RewardVecEnv`; ``record`` keeps the raw transitions),
     from PPO's own initialisation or from ``init``'s actor; with ``snapshots``, saving snapshots as it goes and
     going on from a matching one (:mod:`lerp.algorithms.snapshot`; the resumes are in ``out/resumed.json``)."""
     torch.set_num_threads(threads)
     venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost, ensemble_penalty, reward_fn, record)
-    ppo = make_ppo(cfg, venv, seed, out / "tensorboard")
+    ppo = make_ppo(cfg, venv, seed, out / "tensorboard", target_kl)
     cb = Progress(steps, task, desc, seed, eval_every, eval_episodes, out / "curve.json" if eval_every else None,
                   deterministic_eval, max_steps)
     callbacks: list[BaseCallback] = [cb, *(extra_callbacks or [])]

@@ -272,7 +272,7 @@ def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any
     ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.drawn_seed(cfg.rl.draw), ctx.out, cfg.threads,
                               eval_every=cfg.rl.curve_every, eval_episodes=cfg.rl.curve_episodes, desc=desc,
                               deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps,
-                              init=learner_init(ctx), snapshots=snapshots, **reward)
+                              init=learner_init(ctx), snapshots=snapshots, target_kl=cfg.rl.target_kl, **reward)
     if (ctx.out / "resumed.json").exists():
         ctx.log(f"went on from a snapshot: {read_json(ctx.out / 'resumed.json')}")
     PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
