@@ -3,6 +3,7 @@
 import contextlib
 import io
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -396,6 +397,17 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     snap = out / ".rl.snapshot"
     assert not (out / "rl").exists() and (snap / "state.json").exists()
     assert json.loads((snap / "state.json").read_text())["timesteps"] == 1024 and len(trains) == 3
+    status = cli("status", str(out), str(base))  # where it stands, read while nobody holds the folder
+    assert status.returncode == 0, status.stderr
+    row = next(ln for ln in status.stdout.splitlines() if ln.startswith(f"| {out} "))
+    assert "| 7/9 |  | rl at 1024 of 2048, 1024: " in row and "| no process |" in row  # interrupted: no partial
+    done = next(ln for ln in status.stdout.splitlines() if ln.startswith(f"| {base} "))
+    assert "| 9/9 |" in done and "(" in done.split("|")[-2]  # its final return beside the demonstrations'
+    from lerp.pipeline.runs import RunFolder
+
+    with RunFolder(out, "Hopper-v5", 0).lock():
+        assert f"| pid {os.getpid()} since " in cli("status", str(out)).stdout
+    one_line_error(cli("status", str(tmp_path)), "is not a lerp run folder (no config.json)")
     other, rebuilt, corrupt = tmp_path / "other", tmp_path / "rebuilt", tmp_path / "corrupt"
     for copy in (other, rebuilt, corrupt):
         shutil.copytree(out, copy)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import errno
+import json
 import math
 import os
 import sys
@@ -212,6 +213,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("runs", nargs="+", help="sweep folders or run folders")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default: 0)")
+    p = sub.add_parser("status", help="where runs stand: stages finished, the learner's step, the process on it")
+    p.add_argument("runs", nargs="+", help="run folders")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p = sub.add_parser("summarize", help="a returns table (mean +- std over seeds) of several run folders")
     p.add_argument("runs", nargs="+", help="run folders")
     p.add_argument("--out", required=True, help="markdown file to write (a .json beside it)")
@@ -336,6 +340,12 @@ def _dispatch(args: argparse.Namespace) -> int:
 
         write_table(args.runs, Path(args.out), args.seed)
         print((Path(args.out) / "table1.md").read_text())
+        return 0
+    if args.command == "status":
+        from lerp.pipeline.status import markdown, run_status
+
+        rows = [run_status(r) for r in args.runs]
+        print(json.dumps(rows, indent=1) if args.json else markdown(rows), end="" if not args.json else "\n")
         return 0
     if args.command == "summarize":
         from lerp.analysis.summary import write_summary

@@ -1,0 +1,121 @@
+"""``lerp status RUN...``: where runs stand, read from their folders (no lock taken, nothing written).
+
+One row per run: its task, method and seed; the stages finished of those its method runs; the one under way
+(a partial folder) and, for a learner with a snapshot (under way or interrupted), the step it would go on
+from and the last point of its learning curve; the process working on it (the lock's owner note, if that
+process holds the lock now); and, once evaluated, the final return against the demonstrations'. A long run
+is looked at, not waited for or disturbed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import socket
+from pathlib import Path
+from typing import Any
+
+from lerp.config import from_dict
+from lerp.errors import LerpError
+from lerp.io import read_json
+from lerp.pipeline.runs import MARKER
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, another user's
+        return True
+    return True
+
+
+def _flock_holders(path: Path) -> set[int] | None:
+    """The processes holding an flock on ``path``, from Linux's /proc/locks (None where it cannot be read)."""
+    try:
+        st = os.stat(path)
+        lines = Path("/proc/locks").read_text().splitlines()
+    except OSError:
+        return None
+    want = (os.major(st.st_dev), os.minor(st.st_dev), st.st_ino)
+    pids = set()
+    for line in lines:
+        fields = line.split()
+        if len(fields) >= 6 and fields[1] == "FLOCK" and fields[5].count(":") == 2:
+            major, minor, inode = fields[5].split(":")
+            with contextlib.suppress(ValueError):
+                if (int(major, 16), int(minor, 16), int(inode)) == want:
+                    pids.add(int(fields[4]))
+    return pids
+
+
+def _holder(root: Path) -> str:
+    """Who works on the run: the lock's owner note, if its process holds the lock now (read from /proc/locks; where
+    that cannot be read, if the process is alive)."""
+    try:
+        who = read_json(root / ".lock.json")
+    except LerpError:
+        return ""
+    pid = who.get("pid") if isinstance(who, dict) else None
+    if not isinstance(pid, int):
+        return ""
+    if who.get("host") != socket.gethostname():
+        return f"pid {pid} on {who.get('host')} (since {who.get('since')}; not checked from here)"
+    holders = _flock_holders(root / ".lock")
+    held = pid in holders if holders is not None else _alive(pid)
+    return f"pid {pid} since {who.get('since')}" if held else ""
+
+
+def _steps(n: int) -> str:
+    return f"{n / 1e6:.2f}M" if n >= 100_000 else str(n)
+
+
+def _last_point(curve: list[dict[str, Any]]) -> str:
+    if not curve:
+        return ""
+    p = curve[-1]
+    return f"{_steps(int(p['timesteps']))}: {p['mean_return']:.1f}"
+
+
+def run_status(root: str | Path) -> dict[str, Any]:
+    """Where the run in ``root`` stands (see the module docstring), as a dict."""
+    from lerp.pipeline import method_stages
+
+    root = Path(root)
+    if not (root / "config.json").is_file():
+        raise LerpError(f"{root} is not a lerp run folder (no config.json)")
+    cfg = from_dict(read_json(root / "config.json"))
+    names = [s.name for s in method_stages(cfg)]
+    done = [n for n in names if (root / n / MARKER).exists()]
+    under_way = [n for n in names if (root / f".{n}.partial").exists() and n not in done]
+    out: dict[str, Any] = {"run": str(root), "task": cfg.task, "method": cfg.method, "seed": cfg.seed,
+                           "preset": cfg.preset, "stages": names, "done": done, "under_way": under_way,
+                           "held_by": _holder(root), "learner": None, "final": None}
+    for n in (n for n in names if n not in done):  # under way, or interrupted: it goes on from its snapshot
+        try:
+            state = read_json(root / f".{n}.snapshot" / "state.json")
+        except LerpError:
+            continue
+        out["learner"] = {"stage": n, "snapshot_timesteps": int(state.get("timesteps", 0)),
+                          "steps": cfg.rl.steps, "curve": (state.get("progress") or {}).get("curve", [])}
+    if (root / "report.json").is_file():
+        report = read_json(root / "report.json")
+        if report.get("rl") and report.get("demos"):
+            out["final"] = {"mean": report["rl"]["mean"], "policy_mode": report["rl"].get("policy_mode"),
+                            "demos": report["demos"]["mean"]}
+    return out
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    lines = ["| run | task | method | seed | stages done | under way | learner (snapshot, last curve point) | "
+             "held by | final (demonstrations) |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        learner = r["learner"]
+        where = (f"{learner['stage']} at {_steps(learner['snapshot_timesteps'])} of {_steps(learner['steps'])}"
+                 f"{', ' + _last_point(learner['curve']) if learner['curve'] else ''}") if learner else ""
+        final = r["final"]
+        end = f"{final['mean']:.1f} {final['policy_mode'] or ''} ({final['demos']:.1f})" if final else ""
+        lines.append(f"| {r['run']} | {r['task']} | {r['method']} | {r['seed']} | {len(r['done'])}/{len(r['stages'])} "
+                     f"| {', '.join(r['under_way'])} | {where} | {r['held_by'] or 'no process'} | {end} |")
+    return "\n".join(lines) + "\n"
