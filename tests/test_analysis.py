@@ -172,3 +172,22 @@ def test_pipeline_preference_accuracy_on_a_known_reward():
     assert m["pref_acc_entire"] == pytest.approx(2 / 3) and m["raw_pref_acc_entire"] == pytest.approx(2 / 3)
     assert m["pref_acc_similar"] == 0.0  # the pair closest in log eta (0.5 vs 1.0) is the wrong one
     assert m["corr_synthetic"] == pytest.approx(np.corrcoef([30.0, 10.0, 20.0], [10.0, 5.0, 0.0])[0, 1])
+
+
+def test_summary_reports_one_mode_and_never_averages_two():
+    """Runs evaluated stochastically first give that value; one evaluated deterministically first gives its
+    other_mode (stochastic) value; a report that kept one mode only is named, not relabelled."""
+    def run(seed, mode, mean, other=None):
+        r = report(seed, 100, mean, 20)
+        r["rl"]["policy_mode"] = mode
+        if other is not None:
+            r["rl"]["other_mode"] = {"policy_mode": "deterministic" if mode == "stochastic" else "stochastic",
+                                     "mean": other, "std": 0.0, "mean_progress": 20.0}
+        return r
+
+    md, data = summarize([run(0, "stochastic", 150, 160), run(1, "stochastic", 130, 170),
+                          run(2, "deterministic", 900, 140)])
+    assert data["policy_mode"] == "stochastic" and data["groups"][0]["rl"] == [150, 130, 140]
+    assert data["groups"][0]["rl_other_mode"] == [160, 170, 900]
+    md, data = summarize([run(0, "deterministic", 150), run(1, "deterministic", 130)])  # older: one mode kept
+    assert data["policy_mode"] == "deterministic" and "learned policy (deterministic)" in md

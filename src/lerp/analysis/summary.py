@@ -36,11 +36,16 @@ def _ms(values: list[float | None], digits: int = 1) -> str:
     return text if n == len(values) else f"{text} ({n} of {len(values)})"
 
 
+ONE_MODE = ("bc", "random")
+"""Methods whose policy has one mode: BC acts with its mean action, random samples."""
+
+
 def choose_mode(reports: Sequence[dict[str, Any]]) -> str:
     """The policy mode a table of these runs reports: the one most of their learned policies were evaluated
     in first ('stochastic', the reference's protocol, on a tie); each run then gives its value in that mode
     (:func:`in_mode`), so no row averages the two."""
-    modes = [r["rl"]["policy_mode"] for r in reports if r.get("rl") and r["rl"].get("other_mode")]
+    modes = [r["rl"].get("policy_mode") for r in reports
+             if r.get("rl") and (r.get("method") or r.get("objective")) not in ONE_MODE]
     return max(("stochastic", "deterministic"), key=modes.count)
 
 
@@ -139,7 +144,8 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
                      f"{row['wins_other_mode']}/{len(ok)} | {_ms(wall)} |")
     lines += ["", "Mean +- sample standard deviation over seeds; `k of n`: runs with a value among those given."]
     if single:
-        lines.append(f"Policies with one mode, shown in the {mode} column: {', '.join(single)}.")
+        lines.append(f"Evaluated in one mode only (BC and random have one; older reports kept one), shown in the "
+                     f"{mode} column: {', '.join(single)}.")
     unfinished = [Path(r["_path"]).name for r in reports if not (r.get("rl") and r.get("demos"))]
     if unfinished:
         lines.append(f"Not evaluated (left out of the rows): {', '.join(sorted(unfinished))}.")

@@ -182,7 +182,8 @@ def markdown(t: dict[str, Any]) -> str:
     single = sorted({f"{m} ({mode})" for row in t["rows"] for m, c in row["methods"].items()
                      for mode in c.get("policy_modes", []) if mode != t["policy_mode"]})
     if single:
-        lines += ["", f"Policies with one mode, shown as they are: {', '.join(single)}."]
+        lines += ["", f"Evaluated in one mode only (BC and random have one; older reports kept one), shown as "
+                  f"they are: {', '.join(single)}."]
     if t.get("left_out"):
         lines += ["", f"Left out (no evaluated policy yet, or failed): {', '.join(t['left_out'])}."]
     lines += ["", "## Aggregates over tasks", "",
