@@ -457,6 +457,10 @@ def test_a_snapshot_puts_back_the_weights_the_optimiser_and_the_statistics(tmp_p
     assert snapshot.find(tmp_path / "snap", "another") is None
     found = snapshot.find(tmp_path / "snap", "fp")
     assert found is not None
+    written = json.loads((found / "state.json").read_text())
+    assert snapshot.stack_change(written) == {} and "torch" in written["stack"]
+    assert snapshot.stack_change({**written, "stack": {**written["stack"], "torch": "0.1"}}) == \
+        {"torch": ["0.1", written["stack"]["torch"]]}  # resumed on another stack: said in resumed.json
     venv2 = make_venv(cfg.task, cfg.ppo, 1, model, "running")
     ppo2 = make_ppo(cfg.ppo, venv2, 1, None)
     assert not torch.equal(ppo2.policy.state_dict()["action_net.weight"], ppo.policy.state_dict()["action_net.weight"])

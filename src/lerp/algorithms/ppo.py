@@ -319,11 +319,13 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threa
         write_json(out / "init.json", {"from": "actor regressed on given actions", "states": len(init.states),
                                        "mse": init.apply(ppo, venv, seed), "log_std": init.log_std})
     found = snapshot.find(snapshots.folder, snapshots.fingerprint) if snapshots is not None else None
-    resumes: list[dict[str, int]] = []
+    resumes: list[dict[str, Any]] = []
     if found is not None:
         state = snapshot.load(found, ppo, venv)
         cb.restore(state["progress"])
-        resumes = [*state["resumed"], {"from_timesteps": int(state["timesteps"])}]
+        changed = snapshot.stack_change(state)
+        resumes = [*state["resumed"], {"from_timesteps": int(state["timesteps"]),
+                                       **({"stack_changed": changed} if changed else {})}]
         ppo.set_random_seed(seed + 7919 * len(resumes))  # fresh streams and new episodes from the snapshot on
         write_json(out / "resumed.json", resumes)
     if snapshots is not None:

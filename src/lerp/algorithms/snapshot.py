@@ -70,7 +70,7 @@ def discard(folder: Path) -> None:
 
 
 def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progress: dict[str, Any],
-         resumed: list[dict[str, int]]) -> None:
+         resumed: list[dict[str, Any]]) -> None:
     """Write a snapshot of ``model`` (an SB3 PPO) to ``folder``, replacing the one there atomically."""
     tmp, old = _beside(folder, ".tmp"), _beside(folder, ".old")
     shutil.rmtree(tmp, ignore_errors=True)
@@ -85,7 +85,8 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
     write_json(tmp / "state.json", {"format": FORMAT, "fingerprint": fingerprint,
                                     "timesteps": int(model.num_timesteps), "n_updates": int(model._n_updates),
                                     "param_groups": optim["param_groups"], "progress": progress,
-                                    "resumed": resumed, "files": {f: sha256_file(tmp / f) for f in FILES}})
+                                    "resumed": resumed, "files": {f: sha256_file(tmp / f) for f in FILES},
+                                    "stack": _stack()})
     sync_tree(tmp)  # on disk before it replaces the last good one
     if folder.exists():
         shutil.rmtree(old, ignore_errors=True)
@@ -93,6 +94,19 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
     os.replace(tmp, folder)
     sync_dir(folder.parent)
     shutil.rmtree(old, ignore_errors=True)
+
+
+def _stack() -> dict[str, str]:
+    from lerp.pipeline.runs import stack_versions  # here: the pipeline package imports this module
+
+    return stack_versions()
+
+
+def stack_change(state: dict[str, Any]) -> dict[str, list[str]]:
+    """What differs between the stack that wrote a snapshot and this one ({name: [then, now]}; empty for a
+    snapshot from before stacks were kept): a learner resumed on another stack is not the same run twice over."""
+    then, now = state.get("stack") or {}, _stack() if state.get("stack") else {}
+    return {k: [then.get(k, ""), now.get(k, "")] for k in sorted(set(then) | set(now)) if then.get(k) != now.get(k)}
 
 
 def find(folder: Path, fingerprint: str) -> Path | None:
@@ -152,7 +166,7 @@ class Snapshots(BaseCallback):
     gives the learning curve's state (:meth:`lerp.algorithms.ppo.Progress.state`)."""
 
     def __init__(self, folder: Path, every: int, fingerprint: str, progress: Any,
-                 resumed: list[dict[str, int]] | None = None) -> None:
+                 resumed: list[dict[str, Any]] | None = None) -> None:
         super().__init__()
         self.folder, self.every, self.fingerprint = folder, every, fingerprint
         self.progress, self.resumed = progress, list(resumed or [])

@@ -82,6 +82,10 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
         notes.append("The learner's PPO was interrupted and went on from its snapshot at "
                      + ", ".join(f"{r['from_timesteps']}" for r in resumed)
                      + f" steps (its environments started new episodes there; `{policy_stage}/resumed.json`).")
+        moved = sorted({k for r in resumed for k in (r.get("stack_changed") or {})})
+        if moved:
+            notes.append("It went on on another stack than the one that wrote its snapshot (" + ", ".join(moved)
+                         + "): the same seed on another stack takes another course.")
     if spec.note:
         notes.append(spec.note)
     timing = {s: t for s in method.stages if (t := run.seconds(s)) is not None}
