@@ -609,3 +609,19 @@ def test_the_other_commands_refuse_bad_input_in_one_line(tmp_path, args, pattern
     res = cli(*args, "--out", str(out))
     one_line_error(res, pattern)
     assert not list(out.iterdir())
+
+
+def test_test_pairs_can_have_their_own_gap_and_prior(smoke_run, tmp_path):
+    """Figure 2's test pairs follow the training pairs' settings unless told otherwise: Hopper's training pairs
+    are at least 0.3 apart in eta (D-REX's), its test pairs then as close as the levels allow (0.25 here)."""
+    base, _ = smoke_run
+    out = tmp_path / "close"
+    assert cli("run", "--task", "Hopper-v5", "--preset", "smoke", "--reuse", str(base), "--until", "pairs",
+               "--test-min-eta-gap", "0", "--test-progress-prior", "false", "--out", str(out)).returncode == 0
+    pairs, kept = np.load(out / "pairs" / "pairs.npz"), np.load(base / "pairs" / "pairs.npz")
+    gap = lambda p, split: np.abs(p[f"{split}_eta_better"] - p[f"{split}_eta_worse"])  # noqa: E731
+    assert gap(pairs, "train").min() >= 0.3 - 1e-9 and gap(kept, "test").min() >= 0.3 - 1e-9
+    assert gap(pairs, "test").min() == pytest.approx(0.25)
+    np.testing.assert_array_equal(pairs["train_better"], kept["train_better"])  # the training pairs unchanged
+    one_line_error(cli("run", "--preset", "smoke", "--test-min-eta-gap", "2", "--out", str(tmp_path / "x")),
+                   "pairs.test_min_eta_gap must lie in [0, 1], got 2.0")

@@ -148,6 +148,11 @@ class PairsConfig:
     snippet_stride: int = _f(1, "a snippet takes every this-many-th state, so it spans (snippet_len - 1) * stride + 1 "
                              "steps (the D-REX Atari reference: 4; not a preset: on Kung Fu Master it did not help "
                              "the learner, results/atari-quick.md)", added=True)
+    test_min_eta_gap: float | None = _f(None, "smallest |eta_i - eta_j| of a test pair (none: min_eta_gap, as the "
+                                        "training pairs; 0 lets Figure 2's 'similar' pairs be as close as the "
+                                        "levels allow)", added=True)
+    test_progress_prior: bool | None = _f(None, "progress_prior for the test pairs (none: as the training pairs; "
+                                          "off measures accuracy without the start-time cue)", added=True)
 
 
 @dataclass(frozen=True)
@@ -420,8 +425,10 @@ def validate(cfg: Config) -> None:
     if cfg.pairs.snippet_len_max and cfg.pairs.snippet_len_max < cfg.pairs.snippet_len:
         raise LerpError(f"pairs.snippet_len_max must be 0 or at least pairs.snippet_len ({cfg.pairs.snippet_len}), "
                         f"got {cfg.pairs.snippet_len_max}")
-    if not 0.0 <= cfg.pairs.min_eta_gap <= 1.0:
-        raise LerpError(f"pairs.min_eta_gap must lie in [0, 1], got {cfg.pairs.min_eta_gap}")
+    for name, gap in (("pairs.min_eta_gap", cfg.pairs.min_eta_gap),
+                      ("pairs.test_min_eta_gap", cfg.pairs.test_min_eta_gap)):
+        if gap is not None and not 0.0 <= gap <= 1.0:
+            raise LerpError(f"{name} must lie in [0, 1], got {gap}")
     positive: list[tuple[str, float]] = [
                 ("demos.episodes", cfg.demos.episodes), ("demos.max_steps", cfg.demos.max_steps),
                 ("rollouts.episodes_per_level", cfg.rollouts.episodes_per_level),

@@ -220,7 +220,9 @@ def _pairs(ctx: StageContext) -> None:
     val = make_pairs(train_trajs, p.val_pairs, rng=rng, **kw)
     arrays = {**train.arrays("train_"), **val.arrays("val_")}
     if held and p.test_pairs > 0:
-        arrays.update(make_pairs(held, p.test_pairs, rng=rng, **kw).arrays("test_"))
+        test_kw = {**kw, "min_eta_gap": p.min_eta_gap if p.test_min_eta_gap is None else p.test_min_eta_gap,
+                   "progress_prior": p.progress_prior if p.test_progress_prior is None else p.test_progress_prior}
+        arrays.update(make_pairs(held, p.test_pairs, rng=rng, **test_kw).arrays("test_"))
     save_npz(ctx.out / "pairs.npz", arrays)
     write_json(ctx.out / "pairs.json", {"train": len(train), "val": len(val),
                                         "test": int(len(arrays.get("test_better", []))),
