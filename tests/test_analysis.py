@@ -191,3 +191,16 @@ def test_summary_reports_one_mode_and_never_averages_two():
     assert data["groups"][0]["rl_other_mode"] == [160, 170, 900]
     md, data = summarize([run(0, "deterministic", 150), run(1, "deterministic", 130)])  # older: one mode kept
     assert data["policy_mode"] == "deterministic" and "learned policy (deterministic)" in md
+
+
+def test_lerp_summarize_writes_its_title_and_the_json_beside(tmp_path):
+    from lerp.cli import main
+
+    for seed, ret in ((0, 150.0), (1, 50.0)):
+        (tmp_path / f"r{seed}").mkdir()
+        (tmp_path / f"r{seed}" / "report.json").write_text(json.dumps(report(seed, 100, ret, 20)))
+    assert main(["summarize", str(tmp_path / "r0"), str(tmp_path / "r1"), "--out", str(tmp_path / "s.md"),
+                 "--title", "Hopper returns"]) == 0
+    assert (tmp_path / "s.md").read_text().splitlines()[0] == "# Hopper returns"
+    data = json.loads((tmp_path / "s.json").read_text())
+    assert data["groups"][0]["rl"] == [150.0, 50.0] and data["groups"][0]["wins"] == 1
