@@ -191,6 +191,9 @@ def test_summary_reports_one_mode_and_never_averages_two():
     assert data["groups"][0]["rl_other_mode"] == [160, 170, 900]
     md, data = summarize([run(0, "deterministic", 150), run(1, "deterministic", 130)])  # older: one mode kept
     assert data["policy_mode"] == "deterministic" and "learned policy (deterministic)" in md
+    md, data = summarize([run(0, "stochastic", 150, 160), run(1, "stochastic", 130, 170), run(2, "deterministic", 900)])
+    assert data["groups"][0]["rl"] == [150, 130]  # the older deterministic-only report is not averaged in
+    assert "Evaluated deterministic only (older reports; left out of the rows): r2." in md
 
 
 def test_lerp_summarize_writes_its_title_and_the_json_beside(tmp_path):

@@ -93,6 +93,11 @@ def test_table_takes_one_mode_counts_each_seed_once_and_leaves_nothing_out_unsai
     assert t["aggregates"]["lerp"]["no_score"] == 1 and t["aggregates"]["lerp"]["runs"] == 4
     assert np.isfinite(t["aggregates"]["lerp"]["iqm_ci"]).all()
     assert t["aggregates"]["drex"]["runs"] == 2  # B's drex run has no score: drex is scored on A alone
+    old = {**report("A", "lerp", 5, 999), "_path": "runs/A-lerp-5"}  # an older report: deterministic only
+    old["rl"] = {**old["rl"], "policy_mode": "deterministic"}
+    t2 = build([report("A", "lerp", 0, 150), report("A", "lerp", 1, 250), old], reps=50)
+    assert t2["rows"][0]["methods"]["lerp"]["returns"] == [150, 250]
+    assert t2["left_out"] == ["runs/A-lerp-5 (evaluated deterministic only)"]
     one = build([report("A", "lerp", 0, 150)], reps=50)
     assert np.isnan(one["rows"][0]["methods"]["lerp"]["stdev"]) and "| 150.0 | n/a |" in markdown(one)
 

@@ -51,11 +51,17 @@ def choose_mode(reports: Sequence[dict[str, Any]]) -> str:
 
 def in_mode(r: dict[str, Any], mode: str) -> dict[str, Any] | None:
     """A run's evaluation of its learned policy in ``mode``: its ``rl`` or its ``rl.other_mode`` (with the
-    episodes and steps of ``rl``); a policy that has one mode (the bc and random methods) gives its own."""
+    episodes and steps of ``rl``); a policy that has one mode (the bc and random methods) gives its own; a
+    report that kept the other mode only gives no value (``mean`` None) and that one as its ``other_mode``."""
     rl = r.get("rl")
     if not rl:
         return None
     other = rl.get("other_mode")
+    if other is None and rl.get("policy_mode") not in (mode, None) and \
+            (r.get("method") or r.get("objective")) not in ONE_MODE:  # an older report kept the other mode only
+        kept = {k: rl[k] for k in ("policy_mode", "mean", "std", "mean_length", "mean_progress") if k in rl}
+        return {"policy_mode": mode, "mean": None, "std": None, "mean_length": None, "mean_progress": None,
+                "episodes": rl.get("episodes"), "timesteps": rl.get("timesteps"), "other_mode": kept}
     if rl.get("policy_mode") == mode or not other:
         return dict(rl)
     return {**{k: v for k, v in rl.items() if k != "other_mode"}, **other,
@@ -110,6 +116,7 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
         groups[(r["task"], r.get("method") or r["objective"])].append(r)
     single = sorted({f"{k[1]} ({r['rl']['policy_mode']})" for k, rs in groups.items() for r in rs
                      if r.get("rl") and r["rl"].get("policy_mode") not in (mode, None)})
+    other_only = sorted(Path(r["_path"]).name for r in reports if r.get("rl") and r["rl"]["mean"] is None)
     labels = {r.get("progress_label", "forward progress (m)") for r in reports}
     prog = "progress (m)" if labels == {"forward progress (m)"} else "progress"  # Atari: the score, CartPole: steps
     lines = [f"| task | method | seeds | demos mean | demos best | BC | random | learned policy ({mode}) | length | "
@@ -118,7 +125,7 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rows = []
     for (task, obj), rs in sorted(groups.items()):
-        ok = [r for r in rs if r.get("rl") and r.get("demos")]
+        ok = [r for r in rs if r.get("rl") and r.get("demos") and r["rl"]["mean"] is not None]
         if not ok:
             continue
         wins = sum(1 for r in ok if r["rl"]["mean"] > r["demos"]["mean"])
@@ -144,8 +151,9 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
                      f"{row['wins_other_mode']}/{len(ok)} | {_ms(wall)} |")
     lines += ["", "Mean +- sample standard deviation over seeds; `k of n`: runs with a value among those given."]
     if single:
-        lines.append(f"Evaluated in one mode only (BC and random have one; older reports kept one), shown in the "
-                     f"{mode} column: {', '.join(single)}.")
+        lines.append(f"Policies with one mode, shown in the {mode} column: {', '.join(single)}.")
+    if other_only:
+        lines.append(f"Evaluated {other} only (older reports; left out of the rows): {', '.join(other_only)}.")
     unfinished = [Path(r["_path"]).name for r in reports if not (r.get("rl") and r.get("demos"))]
     if unfinished:
         lines.append(f"Not evaluated (left out of the rows): {', '.join(sorted(unfinished))}.")
@@ -154,7 +162,7 @@ def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
               f"learned policy ({other}) | verdict |", "|---|---|---|---|---|---|---|---|"]
     unit = " m" if prog.endswith("(m)") else ""
     for r in sorted(reports, key=lambda r: (r["task"], r.get("method") or r["objective"], r["seed"])):
-        if r.get("rl") and r.get("demos"):
+        if r.get("rl") and r.get("demos") and r["rl"]["mean"] is not None:
             o = r["rl"].get("other_mode")
             alt = {**r, "rl": {**r["rl"], **o}} if o else None
             lines.append(f"| {Path(r['_path']).name} | {r['demos']['mean']:.1f} | "

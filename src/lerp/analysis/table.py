@@ -88,10 +88,12 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
     left_out = [str(p) for p in unfinished]
     for r in reports:
         r = {**r, "rl": in_mode(r, mode)}
-        if r.get("rl") and r.get("demos") and r.get("random"):
+        name = r.get("_path", f"{r.get('task')} seed {r.get('seed')}")
+        if r.get("rl") and r.get("demos") and r.get("random") and r["rl"]["mean"] is not None:
             by[r["task"]][r.get("method") or r["objective"]].append(r)
         else:
-            left_out.append(r.get("_path", f"{r.get('task')} seed {r.get('seed')}"))
+            left_out.append(name if not r.get("rl") or r["rl"]["mean"] is not None else
+                            f"{name} (evaluated {r['rl']['other_mode']['policy_mode']} only)")
     if not by:
         raise LerpError("no finished runs (with an evaluated policy) among the reports")
     tasks = sorted(by)
@@ -182,10 +184,9 @@ def markdown(t: dict[str, Any]) -> str:
     single = sorted({f"{m} ({mode})" for row in t["rows"] for m, c in row["methods"].items()
                      for mode in c.get("policy_modes", []) if mode != t["policy_mode"]})
     if single:
-        lines += ["", f"Evaluated in one mode only (BC and random have one; older reports kept one), shown as "
-                  f"they are: {', '.join(single)}."]
+        lines += ["", f"Policies with one mode (BC, random), shown as they are: {', '.join(single)}."]
     if t.get("left_out"):
-        lines += ["", f"Left out (no evaluated policy yet, or failed): {', '.join(t['left_out'])}."]
+        lines += ["", f"Left out (no evaluated policy yet, failed, or not in this mode): {', '.join(t['left_out'])}."]
     lines += ["", "## Aggregates over tasks", "",
               "Demonstration-normalised score (R - random) / (demos - random) per run (none where the demonstrations "
               "are not above random: `no score`). IQM with a 95% stratified bootstrap interval; the paper's average "
