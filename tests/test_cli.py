@@ -408,6 +408,8 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     with RunFolder(out, "Hopper-v5", 0).lock():
         assert f"| pid {os.getpid()} since " in cli("status", str(out)).stdout
     one_line_error(cli("status", str(tmp_path)), "is not a lerp run folder (no config.json)")
+    mixed = cli("status", str(out), str(tmp_path))  # one folder that is no run: its row says so, the others stay
+    assert mixed.returncode == 0 and f"| {tmp_path} | {tmp_path} is not a lerp run folder" in mixed.stdout
     other, rebuilt, corrupt = tmp_path / "other", tmp_path / "rebuilt", tmp_path / "corrupt"
     for copy in (other, rebuilt, corrupt):
         shutil.copytree(out, copy)

@@ -195,3 +195,22 @@ def test_a_folder_that_cannot_be_written_is_one_error_line(tmp_path, capsys, mon
     assert main(["run", *SMOKE, "--out", str(tmp_path / "run")]) == 2
     line = one_error_line(capsys)
     assert "Permission denied" in line and "run.json" in line
+
+
+def test_a_finished_partial_made_before_its_input_was_rebuilt_is_redone(clean, tmp_path):
+    """`pairs` finished but was not renamed into place (a kill just then); the next command rebuilds the
+    rollouts it reads (`--redo rollouts`): the old partial is not put in place, pairs is made again, and so is
+    everything after it. Without the input's rebuild it would be put in place (test_runs)."""
+    import time
+
+    run = tmp_path / "run"
+    shutil.copytree(clean, run)
+    os.replace(run / "pairs", run / ".pairs.partial")  # as a kill between the marker and the rename leaves it
+    old = (run / ".pairs.partial" / "pairs.npz").stat().st_mtime_ns
+    reward_before = (run / "reward" / "DONE").stat().st_mtime_ns
+    time.sleep(0.01)
+    assert main(["run", "--out", str(run), "--redo", "rollouts"]) == 0
+    assert (run / "pairs" / "pairs.npz").stat().st_mtime_ns != old  # made again, from the new rollouts
+    assert (run / "reward" / "DONE").stat().st_mtime_ns != reward_before
+    assert not (run / ".pairs.partial").exists()
+    assert report_without_timing(run) == report_without_timing(clean)

@@ -342,10 +342,12 @@ def _dispatch(args: argparse.Namespace) -> int:
         print((Path(args.out) / "table1.md").read_text())
         return 0
     if args.command == "status":
-        from lerp.pipeline.status import markdown, run_status
+        from lerp.pipeline.status import markdown, statuses
 
-        rows = [run_status(r) for r in args.runs]
+        rows = statuses(args.runs)
         print(json.dumps(rows, indent=1) if args.json else markdown(rows), end="" if not args.json else "\n")
+        if all("error" in r for r in rows):
+            raise LerpError(rows[0]["error"] if len(rows) == 1 else "none of these is a lerp run folder")
         return 0
     if args.command == "summarize":
         from lerp.analysis.summary import write_summary

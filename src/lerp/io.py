@@ -20,9 +20,10 @@ def _tmp(path: Path, suffix: str = ".tmp") -> Path:
 def write_json(path: Path, obj: Any, durable: bool = False) -> None:
     """Write strict JSON (NaN and infinity become null) atomically (temp file + rename); ``durable``: on disk
     before this returns (the file and its folder fsynced), for a marker that says something else is kept."""
+    text = json.dumps(_finite(obj), indent=2, default=_json_default, allow_nan=False) + "\n"
     tmp = _tmp(path)
     with open(tmp, "w") as f:
-        f.write(json.dumps(_finite(obj), indent=2, default=_json_default, allow_nan=False) + "\n")
+        f.write(text)
         if durable:
             f.flush()
             os.fsync(f.fileno())
@@ -49,7 +50,8 @@ def sha256_file(path: Path) -> str:
 
 
 def sync_dir(path: Path) -> None:
-    """fsync a folder, so the renames and new names in it survive a power loss."""
+    """fsync a folder, so the renames and new names in it survive a power loss (on Linux; macOS's fsync leaves
+    the drive's cache to the drive, F_FULLFSYNC is not used here)."""
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)

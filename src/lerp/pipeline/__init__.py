@@ -7,6 +7,7 @@ ones before touching anything) and writes the report; ``run_stage(name, run, cfg
 from __future__ import annotations
 
 import dataclasses
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -70,17 +71,28 @@ def run_all(out: str | Path, cfg: Config, overwrite: bool = False, reuse: str | 
         check_stages(stages, run, cfg, options)
         write_json(run.root / "config.json", to_dict(cfg))
         rebuilt: set[str] = set()
-        for stage in stages:
-            if set(stage.inputs_of(cfg)) & rebuilt:  # made from what was just rebuilt
-                if run.is_done(stage.name):
-                    options = dataclasses.replace(options, redo=options.redo | {stage.name})
-                else:  # an interrupted attempt's snapshot was made on the old inputs (same config, other files)
-                    run.drop_snapshot(stage.name)
+        for k, stage in enumerate(stages):
+            if set(stage.inputs_of(cfg)) & rebuilt:  # made from what was just rebuilt: redone, whatever its state
+                options = dataclasses.replace(options, redo=options.redo | {stage.name})
+                run.drop_snapshot(stage.name)  # an interrupted attempt's snapshot was made on the old inputs
             if _stage.run_stage(stage, run, cfg, options):
                 rebuilt.add(stage.name)
             if stage.name == until:
+                _forget_stale(run, cfg, stages[k + 1:], rebuilt)
                 break
         return write_report(run, cfg)
+
+
+def _forget_stale(run: RunFolder, cfg: Config, later: list[Stage], rebuilt: set[str]) -> None:
+    """Stages not run now (``--until``) that read, directly or not, one rebuilt now: an interrupted attempt of
+    theirs (a snapshot, a finished partial folder) was made on the old inputs and must not be gone on from.
+    A finished one is left as it is (``--redo X --until X`` rebuilds up to X only; ``--redo`` it to follow)."""
+    stale = set(rebuilt)
+    for stage in later:
+        if set(stage.inputs_of(cfg)) & stale:
+            stale.add(stage.name)
+            run.drop_snapshot(stage.name)
+            shutil.rmtree(run.root / f".{stage.name}.partial", ignore_errors=True)
 
 
 __all__ = ["STAGES", "RunFolder", "RunOptions", "method_stages", "open_run", "run_all", "run_stage"]

@@ -355,5 +355,8 @@ def copy_finished_stage(src_root: Path, dst: RunFolder, name: str, expected_fing
     if partial.exists():
         shutil.rmtree(partial)
     shutil.copytree(src, partial)
+    sync_tree(partial)
     os.replace(partial, dst.root / name)
+    sync_dir(dst.root)
+    dst.drop_snapshot(name)  # an interrupted attempt's, now replaced by the copy
     return True

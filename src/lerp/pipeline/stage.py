@@ -163,12 +163,13 @@ def run_stage(stage: Stage, run: RunFolder, cfg: Config, options: RunOptions) ->
         if copy_finished_stage(Path(options.reuse), run, stage.name, fp):
             log(f"{stage.name}: reused from {options.reuse}")
     built = False
+    was_done = run.is_done(stage.name)
     with run.stage(stage.name, conf, list(inputs), options.overwrite, stage.name in options.redo) as out:
         if out is not None:
             with limited_threads(cfg.threads):
                 stage.run(StageContext(run, cfg, out, options, stage))
             built = True
-    return built
+    return built or (not was_done and run.is_done(stage.name))  # put in place from its finished partial folder
 
 
 def check_stages(stages: list[Stage], run: RunFolder, cfg: Config, options: RunOptions) -> None:

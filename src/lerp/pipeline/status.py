@@ -19,6 +19,7 @@ from lerp.config import from_dict
 from lerp.errors import LerpError
 from lerp.io import read_json
 from lerp.pipeline.runs import MARKER
+from lerp.pipeline.stage import RunOptions
 
 
 def _alive(pid: int) -> bool:
@@ -86,13 +87,17 @@ def run_status(root: str | Path) -> dict[str, Any]:
     if not (root / "config.json").is_file():
         raise LerpError(f"{root} is not a lerp run folder (no config.json)")
     cfg = from_dict(read_json(root / "config.json"))
-    names = [s.name for s in method_stages(cfg)]
+    try:  # demonstrations imported from a file: the run has no demonstrator stages
+        from_file = read_json(root / "demos" / "config.json")["config"].get("source") == "file"
+    except (LerpError, KeyError, TypeError, AttributeError):
+        from_file = False
+    names = [s.name for s in method_stages(cfg, RunOptions(demos_file="given" if from_file else None))]
     done = [n for n in names if (root / n / MARKER).exists()]
-    under_way = [n for n in names if (root / f".{n}.partial").exists() and n not in done]
+    under_way = [n for n in names if (root / f".{n}.partial").exists()]  # a rebuild of a finished one too
     out: dict[str, Any] = {"run": str(root), "task": cfg.task, "method": cfg.method, "seed": cfg.seed,
                            "preset": cfg.preset, "stages": names, "done": done, "under_way": under_way,
                            "held_by": _holder(root), "learner": None, "final": None}
-    for n in (n for n in names if n not in done):  # under way, or interrupted: it goes on from its snapshot
+    for n in names:  # under way, or interrupted: it goes on from its snapshot
         try:
             state = read_json(root / f".{n}.snapshot" / "state.json")
         except LerpError:
@@ -107,10 +112,24 @@ def run_status(root: str | Path) -> dict[str, Any]:
     return out
 
 
+def statuses(roots: list[str | Path]) -> list[dict[str, Any]]:
+    """:func:`run_status` of each folder; one that is no run gives a row with its error, not an end to the list."""
+    rows = []
+    for root in roots:
+        try:
+            rows.append(run_status(root))
+        except LerpError as exc:
+            rows.append({"run": str(root), "error": str(exc)})
+    return rows
+
+
 def markdown(rows: list[dict[str, Any]]) -> str:
     lines = ["| run | task | method | seed | stages done | under way | learner (snapshot, last curve point) | "
              "held by | final (demonstrations) |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
+        if "error" in r:
+            lines.append(f"| {r['run']} | {r['error']} | | | | | | | |")
+            continue
         learner = r["learner"]
         where = (f"{learner['stage']} at {_steps(learner['snapshot_timesteps'])} of {_steps(learner['steps'])}"
                  f"{', ' + _last_point(learner['curve']) if learner['curve'] else ''}") if learner else ""
