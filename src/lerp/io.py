@@ -50,8 +50,8 @@ def sha256_file(path: Path) -> str:
 
 
 def sync_dir(path: Path) -> None:
-    """fsync a folder, so the renames and new names in it survive a power loss (on Linux; macOS's fsync leaves
-    the drive's cache to the drive, F_FULLFSYNC is not used here)."""
+    """fsync a folder (or a file), so the renames and new names in it survive a power loss (on Linux; macOS's
+    fsync leaves the drive's cache to the drive, F_FULLFSYNC is not used here)."""
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
@@ -67,11 +67,7 @@ def sync_tree(root: Path) -> None:
         if p.is_dir():
             folders.append(p)
         elif p.is_file():
-            fd = os.open(p, os.O_RDONLY)
-            try:
-                os.fsync(fd)
-            finally:
-                os.close(fd)
+            sync_dir(p)
     for folder in sorted(folders, key=lambda f: len(f.parts), reverse=True):
         sync_dir(folder)
 

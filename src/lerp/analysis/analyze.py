@@ -73,14 +73,9 @@ def analyze_run(root: Path, unseen_files: dict[str, Path]) -> dict[str, Any]:
     return m
 
 
-def _ms(values: list[float | None], digits: int = 3) -> str:
-    """Mean +- sample std over seeds, with "(k of n)" when some seeds have no value (a constant reward has no
-    correlation): a seed is never dropped unseen."""
-    mean, std, n = stats.mean_std(values)
-    if n == 0:
-        return "n/a"
-    text = f"{mean:.{digits}f} +- {std:.{digits}f}" if n > 1 else f"{mean:.{digits}f}"
-    return text if n == len(values) else f"{text} ({n} of {len(values)})"
+def _ms(values: list[float | None]) -> str:
+    """Mean +- sample std over seeds to three places (a constant reward has no correlation: "(k of n)")."""
+    return stats.format_mean_std(values, 3)
 
 
 def analyze(runs: list[str | Path], out: Path, unseen: list[str] | None = None) -> dict[str, Any]:

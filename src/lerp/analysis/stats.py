@@ -27,6 +27,16 @@ def mean_std(values: Iterable[float | None]) -> tuple[float, float, int]:
     return float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else float("nan"), len(v)
 
 
+def format_mean_std(values: Sequence[float | None], digits: int = 1) -> str:
+    """``mean +- std`` of :func:`mean_std` (the value alone for one), with "(k of n)" when some values are None
+    or nan: a seed without a value is never dropped unseen."""
+    mean, std, n = mean_std(values)
+    if n == 0:
+        return "n/a"
+    text = f"{mean:.{digits}f} +- {std:.{digits}f}" if n > 1 else f"{mean:.{digits}f}"
+    return text if n == len(values) else f"{text} ({n} of {len(values)})"
+
+
 def normalized(ret: float, random: float, demos: float) -> float:
     """(R - random) / (demos - random): 0 is random, 1 the demonstrations' mean; nan where the
     demonstrations are not above random (a negative span would turn the score's sign, a tiny one blow it up)."""

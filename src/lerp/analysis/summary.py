@@ -27,13 +27,7 @@ def load_reports(paths: Sequence[str | Path]) -> list[dict[str, Any]]:
     return reports
 
 
-def _ms(values: list[float | None], digits: int = 1) -> str:
-    """Mean +- sample std over seeds (the value alone for one), with "(k of n)" when some have none."""
-    mean, std, n = stats.mean_std(values)
-    if n == 0:
-        return "n/a"
-    text = f"{mean:.{digits}f} +- {std:.{digits}f}" if n > 1 else f"{mean:.{digits}f}"
-    return text if n == len(values) else f"{text} ({n} of {len(values)})"
+_ms = stats.format_mean_std
 
 
 ONE_MODE = ("bc", "random")

@@ -53,7 +53,7 @@ def find_runs(paths: Sequence[str | Path]) -> tuple[list[Path], list[Path]]:
     return out, unfinished
 
 
-def _ms(v: list[float]) -> tuple[float, float]:
+def _ms(v: list[float | None]) -> tuple[float, float]:
     mean, std, _ = stats.mean_std(v)
     return mean, std
 
@@ -71,10 +71,6 @@ def beats_with_progress(r: dict[str, Any]) -> bool:
     if prog is None or dprog is None or not (np.isfinite(prog) and np.isfinite(dprog)):
         return above
     return above and bool(prog >= dprog)
-
-
-def _value(x: float | None) -> float:
-    return float("nan") if x is None else float(x)
 
 
 def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
@@ -106,7 +102,7 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
                                "demos_best": _ms([r["demos"]["best"] for r in data])[0],
                                "bc": _ms([r["bc"]["mean"] for r in data]),
                                "random": _ms([r["random"]["mean"] for r in data])[0],
-                               "demos_progress": _ms([_value(r["demos"].get("mean_progress")) for r in data])[0],
+                               "demos_progress": _ms([r["demos"].get("mean_progress") for r in data])[0],
                                "methods": {}}
         for m in methods:
             rs = by[t].get(m, [])
@@ -120,7 +116,7 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
                                  "demos_mean": own_demos, "demos_best": own_best,
                                  "beats_demos": sum(r["rl"]["mean"] > r["demos"]["mean"] for r in rs),
                                  "beats_with_progress": sum(beats_with_progress(r) for r in rs),
-                                 "progress": _ms([_value(r["rl"].get("mean_progress")) for r in rs])[0],
+                                 "progress": _ms([r["rl"].get("mean_progress") for r in rs])[0],
                                  "normalized": [stats.normalized(r["rl"]["mean"], r["random"]["mean"],
                                                                  r["demos"]["mean"]) for r in rs]}
         rows.append(row)
@@ -132,7 +128,7 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
 
     agg: dict[str, Any] = {}
     for m in methods:
-        per_task = [scores(row, m) for row in rows if len(scores(row, m))]
+        per_task = [s for row in rows if len(s := scores(row, m))]
         if not per_task:
             continue
         allv = np.concatenate(per_task)

@@ -16,7 +16,7 @@ from lerp.errors import LerpError
 from lerp.io import write_json
 from lerp.methods import get_method
 from lerp.pipeline import stage as _stage
-from lerp.pipeline.runs import RunFolder
+from lerp.pipeline.runs import RunFolder, partial_dir
 from lerp.pipeline.stage import RunOptions, Stage, check_stages
 from lerp.pipeline.stages import STAGES, get_stage
 
@@ -92,7 +92,7 @@ def _forget_stale(run: RunFolder, cfg: Config, later: list[Stage], rebuilt: set[
         if set(stage.inputs_of(cfg)) & stale:
             stale.add(stage.name)
             run.drop_snapshot(stage.name)
-            shutil.rmtree(run.root / f".{stage.name}.partial", ignore_errors=True)
+            shutil.rmtree(partial_dir(run.root, stage.name), ignore_errors=True)
 
 
 __all__ = ["STAGES", "RunFolder", "RunOptions", "method_stages", "open_run", "run_all", "run_stage"]

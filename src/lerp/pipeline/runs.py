@@ -44,6 +44,19 @@ from lerp.errors import LerpError
 from lerp.io import _json_default, read_json, sha256_file, sync_dir, sync_tree, write_json
 
 MARKER = "DONE"
+LOCK, LOCK_OWNER = ".lock", ".lock.json"
+"""The lock file of the process working on a run folder, and the note of who holds it."""
+
+
+def partial_dir(root: Path, name: str) -> Path:
+    """Where stage ``name`` is built until it is renamed into place."""
+    return root / f".{name}.partial"
+
+
+def snapshot_dir(root: Path, name: str) -> Path:
+    """Where an unfinished stage keeps what it needs to go on after an interruption
+    (:mod:`lerp.algorithms.snapshot`): beside the stage's partial folder, which an interruption loses."""
+    return root / f".{name}.snapshot"
 
 
 def file_checksums(folder: Path) -> dict[str, str]:
@@ -154,8 +167,8 @@ class RunFolder:
         waited for). The lock is an OS file lock, released when its process ends however it ends, so the
         lock of a killed process is simply taken over; re-entrant within a process."""
         if self._lock is None:
-            self._lock = filelock.FileLock(self.root / ".lock")
-        owner = self.root / ".lock.json"
+            self._lock = filelock.FileLock(self.root / LOCK)
+        owner = self.root / LOCK_OWNER
         try:
             self._lock.acquire(timeout=-1 if wait else 0)
         except filelock.Timeout:
@@ -202,7 +215,7 @@ class RunFolder:
             if not problem and self._unchanged(name, record, overwrite):
                 yield None
                 return
-        partial = self.root / f".{name}.partial"
+        partial = partial_dir(self.root, name)
         if partial.exists() and not redo and self._complete(partial, record):
             self._install(name, partial)  # finished but not renamed into place (killed, or a full disk, just then)
             yield None
@@ -252,9 +265,7 @@ class RunFolder:
         self.drop_snapshot(name)  # only once the stage it would rebuild is on disk
 
     def snapshot_dir(self, name: str) -> Path:
-        """Where an unfinished stage keeps what it needs to go on after an interruption
-        (:mod:`lerp.algorithms.snapshot`): beside the stage's partial folder, which an interruption loses."""
-        return self.root / f".{name}.snapshot"
+        return snapshot_dir(self.root, name)
 
     def drop_snapshot(self, name: str) -> None:
         from lerp.algorithms.snapshot import discard  # here: the run folder's own module needs no torch or SB3
@@ -351,7 +362,7 @@ def copy_finished_stage(src_root: Path, dst: RunFolder, name: str, expected_fing
     damage = stage_damage(Path(src_root), name)
     if damage:
         raise LerpError(f"--reuse {src_root}: {damage}; not copying it")
-    partial = dst.root / f".{name}.partial"
+    partial = partial_dir(dst.root, name)
     if partial.exists():
         shutil.rmtree(partial)
     shutil.copytree(src, partial)

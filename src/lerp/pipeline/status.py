@@ -18,7 +18,7 @@ from typing import Any
 from lerp.config import from_dict
 from lerp.errors import LerpError
 from lerp.io import read_json
-from lerp.pipeline.runs import MARKER
+from lerp.pipeline.runs import LOCK, LOCK_OWNER, MARKER, partial_dir, snapshot_dir
 from lerp.pipeline.stage import RunOptions
 
 
@@ -55,7 +55,7 @@ def _holder(root: Path) -> str:
     """Who works on the run: the lock's owner note, if its process holds the lock now (read from /proc/locks; where
     that cannot be read, if the process is alive)."""
     try:
-        who = read_json(root / ".lock.json")
+        who = read_json(root / LOCK_OWNER)
     except LerpError:
         return ""
     pid = who.get("pid") if isinstance(who, dict) else None
@@ -63,7 +63,7 @@ def _holder(root: Path) -> str:
         return ""
     if who.get("host") != socket.gethostname():
         return f"pid {pid} on {who.get('host')} (since {who.get('since')}; not checked from here)"
-    holders = _flock_holders(root / ".lock")
+    holders = _flock_holders(root / LOCK)
     held = pid in holders if holders is not None else _alive(pid)
     return f"pid {pid} since {who.get('since')}" if held else ""
 
@@ -93,13 +93,13 @@ def run_status(root: str | Path) -> dict[str, Any]:
         from_file = False
     names = [s.name for s in method_stages(cfg, RunOptions(demos_file="given" if from_file else None))]
     done = [n for n in names if (root / n / MARKER).exists()]
-    under_way = [n for n in names if (root / f".{n}.partial").exists()]  # a rebuild of a finished one too
+    under_way = [n for n in names if partial_dir(root, n).exists()]  # a rebuild of a finished one too
     out: dict[str, Any] = {"run": str(root), "task": cfg.task, "method": cfg.method, "seed": cfg.seed,
                            "preset": cfg.preset, "stages": names, "done": done, "under_way": under_way,
                            "held_by": _holder(root), "learner": None, "final": None}
     for n in names:  # under way, or interrupted: it goes on from its snapshot
         try:
-            state = read_json(root / f".{n}.snapshot" / "state.json")
+            state = read_json(snapshot_dir(root, n) / "state.json")
         except LerpError:
             continue
         out["learner"] = {"stage": n, "snapshot_timesteps": int(state.get("timesteps", 0)),
