@@ -22,7 +22,7 @@ from lerp.config import from_dict
 from lerp.data.pairs import make_pairs
 from lerp.io import read_json
 from lerp.pipeline.runs import RunFolder
-from lerp.pipeline.stages import learned_reward, load_demos, load_rollouts
+from lerp.pipeline.stages import learned_reward, load_demos, load_rollouts, pair_settings
 from lerp.rewards.model import RewardModel
 
 WAYS = {"as drawn": {}, "no gap": {"min_eta_gap": 0.0}, "no gap, no prior": {"min_eta_gap": 0.0,
@@ -43,11 +43,9 @@ def main() -> None:
         run = RunFolder(root, cfg.task, cfg.seed)
         held, demos = load_rollouts(run, "heldout"), load_demos(run)
         model = RewardModel.load(root / "reward")
-        p = cfg.pairs
-        base = {"snippet_len": p.snippet_len, "min_eta_gap": p.min_eta_gap, "progress_prior": p.progress_prior,
-                "absorbing": p.absorbing, "stride": p.snippet_stride, "snippet_len_max": p.snippet_len_max}
-        row = {"run": f"{root.parent.name}/{root.name}", "task": cfg.task, "gap": p.min_eta_gap,
-               "prior": p.progress_prior}
+        base = pair_settings(cfg.pairs, test=True)  # as the run drew its test pairs
+        row = {"run": f"{root.parent.name}/{root.name}", "task": cfg.task, "gap": base["min_eta_gap"],
+               "prior": base["progress_prior"]}
         for way, change in WAYS.items():
             pairs = make_pairs(held, args.pairs, rng=np.random.default_rng(cfg.seed), **{**base, **change})
             m = reward_metrics(model, held, pairs, demos, eta_floor=cfg.reward.eta_floor,

@@ -21,7 +21,7 @@ import torch
 from lerp.algorithms.bc import DemonstrationMMD, train_bc
 from lerp.algorithms.ppo import ActorInit, Checkpoints, Snapshotting, train_ppo
 from lerp.analysis.metrics import reward_metrics
-from lerp.config import Config
+from lerp.config import Config, PairsConfig
 from lerp.data import trajectories as tj
 from lerp.data.pairs import PairSet, make_pairs
 from lerp.data.rollouts import collect, noise_curve, noise_rollouts
@@ -207,22 +207,31 @@ def _rollouts(ctx: StageContext) -> None:
     ctx.log("return by eta " + ", ".join(f"{c['eta']:.2f}:{c['mean_return']:.0f}" for c in curve))
 
 
+def pair_settings(p: PairsConfig, test: bool = False) -> dict[str, Any]:
+    """:func:`~lerp.data.pairs.make_pairs`' settings for the training pairs, or (``test``) for the test pairs: the
+    same but where ``test_min_eta_gap`` and ``test_progress_prior`` are set."""
+    kw: dict[str, Any] = {"snippet_len": p.snippet_len, "min_eta_gap": p.min_eta_gap,
+                          "progress_prior": p.progress_prior, "absorbing": p.absorbing, "stride": p.snippet_stride,
+                          "snippet_len_max": p.snippet_len_max}
+    if test and p.test_min_eta_gap is not None:
+        kw["min_eta_gap"] = p.test_min_eta_gap
+    if test and p.test_progress_prior is not None:
+        kw["progress_prior"] = p.test_progress_prior
+    return kw
+
+
 def _pairs(ctx: StageContext) -> None:
     cfg, p = ctx.cfg, ctx.cfg.pairs
     rng = np.random.default_rng(ctx.seed)
     train_trajs, held = load_rollouts(ctx.run), load_rollouts(ctx.run, "heldout")
-    kw: dict[str, Any] = {"snippet_len": p.snippet_len, "min_eta_gap": p.min_eta_gap,
-                          "progress_prior": p.progress_prior, "absorbing": p.absorbing, "stride": p.snippet_stride,
-                          "snippet_len_max": p.snippet_len_max}
+    kw = pair_settings(p)
     members = [make_pairs(train_trajs, p.pairs_per_member, rng=rng, member=m, **kw)
                for m in range(cfg.reward.ensemble)]
     train = PairSet.concat(members)
     val = make_pairs(train_trajs, p.val_pairs, rng=rng, **kw)
     arrays = {**train.arrays("train_"), **val.arrays("val_")}
     if held and p.test_pairs > 0:
-        test_kw = {**kw, "min_eta_gap": p.min_eta_gap if p.test_min_eta_gap is None else p.test_min_eta_gap,
-                   "progress_prior": p.progress_prior if p.test_progress_prior is None else p.test_progress_prior}
-        arrays.update(make_pairs(held, p.test_pairs, rng=rng, **test_kw).arrays("test_"))
+        arrays.update(make_pairs(held, p.test_pairs, rng=rng, **pair_settings(p, test=True)).arrays("test_"))
     save_npz(ctx.out / "pairs.npz", arrays)
     write_json(ctx.out / "pairs.json", {"train": len(train), "val": len(val),
                                         "test": int(len(arrays.get("test_better", []))),
@@ -357,4 +366,4 @@ def get_stage(name: str) -> Stage:
 
 
 __all__ = ["STAGES", "ctrl_cost", "get_stage", "learned_reward", "load_demos", "load_pairs", "load_rollouts",
-           "register", "run_reward_metrics", "train_learner"]
+           "pair_settings", "register", "run_reward_metrics", "train_learner"]
