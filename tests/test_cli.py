@@ -411,8 +411,13 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     mixed = cli("status", str(out), str(tmp_path))  # one folder that is no run: its row says so, the others stay
     assert mixed.returncode == 0 and f"| {tmp_path} | {tmp_path} is not a lerp run folder" in mixed.stdout
     other, rebuilt, corrupt = tmp_path / "other", tmp_path / "rebuilt", tmp_path / "corrupt"
-    for copy in (other, rebuilt, corrupt):
+    alone, legacy = tmp_path / "alone", tmp_path / "legacy"
+    for copy in (other, rebuilt, corrupt, alone, legacy):
         shutil.copytree(out, copy)
+    state = json.loads((snap / "state.json").read_text())
+    assert set(state["inputs"]) == {"reward"}  # what the reward it learns on holds
+    del state["inputs"]  # as a snapshot written before inputs were kept (2026-12-18): matched on its fingerprint
+    (legacy / ".rl.snapshot" / "state.json").write_text(json.dumps(state))
 
     monkeypatch.setattr(Progress, "evaluate", evaluate)
     trains.clear()
@@ -434,6 +439,33 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     trains.clear()  # the reward it learns from rebuilt (same config, new files): the snapshot is not used
     assert main([*argv[:-1], str(rebuilt), "--redo", "reward"]) == 0
     assert len(trains) == 4 and not (rebuilt / "rl" / "resumed.json").exists()
+    # The reward deleted and rebuilt by its own subcommand, then the learner by `lerp run`: rebuilt to the same
+    # files, the snapshot goes on; rebuilt to other numbers of the same config (as on another machine: here
+    # another stream for the stage), the snapshot made on the old reward is not used.
+    reward_cmd = ["reward", "--task", "Hopper-v5", "--preset", "smoke", "--objective", "lerp", "--out"]
+    again = tmp_path / "again"
+    shutil.copytree(alone, again)
+    for copy in (alone, again):
+        shutil.rmtree(copy / "reward")
+    assert main([*reward_cmd, str(again)]) == 0
+    trains.clear()
+    assert main([*argv[:-1], str(again)]) == 0
+    assert trains == [1536, 2048]
+    import lerp.pipeline.stage as stage_module
+
+    seeded = stage_module.stage_seed
+    monkeypatch.setattr(stage_module, "stage_seed", lambda seed, name: seeded(seed + 1, name) if name == "reward"
+                        else seeded(seed, name))
+    assert main([*reward_cmd, str(alone)]) == 0
+    monkeypatch.undo()
+    monkeypatch.setattr(PPO, "train", lambda self: (trains.append(self.num_timesteps), train(self))[1])
+    trains.clear()
+    assert main([*argv[:-1], str(alone)]) == 0
+    assert len(trains) == 4 and not (alone / "rl" / "resumed.json").exists()
+    trains.clear()
+    assert main([*argv[:-1], str(legacy)]) == 0
+    assert trains == [1536, 2048]
+    assert json.loads((legacy / "rl" / "resumed.json").read_text()) == [{"from_timesteps": 1024}]
     trains.clear()  # a snapshot whose tensors were zeroed on disk (the header intact): not used, and said so
     weights = corrupt / ".rl.snapshot" / "weights.safetensors"
     raw = bytearray(weights.read_bytes())

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -318,7 +318,7 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threa
     if init is not None:  # what the learner starts from, beside its curve (and under a snapshot's weights)
         write_json(out / "init.json", {"from": "actor regressed on given actions", "states": len(init.states),
                                        "mse": init.apply(ppo, venv, seed), "log_std": init.log_std})
-    found = snapshot.find(snapshots.folder, snapshots.fingerprint) if snapshots is not None else None
+    found = snapshot.find(snapshots.folder, snapshots.fingerprint, snapshots.inputs) if snapshots is not None else None
     resumes: list[dict[str, Any]] = []
     if found is not None:
         state = snapshot.load(found, ppo, venv)
@@ -330,7 +330,7 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threa
         write_json(out / "resumed.json", resumes)
     if snapshots is not None:
         callbacks.append(snapshot.Snapshots(snapshots.folder, snapshots.every, snapshots.fingerprint, cb,
-                                            resumes))
+                                            resumes, snapshots.inputs))
     with no_distribution_checks():
         ppo.learn(steps - ppo.num_timesteps, callback=CallbackList(callbacks), tb_log_name="ppo",
                   reset_num_timesteps=found is None)
@@ -339,8 +339,11 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threa
 
 @dataclass(frozen=True)
 class Snapshotting:
-    """Where :func:`train_ppo` keeps its snapshots, how often, and the fingerprint of the stage they belong to."""
+    """Where :func:`train_ppo` keeps its snapshots, how often, the fingerprint of the stage they belong to and
+    what its inputs hold (:meth:`lerp.pipeline.runs.RunFolder.contents`, by stage): a snapshot is resumed only on
+    both the same."""
 
     folder: Path
     every: int
     fingerprint: str
+    inputs: dict[str, str] = field(default_factory=dict)

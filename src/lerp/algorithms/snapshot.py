@@ -7,8 +7,9 @@ update, before the next collection), everything PPO needs to go on: the policy's
 (safetensors), the step and update counts, VecNormalize's statistics and a learned reward's running ones
 (``.npz``), the learning curve and the recent training episodes (JSON). The snapshot lives beside the stage
 (``RUN/.rl.snapshot``, outside the partial folder that an interrupted stage loses), is replaced atomically
-(fsynced first), carries its files' checksums, is used only by a stage with the same fingerprint whose files
-check out, and is deleted once the finished stage is on disk (or when a stage it was built on is rebuilt).
+(fsynced first), carries its files' checksums, is used only by a stage with the same fingerprint on inputs that
+hold what they held when it was written (not rebuilt since) and whose files check out, and is deleted once the
+finished stage is on disk (or when a stage it was built on is rebuilt).
 
 A resumed learner is not the run that was not interrupted, bit for bit: its environments start new episodes at
 the snapshot and its random streams are drawn afresh from there (seeded from the run's seed and the number of
@@ -70,7 +71,7 @@ def discard(folder: Path) -> None:
 
 
 def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progress: dict[str, Any],
-         resumed: list[dict[str, Any]]) -> None:
+         resumed: list[dict[str, Any]], inputs: dict[str, str] | None = None) -> None:
     """Write a snapshot of ``model`` (an SB3 PPO) to ``folder``, replacing the one there atomically."""
     tmp, old = _beside(folder, ".tmp"), _beside(folder, ".old")
     shutil.rmtree(tmp, ignore_errors=True)
@@ -82,7 +83,7 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
             tensors[f"optim.{index}.{name}"] = torch.as_tensor(value).detach().cpu().contiguous().clone()
     save_file(tensors, str(tmp / "weights.safetensors"))
     save_npz(tmp / "stats.npz", _stats(venv))
-    write_json(tmp / "state.json", {"format": FORMAT, "fingerprint": fingerprint,
+    write_json(tmp / "state.json", {"format": FORMAT, "fingerprint": fingerprint, "inputs": dict(inputs or {}),
                                     "timesteps": int(model.num_timesteps), "n_updates": int(model._n_updates),
                                     "param_groups": optim["param_groups"], "progress": progress,
                                     "resumed": resumed, "files": {f: sha256_file(tmp / f) for f in FILES},
@@ -109,9 +110,10 @@ def stack_change(state: dict[str, Any]) -> dict[str, list[str]]:
     return {k: [then.get(k, ""), now.get(k, "")] for k in sorted(set(then) | set(now)) if then.get(k) != now.get(k)}
 
 
-def find(folder: Path, fingerprint: str) -> Path | None:
+def find(folder: Path, fingerprint: str, inputs: dict[str, str] | None = None) -> Path | None:
     """The snapshot to resume from: ``folder`` (or what a crash between two renames left as its ``.old``) if it
-    is complete and was made by a stage with this fingerprint, else ``None``."""
+    is complete and was made by a stage with this fingerprint on inputs holding ``inputs`` (a snapshot from
+    before inputs were kept, 2026-12-18, is matched on its fingerprint alone), else ``None``."""
     for candidate in (folder, _beside(folder, ".old")):
         try:
             state = read_json(candidate / "state.json")
@@ -119,6 +121,9 @@ def find(folder: Path, fingerprint: str) -> Path | None:
             continue
         if (isinstance(state, dict) and state.get("format") == FORMAT and state.get("fingerprint") == fingerprint
                 and all((candidate / f).exists() for f in FILES)):
+            if "inputs" in state and state["inputs"] != dict(inputs or {}):
+                print(f"[lerp] snapshot {candidate}: made on inputs rebuilt since; not used", flush=True)
+                continue
             if _intact(candidate, state):
                 return candidate
             print(f"[lerp] snapshot {candidate}: its files do not match their checksums; not used", flush=True)
@@ -166,9 +171,9 @@ class Snapshots(BaseCallback):
     gives the learning curve's state (:meth:`lerp.algorithms.ppo.Progress.state`)."""
 
     def __init__(self, folder: Path, every: int, fingerprint: str, progress: Any,
-                 resumed: list[dict[str, Any]] | None = None) -> None:
+                 resumed: list[dict[str, Any]] | None = None, inputs: dict[str, str] | None = None) -> None:
         super().__init__()
-        self.folder, self.every, self.fingerprint = folder, every, fingerprint
+        self.folder, self.every, self.fingerprint, self.inputs = folder, every, fingerprint, dict(inputs or {})
         self.progress, self.resumed = progress, list(resumed or [])
         self._next = 0
 
@@ -180,7 +185,7 @@ class Snapshots(BaseCallback):
             self._next = self.num_timesteps + self.every
             venv = self.model.get_env()
             assert isinstance(venv, VecNormalize)
-            save(self.folder, self.model, venv, self.fingerprint, self.progress.state(), self.resumed)
+            save(self.folder, self.model, venv, self.fingerprint, self.progress.state(), self.resumed, self.inputs)
 
     def _on_step(self) -> bool:
         return True

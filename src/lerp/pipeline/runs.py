@@ -190,6 +190,13 @@ class RunFolder:
     def stage_fingerprint(self, name: str) -> str:
         return str(read_json(self.require(name) / "config.json")["fingerprint"])
 
+    def contents(self, name: str) -> str:
+        """A digest of what the finished stage ``name`` holds (its marker's file checksums; the time it finished
+        for a stage from before checksums): two builds of one fingerprint differ here, so that a learner's
+        snapshot on a reward rebuilt since (``lerp reward --overwrite``) is not resumed on the new one."""
+        marker = read_json(self.require(name) / MARKER)
+        return fingerprint(marker.get("files") or marker.get("finished"))
+
     def record(self, name: str, config: dict[str, Any], inputs: list[str]) -> dict[str, Any]:
         """The config record of a stage, with its fingerprint."""
         record: dict[str, Any] = {"stage": name, "task": self.task, "seed": self.seed, "config": config,

@@ -77,6 +77,11 @@ class StageContext:
         """This stage's fingerprint (its config record, written before it runs)."""
         return str(read_json(self.out / "config.json")["fingerprint"])
 
+    @property
+    def input_contents(self) -> dict[str, str]:
+        """What the input stages hold, by name (:meth:`RunFolder.contents`): a snapshot is kept with them."""
+        return {name: self.run.contents(name) for name in self.stage.inputs_of(self.cfg)}
+
     def input(self, name: str) -> Path:
         """The folder of a finished stage this one reads."""
         return self.run.require(name)

@@ -278,7 +278,8 @@ def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any
     On a fixed reward (``model``, not a ``reward_fn`` that learns beside PPO) it keeps snapshots at every point
     of the learning curve and goes on from the last one after an interruption (:mod:`lerp.algorithms.snapshot`)."""
     cfg = ctx.cfg
-    snapshots = (Snapshotting(ctx.snapshot, cfg.rl.curve_every or max(cfg.rl.steps // 10, 1), ctx.fingerprint)
+    snapshots = (Snapshotting(ctx.snapshot, cfg.rl.curve_every or max(cfg.rl.steps // 10, 1), ctx.fingerprint,
+                              ctx.input_contents)
                  if reward.get("reward_fn") is None else None)
     ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.drawn_seed(cfg.rl.draw), ctx.out, cfg.threads,
                               eval_every=cfg.rl.curve_every, eval_episodes=cfg.rl.curve_episodes, desc=desc,
