@@ -3,9 +3,11 @@ marker vouches for fsynced before it (:func:`sync_tree`)."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +28,7 @@ def write_json(path: Path, obj: Any, durable: bool = False) -> None:
         f.write(text)
         if durable:
             f.flush()
-            os.fsync(f.fileno())
+            _fsync(f.fileno())
     os.replace(tmp, path)
     if durable:
         sync_dir(path.parent)
@@ -49,12 +51,22 @@ def sha256_file(path: Path) -> str:
     return h.hexdigest()
 
 
+def _fsync(fd: int) -> None:
+    """fsync, and on macOS F_FULLFSYNC as well: its fsync leaves the data in the drive's cache."""
+    os.fsync(fd)
+    if sys.platform == "darwin":
+        import fcntl
+
+        with contextlib.suppress(OSError):  # a file system without it (some network ones): fsync is what there is
+            fcntl.fcntl(fd, fcntl.F_FULLFSYNC)
+
+
 def sync_dir(path: Path) -> None:
-    """fsync a folder (or a file), so the renames and new names in it survive a power loss (on Linux; macOS's
-    fsync leaves the drive's cache to the drive, F_FULLFSYNC is not used here)."""
+    """fsync a folder (or a file), so the renames and new names in it survive a power loss (F_FULLFSYNC too on
+    macOS)."""
     fd = os.open(path, os.O_RDONLY)
     try:
-        os.fsync(fd)
+        _fsync(fd)
     finally:
         os.close(fd)
 
