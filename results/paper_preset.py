@@ -21,6 +21,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from lerp.analysis.stats import format_mean_std  # noqa: E402
 from lerp.analysis.table import beats_with_progress  # noqa: E402
 
 # the paper's Table 1, LERP, mean +- std over nine trials (v2/v3 tasks, about 10M PPO steps)
@@ -68,6 +69,24 @@ def main() -> None:
                          for s in ("demonstrator", "reward", "rl"))
             + (f" (rl: the last process only, from step {resumed[-1]['from_timesteps']})" if resumed else "")
             + f" | {', '.join(str(x['from_timesteps']) for x in resumed) or 'no'} |")
+    tasks = sorted({r["task"] for r, _ in rows})
+    if tasks:  # goal 3 per task: the seeds finished, against the paper's nine trials
+        lines += ["", "Per task, over the finished seeds (stochastic evaluation; sample std over seeds):", "",
+                  "| task | seeds | LERP return | min / max | forward progress, m | demonstrations | paper LERP "
+                  "(nine trials) | LERP - paper | seeds at or above the paper's mean | seeds that beat their "
+                  "demonstrations |", "|---|---|---|---|---|---|---|---|---|---|"]
+        for task in tasks:
+            rs = [r for r, _ in rows if r["task"] == task]
+            rets = [r["rl"]["mean"] for r in rs]
+            paper = PAPER.get(task)
+            mean = sum(rets) / len(rets)
+            lines.append(
+                f"| {task} | {', '.join(str(r['seed']) for r in rs)} | {format_mean_std(rets)} | "
+                f"{min(rets):.1f} / {max(rets):.1f} | {format_mean_std([r['rl']['mean_progress'] for r in rs])} | "
+                f"{format_mean_std([r['demos']['mean'] for r in rs])} | "
+                + (f"{paper[0]:.1f} +- {paper[1]:.1f} | {mean - paper[0]:+.1f} | "
+                   f"{sum(x >= paper[0] for x in rets)} of {len(rets)} | " if paper and paper[1] else "- | - | - | ")
+                + f"{sum(bool(beats_with_progress(r)) for r in rs)} of {len(rs)} |")
     if running:
         lines += ["", "Still running (the learner's curve so far, from its last snapshot; stochastic policy, 5 "
                   "episodes a point):", "",
@@ -92,9 +111,16 @@ def main() -> None:
         cfg = json.loads((run / "config.json").read_text())
         panels.append((cfg["task"], cfg["seed"], state["progress"]["curve"],
                        sum(demos["returns"]) / len(demos["returns"]), f", running ({state['timesteps'] / 1e6:.2f}M)"))
-    if panels:
-        fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 3.6), squeeze=False)
-        for ax, (task, seed, curve, demos_mean, note) in zip(axes[0], panels, strict=True):
+    if panels:  # one row per task, one column per seed
+        row_of = {t: i for i, t in enumerate(sorted({p[0] for p in panels}))}
+        col_of = {s: i for i, s in enumerate(sorted({p[1] for p in panels}))}
+        fig, axes = plt.subplots(len(row_of), len(col_of), figsize=(5 * len(col_of), 3.4 * len(row_of)),
+                                 squeeze=False)
+        for ax in axes.flat:
+            ax.set_visible(False)
+        for task, seed, curve, demos_mean, note in panels:
+            ax = axes[row_of[task], col_of[seed]]
+            ax.set_visible(True)
             xs = [p["timesteps"] / 1e6 for p in curve]
             ax.plot(xs, [p["mean_return"] for p in curve], marker=".", label="LERP (true return)")
             ax.axhline(demos_mean, color="gray", ls="--", label="demonstrations")
