@@ -385,8 +385,13 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     trains: list[int] = []
     first: list[dict] = []
 
+    from lerp.pipeline.status import run_status
+
+    running: list[dict] = []
+
     def killed_at_the_third_point(self):
         if len(self.curve) == 2:
+            running.append(run_status(out)["learner"])  # while it runs: its snapshot, speed and time left
             raise KeyboardInterrupt  # as a session's end would
         evaluate(self)
         first[:] = self.curve
@@ -397,10 +402,14 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     snap = out / ".rl.snapshot"
     assert not (out / "rl").exists() and (snap / "state.json").exists()
     assert json.loads((snap / "state.json").read_text())["timesteps"] == 1024 and len(trains) == 3
+    (seen,) = running
+    assert seen["snapshot_timesteps"] == 1024 and seen["steps_per_s"] > 0
+    assert abs(seen["eta_s"] - (2048 - 1024) / seen["steps_per_s"]) <= 1  # the steps left at this attempt's speed
     status = cli("status", str(out), str(base))  # where it stands, read while nobody holds the folder
     assert status.returncode == 0, status.stderr
     row = next(ln for ln in status.stdout.splitlines() if ln.startswith(f"| {out} "))
     assert "| 7/9 |  | rl at 1024 of 2048, 1024: " in row and "| no process |" in row  # interrupted: no partial
+    assert " s ago)" in row and "steps/s" not in row  # nobody runs it: no speed
     done = next(ln for ln in status.stdout.splitlines() if ln.startswith(f"| {base} "))
     assert "| 9/9 |" in done and "(" in done.split("|")[-2]  # its final return beside the demonstrations'
     from lerp.pipeline.runs import RunFolder

@@ -2,7 +2,8 @@
 
 One row per run: its task, method and seed; the stages finished of those its method runs; the one under way
 (a partial folder) and, for a learner with a snapshot (under way or interrupted), the step it would go on
-from and the last point of its learning curve; the process working on it (the lock's owner note, if that
+from, the last point of its learning curve and how long ago that snapshot was saved (while it runs, its speed in
+this attempt and the time left at that speed); the process working on it (the lock's owner note, if that
 process holds the lock now); and, once evaluated, the final return against the demonstrations'. A long run
 is looked at, not waited for or disturbed.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import os
 import socket
+import time
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +81,26 @@ def _last_point(curve: list[dict[str, Any]]) -> str:
     return f"{_steps(int(p['timesteps']))}: {p['mean_return']:.1f}"
 
 
+def _pace(partial: Path, timesteps: int, saved: float, steps: int) -> dict[str, float]:
+    """The learner's speed in this attempt (steps from where it started, or went on from, to its last snapshot,
+    over the time between; the attempt starts with its partial folder's config record) and the time left at it."""
+    try:
+        started = (partial / "config.json").stat().st_mtime
+        resumed = read_json(partial / "resumed.json") if (partial / "resumed.json").exists() else []
+    except (OSError, LerpError):
+        return {}
+    start = int(resumed[-1].get("from_timesteps", 0)) if isinstance(resumed, list) and resumed else 0
+    if timesteps <= start or saved <= started:  # no snapshot of this attempt yet
+        return {}
+    rate = (timesteps - start) / (saved - started)
+    return {"steps_per_s": round(rate, 1), "eta_s": round(max(steps - timesteps, 0) / rate)}
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds / 3600:.1f} h" if seconds >= 5400 else f"{seconds / 60:.0f} min" if seconds >= 90 \
+        else f"{seconds:.0f} s"
+
+
 def run_status(root: str | Path) -> dict[str, Any]:
     """Where the run in ``root`` stands (see the module docstring), as a dict."""
     from lerp.pipeline import method_stages
@@ -102,8 +124,12 @@ def run_status(root: str | Path) -> dict[str, Any]:
             state = read_json(snapshot_dir(root, n) / "state.json")
         except LerpError:
             continue
-        out["learner"] = {"stage": n, "snapshot_timesteps": int(state.get("timesteps", 0)),
-                          "steps": cfg.rl.steps, "curve": (state.get("progress") or {}).get("curve", [])}
+        timesteps = int(state.get("timesteps", 0))
+        saved = (snapshot_dir(root, n) / "state.json").stat().st_mtime
+        out["learner"] = {"stage": n, "snapshot_timesteps": timesteps, "steps": cfg.rl.steps,
+                          "curve": (state.get("progress") or {}).get("curve", []),
+                          "snapshot_age_s": round(max(time.time() - saved, 0.0)),
+                          **(_pace(partial_dir(root, n), timesteps, saved, cfg.rl.steps) if out["held_by"] else {})}
     if (root / "report.json").is_file():
         report = read_json(root / "report.json")
         if report.get("rl") and report.get("demos"):
@@ -132,7 +158,10 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             continue
         learner = r["learner"]
         where = (f"{learner['stage']} at {_steps(learner['snapshot_timesteps'])} of {_steps(learner['steps'])}"
-                 f"{', ' + _last_point(learner['curve']) if learner['curve'] else ''}") if learner else ""
+                 f"{', ' + _last_point(learner['curve']) if learner['curve'] else ''}"
+                 f" (saved {_duration(learner['snapshot_age_s'])} ago"
+                 + (f"; {learner['steps_per_s']:.0f} steps/s, about {_duration(learner['eta_s'])} left"
+                    if "eta_s" in learner else "") + ")") if learner else ""
         final = r["final"]
         end = f"{final['mean']:.1f} {final['policy_mode'] or ''} ({final['demos']:.1f})" if final else ""
         lines.append(f"| {r['run']} | {r['task']} | {r['method']} | {r['seed']} | {len(r['done'])}/{len(r['stages'])} "
