@@ -21,7 +21,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from lerp.analysis.stats import format_mean_std  # noqa: E402
+from lerp.analysis.stats import format_mean_std, mean_std  # noqa: E402
 from lerp.analysis.table import beats_with_progress  # noqa: E402
 
 # the paper's Table 1, LERP, mean +- std over nine trials (v2/v3 tasks, about 10M PPO steps)
@@ -41,6 +41,8 @@ def main() -> None:
                 early.append((run, [p.parent.name for p in finished]))
             continue
         r = json.loads((run / "report.json").read_text())
+        if any((r["task"], r["seed"]) == (o["task"], o["seed"]) for _, o in done):
+            sys.exit(f"paper_preset.py: two runs of {r['task']} seed {r['seed']} given ({run}); give one per seed")
         done.append((run, r))
         dest = out / "runs" / run.name
         dest.mkdir(parents=True, exist_ok=True)
@@ -79,13 +81,13 @@ def main() -> None:
             rs = [r for r, _ in rows if r["task"] == task]
             rets = [r["rl"]["mean"] for r in rs]
             paper = PAPER.get(task)
-            mean = sum(rets) / len(rets)
+            mean = mean_std(rets)[0]
             lines.append(
                 f"| {task} | {', '.join(str(r['seed']) for r in rs)} | {format_mean_std(rets)} | "
                 f"{min(rets):.1f} / {max(rets):.1f} | {format_mean_std([r['rl']['mean_progress'] for r in rs])} | "
                 f"{format_mean_std([r['demos']['mean'] for r in rs])} | "
-                + (f"{paper[0]:.1f} +- {paper[1]:.1f} | {mean - paper[0]:+.1f} | "
-                   f"{sum(x >= paper[0] for x in rets)} of {len(rets)} | " if paper and paper[1] else "- | - | - | ")
+                + (f"{paper[0]:.1f}{f' +- {paper[1]:.1f}' if paper[1] is not None else ''} | {mean - paper[0]:+.1f} | "
+                   f"{sum(x >= paper[0] for x in rets)} of {len(rets)} | " if paper else "- | - | - | ")
                 + f"{sum(bool(beats_with_progress(r)) for r in rs)} of {len(rs)} |")
     if running:
         lines += ["", "Still running (the learner's curve so far, from its last snapshot; stochastic policy, 5 "

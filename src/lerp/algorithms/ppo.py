@@ -319,6 +319,8 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threa
         write_json(out / "init.json", {"from": "actor regressed on given actions", "states": len(init.states),
                                        "mse": init.apply(ppo, venv, seed), "log_std": init.log_std})
     found = snapshot.find(snapshots.folder, snapshots.fingerprint, snapshots.inputs) if snapshots is not None else None
+    if snapshots is not None and found is None:
+        snapshot.discard(snapshots.folder)  # one of another stage, inputs or damaged: not left to look resumable
     resumes: list[dict[str, Any]] = []
     if found is not None:
         state = snapshot.load(found, ppo, venv)

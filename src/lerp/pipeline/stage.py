@@ -80,7 +80,7 @@ class StageContext:
     @property
     def input_contents(self) -> dict[str, str]:
         """What the input stages hold, by name (:meth:`RunFolder.contents`): a snapshot is kept with them."""
-        return {name: self.run.contents(name) for name in self.stage.inputs_of(self.cfg)}
+        return {name: self.run.contents(name) for name in read_json(self.out / "config.json")["inputs"]}
 
     def input(self, name: str) -> Path:
         """The folder of a finished stage this one reads."""

@@ -81,19 +81,23 @@ def _last_point(curve: list[dict[str, Any]]) -> str:
     return f"{_steps(int(p['timesteps']))}: {p['mean_return']:.1f}"
 
 
-def _pace(partial: Path, timesteps: int, saved: float, steps: int) -> dict[str, float]:
+def _pace(partial: Path, timesteps: int, saved: float, steps: int, owner: Path) -> dict[str, float]:
     """The learner's speed in this attempt (steps from where it started, or went on from, to its last snapshot,
-    over the time between; the attempt starts with its partial folder's config record) and the time left at it."""
+    over the time between; the attempt starts with its partial folder's config record, so the set-up counts) and
+    the time left at it from now; nothing for a partial folder older than the lock's holder (a killed attempt's,
+    the folder held by another command)."""
     try:
         started = (partial / "config.json").stat().st_mtime
+        held_since = owner.stat().st_mtime
         resumed = read_json(partial / "resumed.json") if (partial / "resumed.json").exists() else []
     except (OSError, LerpError):
         return {}
     start = int(resumed[-1].get("from_timesteps", 0)) if isinstance(resumed, list) and resumed else 0
-    if timesteps <= start or saved <= started:  # no snapshot of this attempt yet
+    if timesteps <= start or saved <= started or started < held_since:  # no snapshot of this attempt yet, or dead
         return {}
     rate = (timesteps - start) / (saved - started)
-    return {"steps_per_s": round(rate, 1), "eta_s": round(max(steps - timesteps, 0) / rate)}
+    left = max(steps - timesteps, 0) / rate - max(time.time() - saved, 0.0)  # it has run on since the snapshot
+    return {"steps_per_s": round(rate, 1), "eta_s": round(max(left, 0.0))}
 
 
 def _duration(seconds: float) -> str:
@@ -120,16 +124,17 @@ def run_status(root: str | Path) -> dict[str, Any]:
                            "preset": cfg.preset, "stages": names, "done": done, "under_way": under_way,
                            "held_by": _holder(root), "learner": None, "final": None}
     for n in names:  # under way, or interrupted: it goes on from its snapshot
-        try:
+        try:  # the snapshot may be replaced or dropped between two reads: then it is seen on the next look
+            saved = (snapshot_dir(root, n) / "state.json").stat().st_mtime
             state = read_json(snapshot_dir(root, n) / "state.json")
-        except LerpError:
+        except (OSError, LerpError):
             continue
         timesteps = int(state.get("timesteps", 0))
-        saved = (snapshot_dir(root, n) / "state.json").stat().st_mtime
         out["learner"] = {"stage": n, "snapshot_timesteps": timesteps, "steps": cfg.rl.steps,
                           "curve": (state.get("progress") or {}).get("curve", []),
                           "snapshot_age_s": round(max(time.time() - saved, 0.0)),
-                          **(_pace(partial_dir(root, n), timesteps, saved, cfg.rl.steps) if out["held_by"] else {})}
+                          **(_pace(partial_dir(root, n), timesteps, saved, cfg.rl.steps, root / LOCK_OWNER)
+                             if out["held_by"] else {})}
     if (root / "report.json").is_file():
         report = read_json(root / "report.json")
         if report.get("rl") and report.get("demos"):
