@@ -267,7 +267,7 @@ def test_actor_init_makes_the_learner_act_as_the_given_policy(tmp_path):
 
 def test_learner_starts_from_bc_end_to_end(tmp_path):
     """``--learner-init bc`` in a run: BC's stage enters the learner's inputs (so its fingerprint), the fit is
-    written beside the curve; the default leaves the learner's inputs as they were; discrete actions refused."""
+    written beside the curve; ``scratch`` leaves the learner's inputs as they were; discrete actions refused."""
     import json
 
     from lerp.cli import main
@@ -278,11 +278,43 @@ def test_learner_starts_from_bc_end_to_end(tmp_path):
     assert json.loads((out / "rl" / "init.json").read_text())["mse"] < 0.05
     scratch = tmp_path / "scratch"
     assert main(["run", "--task", "Hopper-v5", "--preset", "smoke", "--out", str(scratch), "--reuse", str(out),
-                 "--until", "rl"]) == 0
+                 "--until", "rl", "--learner-init", "scratch"]) == 0
     assert set(json.loads((scratch / "rl" / "config.json").read_text())["inputs"]) == {"reward"}
     assert not (scratch / "rl" / "init.json").exists()
     assert main(["run", "--task", "CartPole-v1", "--preset", "smoke", "--out", str(tmp_path / "cp"),
                  "--learner-init", "bc"]) == 2
+
+
+def test_each_task_family_gets_its_learner_start():
+    """The learner starts from BC at the smoke and quick presets on the MuJoCo tasks that end at a fall (their
+    ``TaskSpec.learner_init``), from scratch on HalfCheetah, on discrete or image tasks and at the paper preset;
+    every method's learner follows the preset, and an explicit option wins."""
+    from lerp.config import resolve
+    from lerp.envs import families
+
+    for family in families().values():
+        for spec in family.tasks.values():
+            for preset in ("smoke", "quick", "paper"):
+                want = "bc" if (family.name == "mujoco" and spec.terminates and preset != "paper") else "scratch"
+                assert resolve(spec.name, preset).rl.learner_init == want, (spec.name, preset)
+    for method in ("drex", "lerp-l", "less", "gail", "airl", "ssrr", "me-irl", "giril"):
+        assert resolve("Walker2d-v5", "quick", method=method).rl.learner_init == "bc"
+    assert resolve("Hopper-v5", "quick", overrides={"rl": {"learner_init": "scratch"}}).rl.learner_init == "scratch"
+
+
+def test_a_folder_made_with_the_scratch_start_keeps_it(tmp_path):
+    """A run folder whose saved config starts the learner from scratch (made before the BC start was Hopper's
+    default) is continued with that start, and its learner's fingerprint holds no new setting."""
+    import json
+
+    from lerp.cli import build_parser, config_from_args
+    from lerp.config import fingerprint_view, resolve, to_dict
+
+    old = resolve("Hopper-v5", "quick", overrides={"rl": {"learner_init": "scratch"}})
+    (tmp_path / "config.json").write_text(json.dumps(to_dict(old)))
+    cfg, _ = config_from_args(build_parser().parse_args(["run", "--out", str(tmp_path)]))
+    assert cfg.rl.learner_init == "scratch" and "learner_init" not in fingerprint_view(cfg.rl)
+    assert fingerprint_view(resolve("Hopper-v5", "quick").rl)["learner_init"] == "bc"
 
 
 def test_checkpoint_scores_cap_their_episodes_at_the_configured_length(tmp_path):

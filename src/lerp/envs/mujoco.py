@@ -234,8 +234,12 @@ V5_NOTE = ("MuJoCo v5 observations differ from the paper's v2/v3 for this task; 
 
 
 def _spec(name: str, ctrl: float, target: float, demo_steps: int, terminates: bool = True, note: str = "") -> TaskSpec:
+    # The learner starts from BC where an episode ends at a fall: from a random policy PPO settles in falling
+    # early there (Hopper-v5 3 of 9 seeds beat their demonstrations from scratch, 9 of 9 from BC; Walker2d-v5
+    # 1 of 9 against 6 of 9), while on HalfCheetah-v5 the BC start was no better (4 of 9 either way; docs/findings.md).
     return TaskSpec(name, "mujoco", ctrl, target, {"smoke": 2048, "quick": demo_steps, "paper": demo_steps},
-                    {"smoke": 2048, "quick": 600_000, "paper": 10_000_000}, terminates=terminates, note=note)
+                    {"smoke": 2048, "quick": 600_000, "paper": 10_000_000}, terminates=terminates, note=note,
+                    learner_init="bc" if terminates else "scratch")
 
 
 FAMILY = TaskFamily(
