@@ -1,6 +1,6 @@
 """BC's Nature CNN forward on 50 Atari stacks, one thread: float32, bfloat16 autocast, and bfloat16 weights
 (what ``BCPolicy.in_precision`` runs); median ms per call, then each variant's largest logit difference from
-float32 (results/benchmarks.md, session 9).
+float32 (results/benchmarks.md).
 
     python benchmarks/bc_precision.py
 """

@@ -3,7 +3,7 @@
 The quick preset's PPO (8 envs x 256 steps, minibatch 256, 10 epochs, 64x64 MLPs, VecNormalize) on the true
 reward, one thread each (JAX pinned to one with XLA_FLAGS), 2048 warm-up steps (the jit) not timed. Prints
 steps/s of each and ``ratio: X`` (SBX / SB3). SBX is not a dependency of lerp: run it in an environment with
-``pip install sbx-rl`` (results/benchmarks.md, session 11: 1.13x, not adopted).
+``pip install sbx-rl`` (results/benchmarks.md: 1.13x on the AVX-512 machine, not adopted).
 
     python benchmarks/ppo_alternatives.py [--steps 61440]
 """

@@ -1,5 +1,5 @@
 """Profile of the Atari noise rollouts at the quick shape (50 Pong games of at most 1500 steps, BC in bfloat16),
-cProfile sorted by own time: where a rollout step goes (results/benchmarks.md, session 9).
+cProfile sorted by own time: where a rollout step goes (results/benchmarks.md).
 
     python benchmarks/profile_atari_rollouts.py
 """

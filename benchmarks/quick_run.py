@@ -25,10 +25,9 @@ from pathlib import Path
 BASELINE_COMMIT = "99f1223"
 BASELINE: dict[str, float] = {"demonstrator": 27.45, "demos": 0.45, "unseen": 0.0, "bc": 4.59, "rollouts": 9.58,
                               "pairs": 0.23, "reward": 92.84, "rl": 166.65, "eval": 3.02}
-"""Seconds per stage of the starting point, commit 99f1223 (session 3, after the layout change, before any
-change of the speed-up issue), HalfCheetah-v5 quick seed 0, measured by this script (from a worktree) on an
-idle machine in session 4: total 304.8 s, learned policy 428.1 (results/benchmarks-quick-run.json). Session 3
-had recorded 324.3 s with the other core busy."""
+"""Seconds per stage of the starting point, commit 99f1223 (before the speed-up work), HalfCheetah-v5 quick
+seed 0, measured by this script (from a worktree) on an idle AVX-512 machine: total 304.8 s, learned policy
+428.1 (results/benchmarks-quick-run.json)."""
 
 
 REPO = Path(__file__).resolve().parents[1]

@@ -4,7 +4,7 @@ Raw: one environment stepped in a plain loop with pre-drawn random actions (the 
 gymnasium alone). Rollouts: `lerp.rollouts.noise_rollouts` of a BC-sized policy (4 x 256 MLP) at
 four noise levels, with gymnasium's own step (``LERP_LEAN_STEP=0``) and with the family's lean step
 (:mod:`lerp.envs.batch`, the default where a task has one), alternately, ``--repeats`` times. Prints steps/s
-of each and ``ratio: X`` (median of the lean rollouts' rates / raw) as its last line. Goal (issue 14): >= 0.8.
+of each and ``ratio: X`` (median of the lean rollouts' rates / raw) as its last line. Goal: >= 0.8.
 
     python benchmarks/rollouts.py [--task HalfCheetah-v5]
 """

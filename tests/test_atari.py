@@ -166,7 +166,7 @@ def test_every_game_runs_at_the_smoke_preset(tmp_path, game):
     assert (tmp_path / game / "report.json").exists()
 
 
-@pytest.mark.slow  # minutes on an AVX2 machine (session 16: the suite took 22 min there)
+@pytest.mark.slow  # minutes on a 2-core AVX2 machine
 def test_gail_airl_and_giril_run_on_frames_and_ssrr_is_refused_up_front(tmp_path):
     """The baselines on an Atari game: GAIL's and AIRL's state-only CNN discriminators with the score masked
     (and AIRL's CNN potential), GIRIL's convolutional VAE; SSRR, whose regression reward is an MLP here, is

@@ -89,7 +89,7 @@ def test_tabular_method_reports_values():
         assert res["objectives"][obj]["reward_corr"] > 0.2, obj
 
 
-@pytest.mark.slow  # minutes on an AVX2 machine (session 16: the suite took 22 min there)
+@pytest.mark.slow  # minutes on a 2-core AVX2 machine
 def test_lerp_theory_command(tmp_path):
     from lerp.cli import main
 
