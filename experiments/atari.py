@@ -1,0 +1,188 @@
+"""Atari at the quick preset.
+
+    python -m experiments.atari tables --out DIR RUN... [--collect]
+    python -m experiments.atari ppo-curves --out DIR EXPLORATION_RUNS...
+    python -m experiments.atari reward-transforms RUN... [--out FILE.md]
+
+``tables``: per seed the demonstrations' mean and best, BC, random, LERP and D-REX (stochastic, the deterministic
+mode in brackets) and whether LERP beats the demonstrations; per run the learned reward's test-pair accuracy and
+correlation with the score, the step the demonstrator froze at (its ``demonstrator/demonstrator.json``, where the
+run folder has one), the PPO steps and the wall time per stage. Writes DIR/tables.md; ``--collect`` copies each
+report.json under DIR/runs/.
+
+``ppo-curves``: PPO on the true score, each checkpoint's score, from the demonstrator stages of exploration runs
+(``lerp run --task ALE/<Game>-v5 --preset quick --seed 0 --until demonstrator --target-return none
+--demonstrator-steps N --checkpoint-every 25600 --out DIR/<Game>``): DIR/ppo-true-score.{json,md,png}.
+
+``reward-transforms``: which RL-time transformation of a learned Atari reward ranks what it should, offline, per
+run: for each transformation of the members' outputs (D-REX's sigmoid of the raw output, the raw output, divided
+by its training std, standardised on the training data, the sigmoid of the standardised output) the
+Pearson/Spearman correlation of the per-episode learned return with the score on the held-out rollouts and on the
+demonstrations, and the accuracy on the test pairs. Reads the run folders' models; nothing is trained.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from experiments.common import beats, emit, method_of, reports, run_name
+from lerp.io import read_json
+
+
+def tables(runs: list[Path], out: Path, collect: bool = False) -> str:
+    found = reports(runs)
+    for r in found:
+        run = Path(r["_path"])
+        frozen = run / "demonstrator" / "demonstrator.json"
+        r["frozen_at"] = str(read_json(frozen)["timesteps"]) if frozen.exists() else "n/a"
+        dest = out / "runs" / run.name / "report.json"
+        if collect and (run / "report.json").resolve() != dest.resolve():
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(run / "report.json", dest)
+    by_seed: dict[int, dict[str, dict[str, Any]]] = {}
+    for r in found:
+        by_seed.setdefault(int(r["seed"]), {})[method_of(r)] = r
+    lines = ["| seed | demonstrations mean (best) | BC | random | LERP (deterministic) | D-REX (deterministic) "
+             "| LERP beats demos |", "|---|---|---|---|---|---|---|"]
+    for seed in sorted(by_seed):
+        runs_of = by_seed[seed]
+        base = runs_of.get("lerp") or next(iter(runs_of.values()))
+        d = base["demos"]
+
+        def cell(m: str, runs_of: dict[str, dict[str, Any]] = runs_of) -> str:
+            if m not in runs_of:
+                return "not run"
+            rl = runs_of[m]["rl"]
+            return f"{rl['mean']:.0f} +- {rl['std']:.0f} ({rl['other_mode']['mean']:.0f})"
+
+        beat = ("yes" if beats(runs_of["lerp"]) else "no") if "lerp" in runs_of else "-"
+        lines.append(f"| {seed} | {d['mean']:.0f} ({d['best']:.0f}) | {base['bc']['mean']:.0f} | "
+                     f"{base['random']['mean']:.0f} | {cell('lerp')} | {cell('drex')} | {beat} |")
+    lines += ["", "| run | test-pair accuracy | corr. synthetic | demonstrator frozen at (steps) | "
+              "PPO steps | wall time per stage (s) | total (min) |", "|---|---|---|---|---|---|---|"]
+    for r in sorted(found, key=run_name):
+        rew = r["reward"]
+        acc = rew.get("pref_acc_entire", rew.get("preference_accuracy", float("nan")))
+        corr = rew.get("corr_synthetic", float("nan"))
+        t = r["timing"]
+        stages = ", ".join(f"{k} {v:.0f}" for k, v in t.items() if v >= 1)
+        lines.append(f"| {run_name(r)} | {acc:.3f} | {corr:.3f} | {r['frozen_at']} | {r['rl']['timesteps']} | "
+                     f"{stages} | {sum(t.values()) / 60:.0f} |")
+    lines += ["", "Returns are full games (10 evaluation games a policy, stochastic; the deterministic mode in "
+              "brackets, +- the std over the games); the score is also the progress measure, so "
+              "`lerp.analysis.table.beats_with_progress` is the score above the demonstrations' mean. Demonstrator "
+              "frozen at: from the run folder's `demonstrator/demonstrator.json` (n/a where only the report is kept)."]
+    return "\n".join(lines) + "\n"
+
+
+def ppo_curves(dirs: list[Path], out: Path) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    curves, scored = {}, {}
+    for runs in dirs:
+        for info in sorted(runs.glob("*/demonstrator/demonstrator.json")):
+            game = info.parent.parent.name
+            d = read_json(info.parent.parent / "config.json")["demonstrator"]
+            cap = d.get("checkpoint_max_steps", 1000)
+            scored[game] = (f"{d.get('checkpoint_episodes', 3)} full games" if cap >= 27_000
+                            else f"{d.get('checkpoint_episodes', 3)} games, first {cap} steps")
+            curves[game] = [{"timesteps": c["timesteps"], "score": c["eval_return"]}
+                            for c in read_json(info)["checkpoints"]]
+    (out / "ppo-true-score.json").write_text(json.dumps({"scored_over": scored, "curves": curves}, indent=1) + "\n")
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for game, rows in curves.items():
+        ax.plot([r["timesteps"] / 1000 for r in rows], [r["score"] for r in rows], "o-",
+                label=f"{game} ({scored[game]})")
+    ax.set_xlabel("PPO agent steps (thousands)")
+    ax.set_ylabel("score of a checkpoint")
+    ax.set_yscale("log")
+    ax.set_title("PPO on the true score, seed 0 (quick preset's PPO)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "ppo-true-score.png", dpi=100)
+    plt.close(fig)
+    longest = max(curves.values(), key=len)
+    lines = ["| game | scored over | " + " | ".join(f"{r['timesteps'] // 1000}k" for r in longest) + " |",
+             "|---|---|" + "---|" * len(longest)]
+    lines += [f"| {game} | {scored[game]} | " + " | ".join(f"{r['score']:.0f}" for r in rows) + " |"
+              for game, rows in curves.items()]
+    text = "\n".join(lines) + "\n"
+    (out / "ppo-true-score.md").write_text(text)
+    return text
+
+
+def _transform(norm: Callable[[np.ndarray, bool], np.ndarray]) -> Callable[[np.ndarray], np.ndarray]:
+    """The members' outputs as the normaliser gives them to PPO (frozen statistics)."""
+    return lambda m: norm(m, False)
+
+
+def reward_transforms(runs: list[Path]) -> str:
+    from lerp.analysis.metrics import correlation, snippet_sums
+    from lerp.data import trajectories as tj
+    from lerp.data.pairs import PairSet
+    from lerp.envs import task_spaces
+    from lerp.rewards.model import RewardModel
+    from lerp.rewards.normalizers import get_normalizer
+
+    names = {"sigmoid": "sigmoid", "none": "none", "scale": "scale", "fixed": "fixed",
+             "sigmoid of fixed": "sigmoid-fixed"}
+    lines = ["| run | transformation | corr. synthetic (Pearson / Spearman) | corr. initial (Pearson / Spearman) "
+             "| test-pair accuracy |", "|---|---|---|---|---|"]
+    for folder in runs:
+        cfg = read_json(folder / "config.json")
+        spaces = task_spaces(cfg["task"])
+        model = RewardModel.load(folder / "reward")
+        held = tj.load(folder / "rollouts" / "heldout.npz", *spaces)
+        demos = tj.load(folder / "demos" / "demos.npz", *spaces)
+        test = PairSet.from_arrays(tj.read_npz(folder / "pairs" / "pairs.npz"), "test_")
+        members = {id(t): model.predict_members_traj(t) for t in [*held, *demos]}
+        transforms = {label: _transform(get_normalizer(name, model)) for label, name in names.items()}
+        for name, f in transforms.items():
+            step = {k: f(m).mean(0) for k, m in members.items()}
+            cells = []
+            for trajs in (held, demos):
+                c = correlation([float(step[id(t)].sum()) for t in trajs], [t.ret for t in trajs])
+                cells.append(f"{c['pearson']:.3f} / {c['spearman']:.3f}")
+            better, worse = snippet_sums([step[id(t)] for t in held], test)
+            lines.append(f"| {folder.name} (seed {cfg['seed']}) | {name} | {cells[0]} | {cells[1]} "
+                         f"| {np.mean(better > worse):.3f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m experiments.atari", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="command", required=True)
+    t = sub.add_parser("tables", help="per seed and per run tables of Atari runs")
+    t.add_argument("runs", nargs="+", type=Path)
+    t.add_argument("--out", type=Path, required=True, help="folder for tables.md")
+    t.add_argument("--collect", action="store_true", help="copy each report.json under OUT/runs/")
+    c = sub.add_parser("ppo-curves", help="PPO on the true score, from exploration runs' demonstrator stages")
+    c.add_argument("dirs", nargs="+", type=Path)
+    c.add_argument("--out", type=Path, required=True)
+    w = sub.add_parser("reward-transforms", help="RL-time transformations of learned rewards, offline")
+    w.add_argument("runs", nargs="+", type=Path)
+    w.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args(argv)
+    if args.command == "tables":
+        text = tables(args.runs, args.out, args.collect)
+        emit(text, args.out / "tables.md")
+    elif args.command == "ppo-curves":
+        ppo_curves(args.dirs, args.out)
+    else:
+        emit(reward_transforms(args.runs), args.out)
+
+
+if __name__ == "__main__":
+    main()
