@@ -11,7 +11,9 @@ from gymnasium import spaces
 
 from lerp.algorithms.adversarial import (
     AdversarialReward,
-    Discriminator,
+    AIRLDiscriminator,
+    GAILDiscriminator,
+    MaxEntDiscriminator,
     discriminator_step,
     make_discriminator,
 )
@@ -34,7 +36,9 @@ def trajs(center: float, n: int, seed: int) -> list[Trajectory]:
 @pytest.mark.parametrize("kind", ["gail", "airl"])
 def test_discriminator_separates_demonstrations_from_random_transitions(kind):
     demos, others = trajs(1.0, 4, 0), trajs(-1.0, 4, 1)
-    disc = make_discriminator(kind, demos, OBS, ACT, (32, 32), use_actions=kind == "gail", gamma=0.99)
+    kinds = {"gail": GAILDiscriminator, "airl": AIRLDiscriminator}
+    disc = make_discriminator(kinds[kind], demos, OBS, ACT, (32, 32), use_actions=kind == "gail", gamma=0.99)
+    assert disc.kind == kind
     opt = torch.optim.Adam(disc.parameters(), lr=3e-3)
     d, g = Transitions.of(demos, ACT), Transitions.of(others, ACT)
     rng = np.random.default_rng(0)
@@ -61,7 +65,7 @@ def test_discriminator_separates_demonstrations_from_random_transitions(kind):
 
 
 def test_airl_f_is_g_plus_a_potential_difference():
-    disc = Discriminator("airl", 5, 2, (16,), False, 0.9, np.zeros(5, np.float32), np.ones(5, np.float32))
+    disc = AIRLDiscriminator(5, 2, (16,), False, 0.9, np.zeros(5, np.float32), np.ones(5, np.float32))
     tr = Transitions.of(trajs(0.0, 1, 3), ACT)
     tr.dones[-1] = True
     with torch.no_grad():
@@ -140,7 +144,7 @@ def test_maxent_step_raises_the_reward_of_demonstrations():
     from lerp.algorithms.adversarial import maxent_step
 
     demos, others = trajs(1.0, 4, 0), trajs(-1.0, 4, 1)
-    disc = make_discriminator("me-irl", demos, OBS, ACT, (32, 32), use_actions=False, gamma=0.99)
+    disc = make_discriminator(MaxEntDiscriminator, demos, OBS, ACT, (32, 32), use_actions=False, gamma=0.99)
     opt = torch.optim.Adam(disc.parameters(), lr=3e-3)
     d, g = Transitions.of(demos, ACT), Transitions.of(others, ACT)
     rng = np.random.default_rng(0)

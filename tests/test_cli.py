@@ -141,6 +141,8 @@ def test_smoke_run_end_to_end(smoke_run):
     # evaluation episodes are capped like the demonstrations (100 steps at smoke scale), and said so
     assert report["rl"]["mean_length"] <= 100 and not any("same footing" in n for n in report["notes"])
     assert "reaches None" not in res.stdout
+    lines = res.stdout.splitlines()
+    assert lines[0] == f"run folder: {out}" and lines[-1].startswith(f"run folder: {out} (report.md")  # where it is
     # (that PPO learns from the learned reward only is tested on its rollout buffer in test_rl.py)
 
 
@@ -160,6 +162,9 @@ def test_rerun_skips_finished_stages_and_refuses_changes(smoke_run):
     res = lerp("run", "--out", str(out))
     assert res.returncode == 0, res.stderr[-2000:]
     assert (out / "rl" / "policy.safetensors").stat().st_mtime_ns == before
+    said = [ln for ln in res.stdout.splitlines() if "skipped" in ln]  # what it skipped, in one line
+    assert len(said) == 1 and said[0].endswith("skipped 9 stages finished before: demonstrator, demos, unseen, bc, "
+                                               "rollouts, pairs, reward, rl, eval"), said
     one_line_error(cli("reward", "--out", str(out), "--objective", "drex"), "different config")
     assert (out / "reward" / "DONE").exists()
     one_line_error(cli("run", "--task", "HalfCheetah-v5", "--out", str(out)), "made for Hopper-v5")
@@ -365,7 +370,7 @@ def test_an_optional_option_set_to_none_is_given():
     assert config_from_args(args)[0].demonstrator.target_return == 1200  # the task's preset value
 
 
-def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_path, monkeypatch):
+def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_path, monkeypatch, capsys):
     """The learner's stage keeps a snapshot at every point of its curve (between two rollouts); killed before
     it finishes, the next `lerp run` goes on from the last snapshot: the curve so far is kept (not evaluated
     again), PPO trains the remaining steps only, the stage records where it went on from, and the snapshot is
@@ -392,7 +397,7 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     def killed_at_the_third_point(self):
         if len(self.curve) == 2:
             running.append(run_status(out)["learner"])  # while it runs: its snapshot, speed and time left
-            raise KeyboardInterrupt  # as a session's end would
+            raise KeyboardInterrupt  # as the end of a user's shell would
         evaluate(self)
         first[:] = self.curve
 
@@ -424,13 +429,17 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     for copy in (other, rebuilt, corrupt, alone, legacy):
         shutil.copytree(out, copy)
     state = json.loads((snap / "state.json").read_text())
-    assert set(state["inputs"]) == {"reward"}  # what the reward it learns on holds
+    assert set(state["inputs"]) == {"reward", "bc"}  # what the reward it learns on and the BC it starts from hold
     del state["inputs"]  # as a snapshot written before inputs were kept (2026-12-18): matched on its fingerprint
     (legacy / ".rl.snapshot" / "state.json").write_text(json.dumps(state))
 
     monkeypatch.setattr(Progress, "evaluate", evaluate)
     trains.clear()
+    capsys.readouterr()
     assert main(argv) == 0
+    said = capsys.readouterr().out
+    assert "rl: went on from its snapshot at step 1024\n" in said, said  # a sentence, not a list of dicts
+    assert "skipped 7 stages finished before: demonstrator, demos, unseen, bc, rollouts, pairs, reward\n" in said
     curve = json.loads((out / "rl" / "curve.json").read_text())
     assert [p["timesteps"] for p in curve] == [0, 1024, 2048]
     kept = [(p["timesteps"], p["mean_return"], p["mean_length"]) for p in curve[:2]]
@@ -516,7 +525,7 @@ def test_a_snapshot_puts_back_the_weights_the_optimiser_and_the_statistics(tmp_p
     for i in a["state"]:
         for name, value in a["state"][i].items():
             assert torch.equal(torch.as_tensor(b["state"][i][name]), torch.as_tensor(value)), (i, name)
-    # a snapshot made before PPO used Adam's foreach loop (session 18) resumes with it: how, not what, it computes
+    # a snapshot made before PPO used Adam's foreach loop resumes with it: how, not what, it computes
     state_json = json.loads((found / "state.json").read_text())
     for group in state_json["param_groups"]:
         group["foreach"] = None
@@ -668,3 +677,98 @@ def test_test_pairs_can_have_their_own_gap_and_prior(smoke_run, tmp_path):
     np.testing.assert_array_equal(pairs["train_better"], kept["train_better"])  # the training pairs unchanged
     one_line_error(cli("run", "--preset", "smoke", "--test-min-eta-gap", "2", "--out", str(tmp_path / "x")),
                    "pairs.test_min_eta_gap must lie in [0, 1], got 2.0")
+
+
+@pytest.mark.xfail(strict=True, reason="the parser reads the method plugins (lerp.methods.gail, .airl, .me_irl, "
+                   ".giril, .ssrr), lerp.pipeline.stages and lerp.pipeline.helpers, and config.validate reads "
+                   "lerp.rewards.normalizers, which import torch or Stable-Baselines3 at module top")
+@pytest.mark.parametrize("args", [["--help"], ["methods"], ["run", "--help"], ["gail", "--help"], ["ssrr", "--help"],
+                                  ["run", "--preset", "nope"], ["run", "--rl-steps", "many"], ["run", "--bogus"]])
+def test_help_methods_and_a_refused_option_import_no_torch_ray_or_sb3(args):
+    """The parser answers without the heavy libraries (the command line imports them once a command runs):
+    what it printed, its exit code, and which of torch, ray and stable_baselines3 it imported."""
+    code = ("import json, sys\nfrom lerp.cli import main\n"
+            f"try:\n    rc = main({args!r})\nexcept SystemExit as exc:\n    rc = exc.code\n"
+            "print(json.dumps([rc, [m for m in ('torch', 'ray', 'stable_baselines3') if m in sys.modules]]))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    rc, heavy = json.loads(res.stdout.splitlines()[-1])
+    assert heavy == [], (args, heavy)
+    if "--help" in args:
+        assert rc == 0 and "usage: lerp" in res.stdout
+    elif args == ["methods"]:
+        assert rc == 0 and all(f"{m} " in res.stdout for m in ("lerp", "drex", "gail", "ssrr", "giril", "random"))
+    else:
+        assert rc == 2 and res.stderr.startswith("lerp: error:") and "Traceback" not in res.stderr, res.stderr
+
+
+def test_progress_shows_a_count_past_its_total_as_the_total(monkeypatch, capsys):
+    """PPO collects whole rollouts and so ends past the steps asked for: the bar and the log lines read n/n (100%)."""
+    from lerp import progress as progress_mod
+    from lerp.progress import LineProgress, progress
+
+    line = LineProgress(total=30_000, desc="rl", unit="step", interval=0.0)
+    line.update(30_208)
+    assert capsys.readouterr().err.startswith("rl: 30208/30208 step (100%)")
+    monkeypatch.setattr(progress_mod.sys.stderr, "isatty", lambda: True)
+    bar = progress(30_000, "rl")
+    try:
+        bar.update(29_696)
+        assert bar.total == 30_000
+        bar.update(512)
+        assert bar.n == bar.total == 30_208 and "101%" not in str(bar)
+    finally:
+        bar.close()
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """The figures a plot function makes, kept open for the test to read (their files are written as ever)."""
+    import matplotlib.pyplot as plt
+
+    close, before = plt.close, set(plt.get_fignums())
+    monkeypatch.setattr(plt, "close", lambda fig=None: None)
+
+    def made():
+        return [plt.figure(n) for n in plt.get_fignums() if n not in before]
+
+    yield made
+    for fig in made():
+        close(fig)
+
+
+def _report(returns, demos_mean, demos_best, method="lerp"):
+    curve = [{"timesteps": 1000 * k, "mean_return": r} for k, r in enumerate(returns)]
+    return {"task": "Hopper-v5", "method": method, "objective": method, "curve": curve, "rl": {"mean": returns[-1]},
+            "demos": {"mean": demos_mean, "best": demos_best}, "noise_curve": None}
+
+
+def test_a_runs_learning_curve_holds_the_demonstrations_best_inside_its_frame(tmp_path, figures):
+    import lerp.analysis.report as report
+
+    report.write_plots(_report([8.0, 15.0, 11.0], 75.8, 78.6), tmp_path)
+    (ax,) = figures()[0].axes
+    low, high = ax.get_ylim()
+    assert high > 78.6 + 0.05 * (high - low) and low < 8.0 - 0.05 * (high - low)
+    assert (tmp_path / "learning_curve.png").stat().st_size > 1000
+
+
+def test_figure1_shows_two_methods_with_one_curve_and_aggregates_hold_random_inside(tmp_path, figures):
+    """Two methods with identical curves: each its own line style and marker, the later thinner and drawn above;
+    the aggregates' random level (0) and demonstrations' (1) inside the frame, not on its border."""
+    import lerp.analysis.table as table
+
+    reports = [_report([8.0, 15.0, 11.0], 75.8, 78.6, method) for method in ("lerp", "drex")]
+    t = {"tasks": ["Hopper-v5"], "methods": ["drex", "lerp"],
+         "rows": [{"task": "Hopper-v5", "demos_mean": 75.8, "demos_best": 78.6}]}
+    table.figure1(reports, t, tmp_path / "figure1.png")
+    (ax, *_) = figures()[0].axes
+    first, second = (ln for ln in ax.get_lines() if ln.get_label().startswith(("drex", "lerp")))
+    assert list(first.get_ydata()) == list(second.get_ydata())  # the same curve
+    assert first.get_linestyle() != second.get_linestyle() and first.get_marker() != second.get_marker()
+    assert second.get_linewidth() < first.get_linewidth() and second.get_zorder() > first.get_zorder()
+    assert ax.get_ylim()[1] > 78.6 + 1.0
+    agg = {m: {"iqm": 0.1, "iqm_ci": [0.09, 0.11]} for m in ("drex", "lerp")}
+    table.aggregates_plot({"aggregates": agg}, tmp_path / "aggregates.png")
+    low, high = figures()[1].axes[0].get_ylim()
+    assert low < -0.05 and high > 1.05
+    assert (tmp_path / "figure1.png").stat().st_size > 1000 and (tmp_path / "aggregates.png").stat().st_size > 1000

@@ -10,7 +10,7 @@ from lerp.algorithms.ppo import train_ppo
 from lerp.config import PPOConfig
 from lerp.data.rollouts import collect, noise_rollouts
 from lerp.envs import families, make_batch, make_env, task_spaces
-from lerp.envs.batch import BatchVecEnv
+from lerp.envs.vecenv import BatchVecEnv
 from lerp.nets import mlp
 from lerp.policies import BCPolicy
 

@@ -96,6 +96,25 @@ def test_overwrite_also_rebuilds_a_damaged_stage_and_what_depends_on_it(clean, t
     assert report_without_timing(run) == report_without_timing(clean)
 
 
+def _lines(stream, n, timeout):
+    """Up to ``n`` lines of a child's output, as many as come within ``timeout`` seconds (none: a silent child)."""
+    import selectors
+
+    out, buffer, deadline = [], "", time.time() + timeout
+    with selectors.DefaultSelector() as sel:
+        sel.register(stream, selectors.EVENT_READ)
+        while len(out) < n and time.time() < deadline:
+            if not sel.select(timeout=max(deadline - time.time(), 0)):
+                break
+            chunk = os.read(stream.fileno(), 4096).decode()
+            if not chunk:
+                break
+            buffer += chunk
+            *done, buffer = buffer.split("\n")
+            out += [ln + "\n" for ln in done]
+    return out[:n] + [""] * (n - len(out))
+
+
 def test_a_second_process_on_a_busy_folder_is_refused_then_waits(tmp_path):
     """This process holds the folder's lock (as a running `lerp run` would): another is refused at once, naming
     the holder; with --wait it runs once the lock is released. No timing decides the outcome."""
@@ -105,13 +124,17 @@ def test_a_second_process_on_a_busy_folder_is_refused_then_waits(tmp_path):
     cmd = [sys.executable, "-m", "lerp.cli", "run", *SMOKE, "--out", str(out)]
     with RunFolder(out, "CartPole-v1", 0).lock():
         second = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-        waited = subprocess.Popen([*cmd, "--wait"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        time.sleep(1.0)
+        waited = subprocess.Popen([*cmd, "--wait"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        said = _lines(waited.stdout, 2, timeout=120)  # its run folder, then that it waits (not silent)
         assert waited.poll() is None
+    assert said[0].startswith("run folder: ")
+    assert f"in use by another lerp process (pid {os.getpid()}" in said[1] and "waiting for it" in said[1], said
     assert second.returncode == 2, second.stderr
     assert f"in use by another lerp process (pid {os.getpid()}" in second.stderr
     assert "Traceback" not in second.stderr
-    assert waited.wait(timeout=600) == 0, waited.stderr.read()[-2000:]
+    stdout, stderr = waited.communicate(timeout=600)
+    assert waited.returncode == 0, stderr[-2000:]
+    assert stdout.startswith("[lerp ") and "is free after" in stdout.splitlines()[0]
     assert (out / "eval" / "DONE").exists()
 
 
@@ -214,3 +237,277 @@ def test_a_finished_partial_made_before_its_input_was_rebuilt_is_redone(clean, t
     assert (run / "reward" / "DONE").stat().st_mtime_ns != reward_before
     assert not (run / ".pairs.partial").exists()
     assert report_without_timing(run) == report_without_timing(clean)
+
+
+def leftovers(run):
+    """Temp files and half-made folders anywhere in a run folder (what a failed write must not leave)."""
+    return sorted(str(p.relative_to(run)) for p in run.rglob("*")
+                  if ".tmp" in p.name or p.name.endswith(".partial") or p.name.endswith(".snapshot.tmp"))
+
+
+def intact(run):
+    """The finished stages of a run folder, each checked against the checksums of its marker."""
+    from lerp.pipeline.runs import stage_damage
+
+    done = sorted(p.parent.name for p in run.glob("*/DONE"))
+    assert all(stage_damage(run, s) is None for s in done), [stage_damage(run, s) for s in done]
+    return done
+
+
+def _safetensors_full(*args, **kwargs):
+    from safetensors import SafetensorError
+
+    raise SafetensorError("Error while serializing: I/O error: No space left on device (os error 28)")
+
+
+def _os_full(*args, **kwargs):
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+def _half_then_full(real, method=False):
+    """A writer (``method``: a method, its first argument the object) that writes half of what it would to the path it
+    was given, then finds the disk full."""
+    def write(*args, **kwargs):
+        real(*args, **kwargs)
+        target = args[1] if method else args[0]
+        path = os.fspath(target) if isinstance(target, str | os.PathLike) else target.name  # a path or a file
+        for candidate in (path, path + ".npz"):
+            if os.path.exists(candidate):
+                with open(candidate, "r+b") as f:
+                    f.truncate(os.path.getsize(candidate) // 2)
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    return write
+
+
+def _inject(monkeypatch, where):
+    """Make one of the writers of a stage, of its snapshot or of the report fail as a full disk does; the command
+    (on a copy of a finished run) that meets the failure."""
+    import matplotlib.figure
+    import numpy as np
+
+    import lerp.algorithms.snapshot as snapshot
+    import lerp.io as lerp_io
+    import lerp.nets as nets
+
+    if where == "safetensors-error":  # safetensors reports a full disk as its own error type, not an OSError
+        monkeypatch.setattr(nets, "save_file", _safetensors_full)
+        return ["--redo", "bc"]
+    if where == "safetensors-oserror":
+        monkeypatch.setattr(nets, "save_file", _os_full)
+        return ["--redo", "bc"]
+    if where == "snapshot":  # the learner's snapshot: the last good one stays, no temp folder
+        monkeypatch.setattr(snapshot, "save_file", _safetensors_full)
+        return ["--redo", "rl"]
+    if where == "npz":
+        monkeypatch.setattr(np, "savez_compressed", _half_then_full(np.savez_compressed))
+        return ["--redo", "rollouts"]
+    if where == "json-marker":  # the fsyncs before the marker: the stage's files written, its DONE not
+        monkeypatch.setattr(lerp_io, "_fsync", _os_full)
+        return ["--redo", "pairs"]
+    if where == "png":  # the report's plots
+        monkeypatch.setattr(matplotlib.figure.Figure, "savefig",
+                            _half_then_full(matplotlib.figure.Figure.savefig, method=True))
+        return None
+    raise AssertionError(where)
+
+
+@pytest.mark.parametrize("where", ["safetensors-error", "safetensors-oserror", "snapshot", "npz", "json-marker",
+                                   "png"])
+def test_a_failed_write_is_one_line_leaves_no_temp_file_and_loses_nothing_finished(clean, tmp_path, capsys,
+                                                                                    monkeypatch, where):
+    run = tmp_path / "run"
+    shutil.copytree(clean, run)
+    before = {s: (run / s / "DONE").stat().st_mtime_ns for s in intact(run)}
+    redo = _inject(monkeypatch, where)
+    argv = ["run", "--out", str(run), *redo] if redo else ["report", "--out", str(run)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.startswith("lerp: error:")]
+    assert len(lines) == 1 and "No space left on device" in lines[0] and "rerun" in lines[0], err
+    assert "Traceback" not in err and "Exception in thread" not in err, err
+    assert leftovers(run) == []
+    assert intact(run) == sorted(before)  # every finished stage still there, untouched
+    assert {s: (run / s / "DONE").stat().st_mtime_ns for s in before} == before
+    for name in REPORT_FILES:  # and the report of before, whole (a plot that failed half-way replaced nothing)
+        assert (run / name).read_bytes() == (clean / name).read_bytes(), name
+    monkeypatch.undo()
+    assert main(argv) == 0
+    assert report_without_timing(run) == report_without_timing(clean)
+    assert all((run / png).stat().st_size > 1000 for png in ("learning_curve.png", "noise_curve.png"))
+
+
+REPORT_FILES = ("report.json", "report.md", "learning_curve.png", "noise_curve.png", "reward_scatter.png")
+
+
+def test_a_full_disk_while_reusing_a_stage_leaves_no_half_copy(clean, tmp_path, capsys, monkeypatch):
+    """--reuse copies a finished stage from another run: the disk full half-way, no half-copied folder is left."""
+    copytree, copied = shutil.copytree, []
+
+    def copy(src, dst, **kwargs):
+        copied.append(src)
+        if len(copied) > 2:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), dst)
+        return shutil.copy2(src, dst, **kwargs)
+
+    def tree(src, dst, *args, **kwargs):  # its own recursion passes the copy function on, positionally
+        return copytree(src, dst, *args, **kwargs) if args else copytree(src, dst, copy_function=copy, **kwargs)
+
+    monkeypatch.setattr(shutil, "copytree", tree)
+    out = tmp_path / "run"
+    argv = ["run", *SMOKE, "--out", str(out), "--reuse", str(clean)]
+    assert main(argv) == 2
+    assert "No space left on device" in one_error_line(capsys)
+    assert leftovers(out) == [] and intact(out) == []
+    monkeypatch.undo()
+    assert main(argv) == 0
+    assert report_without_timing(out) == report_without_timing(clean)
+
+
+def test_a_full_disk_in_tensorboards_writer_thread_is_one_line_too(clean, tmp_path):
+    """TensorBoard writes in a thread of its own and raises the failure again in the learner's: one line, no
+    traceback from the thread either (a process of its own, as pytest catches threads' exceptions)."""
+    run = tmp_path / "run"
+    shutil.copytree(clean, run)
+    before = intact(run)
+    code = ("import errno, os, sys\nfrom tensorboard.summary.writer import record_writer\n"
+            "def full(self, data):\n    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))\n"
+            "record_writer.RecordWriter.write = full\nfrom lerp.cli import main\n"
+            f"sys.exit(main(['run', '--out', {str(run)!r}, '--redo', 'rl']))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 2, res.stderr[-3000:]
+    lines = [ln for ln in res.stderr.splitlines() if ln.startswith("lerp: error:")]
+    assert len(lines) == 1 and "No space left on device" in lines[0], res.stderr[-3000:]
+    assert "Traceback" not in res.stderr and "Exception in thread" not in res.stderr, res.stderr[-3000:]
+    assert leftovers(run) == [] and intact(run) == before
+
+
+def test_a_write_that_names_no_file_is_named_after_the_file_it_was_writing(tmp_path, monkeypatch):
+    import builtins
+
+    import lerp.io as lerp_io
+
+    class Full:
+        def __init__(self, f):
+            self.f = f
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.f.close()
+
+        def write(self, text):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))  # as a full disk's write(): no file named
+
+    monkeypatch.setattr(lerp_io, "open", lambda *a, **k: Full(builtins.open(*a, **k)), raising=False)  # noqa: SIM115
+    with pytest.raises(OSError) as exc:
+        lerp_io.write_json(tmp_path / "x.json", {"a": 1})
+    assert exc.value.errno == errno.ENOSPC and exc.value.filename == str(tmp_path / "x.json")
+    assert list(tmp_path.iterdir()) == []  # no temp file
+
+
+SIZES_KB = (64, 240, 400, 520)
+"""tmpfs sizes at which a Hopper-v5 smoke run fills the disk in the demonstrator, in the middle stages, while
+saving the learner's snapshot and at the learner's end (that run's folder holds about 600 kB)."""
+
+
+@pytest.mark.slow
+def test_a_real_full_disk_is_one_line_at_every_stage_and_a_rerun_goes_on(tmp_path):
+    """A Hopper-v5 smoke run on a small tmpfs (root: a mount of its own; skipped where mounting is not permitted),
+    at several sizes, so that the disk fills in different stages: each ends in one `lerp: error:` line and exit 2,
+    leaves no temp file or half-made folder, and keeps every finished stage intact; given more room, the same
+    command goes on from there, the finished stages not made again."""
+    failed_in = set()
+    for size in SIZES_KB:
+        mnt = tmp_path / f"tiny{size}"
+        mnt.mkdir()
+        mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}k", "tmpfs", str(mnt)],
+                                 capture_output=True, text=True)
+        if mounted.returncode != 0:
+            pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.strip()}")
+        try:
+            out = mnt / "run"
+            cmd = [sys.executable, "-m", "lerp.cli", "run", "--task", "Hopper-v5", "--preset", "smoke", "--out",
+                   str(out)]
+            res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+            assert res.returncode == 2, (size, res.stderr[-3000:])
+            lines = [ln for ln in res.stderr.splitlines() if ln.startswith("lerp: error:")]
+            assert len(lines) == 1 and "No space left on device" in lines[0], (size, res.stderr[-3000:])
+            assert "Traceback" not in res.stderr, (size, res.stderr[-3000:])
+            assert leftovers(out) == [], size
+            done = intact(out)
+            failed_in.add(next(s for s in ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward",
+                                           "rl", "eval") if s not in done))
+            if size == SIZES_KB[-1]:
+                marks = {s: (out / s / "DONE").stat().st_mtime_ns for s in done}
+                subprocess.run(["mount", "-o", "remount,size=4m", str(mnt)], check=True)
+                again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+                assert again.returncode == 0, again.stderr[-3000:]
+                assert {s: (out / s / "DONE").stat().st_mtime_ns for s in done} == marks  # not made again
+                assert (out / "eval" / "DONE").exists() and leftovers(out) == []
+        finally:
+            subprocess.run(["umount", str(mnt)], capture_output=True)
+    assert len(failed_in) >= 3, failed_in  # the disk filled in different stages
+
+
+def _truncate(path):
+    path.write_text(path.read_text()[: len(path.read_text()) // 3])
+
+
+@pytest.mark.parametrize("names,damage_it", [
+    (("config.json",), _truncate),
+    (("config.json",), lambda p: p.write_bytes(b"\xff\xfe\x00garbage")),  # not even text
+    (("run.json",), _truncate),
+    (("run.json",), lambda p: p.write_text("[]")),  # JSON, not a run's
+    (("config.json", "run.json"), _truncate),  # both: the task and seed read from the finished stages
+])
+def test_a_damaged_run_file_says_what_to_do_and_overwrite_mends_it(clean, tmp_path, capsys, names, damage_it):
+    """A truncated top-level config.json or run.json: every command names it and says to rerun with --overwrite
+    (--redo too, which cannot mend it); --overwrite, given no other option, rewrites it from the task, seed, preset
+    and method the finished stages were made with, and keeps every finished stage."""
+    run = tmp_path / "run"
+    shutil.copytree(clean, run)
+    marks = {s: (run / s / "DONE").stat().st_mtime_ns for s in intact(run)}
+    for name in names:
+        damage_it(run / name)
+    for argv in (["run", "--out", str(run)], ["run", "--out", str(run), "--redo", "eval"],
+                 ["eval", "--out", str(run)], ["report", "--out", str(run)]):
+        assert main(argv) == 2, argv
+        line = one_error_line(capsys)
+        assert names[0] in line and "rerun with --overwrite to rewrite" in line, line
+    if names == ("run.json",):  # not for another task than its stages were made for
+        assert main(["run", "--out", str(run), "--overwrite", "--task", "Hopper-v5"]) == 2
+        assert "made for CartPole-v1, seed 0" in one_error_line(capsys)
+    assert main(["run", "--out", str(run), "--overwrite"]) == 0
+    capsys.readouterr()
+    assert {s: (run / s / "DONE").stat().st_mtime_ns for s in intact(run)} == marks  # nothing made again
+    assert not (run / ".replaced").exists()
+    for name in names:
+        saved = json.loads((run / name).read_text())
+        assert saved["task"] == "CartPole-v1" and saved["seed"] == 0
+        if name == "config.json":
+            assert saved["preset"] == "smoke" and saved["method"] == "lerp"  # as its stages were made
+    assert report_without_timing(run) == report_without_timing(clean)
+    assert main(["run", "--out", str(run)]) == 0  # mended: an ordinary rerun
+
+
+def test_a_waiting_process_says_so_when_it_starts_and_while_it_waits(tmp_path, capsys, monkeypatch):
+    """--wait: one line when it starts waiting (naming the holder), one every RunFolder.WAIT_NOTE_EVERY seconds,
+    one when the folder is free."""
+    from lerp.pipeline.runs import RunFolder
+
+    out = tmp_path / "busy"
+    RunFolder(out, "CartPole-v1", 0)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from lerp.pipeline.runs import RunFolder\n"
+         f"with RunFolder({str(out)!r}, 'CartPole-v1', 0).lock():\n    print('held', flush=True); time.sleep(2.5)"],
+        stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "held"
+    monkeypatch.setattr(RunFolder, "WAIT_NOTE_EVERY", 0.5)
+    with RunFolder(out, "CartPole-v1", 0).lock(wait=True):
+        pass
+    assert holder.wait(timeout=60) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert f"is in use by another lerp process (pid {holder.pid} on " in lines[0] and "waiting for it" in lines[0]
+    assert sum("still waiting for run folder" in ln for ln in lines) >= 2, lines
+    assert "is free after" in lines[-1], lines

@@ -1,9 +1,12 @@
 """The registries: a new objective (and with it a method) is one module plus a registry entry, and runs
-end to end with no change to the pipeline, CLI or report code; tasks come from their families."""
+end to end with no change to the pipeline, CLI or report code; tasks come from their families; and the modules
+of ``src/lerp`` import one way: no module imports one that imports it back."""
 
+import ast
 import importlib
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -80,3 +83,86 @@ def test_mujoco_writes_no_log_file_into_the_working_folder(tmp_path):
                          timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
     assert not (tmp_path / "lerp" / "MUJOCO_LOG.TXT").exists()
+
+
+def _module_imports() -> dict[str, set[str]]:
+    """The modules of lerp each module imports, read from its source: imports at the top and inside functions
+    alike (those under ``if TYPE_CHECKING:`` do not run). ``from P import x`` imports the module ``P.x`` where
+    there is one, else ``P``."""
+    import lerp
+
+    root = Path(lerp.__file__).parent
+    files = {}
+    for path in sorted(root.rglob("*.py")):
+        parts = list(path.relative_to(root.parent).with_suffix("").parts)
+        is_package = parts[-1] == "__init__"
+        files[".".join(parts[:-1] if is_package else parts)] = (path, is_package)
+
+    def known(name: str) -> str | None:
+        while name and name not in files:
+            name = name.rpartition(".")[0]
+        return name or None
+
+    graph: dict[str, set[str]] = {}
+    for name, (path, is_package) in files.items():
+        tree = ast.parse(path.read_text(), str(path))
+        typing_only = {id(n) for block in ast.walk(tree) if isinstance(block, ast.If)
+                       and "TYPE_CHECKING" in ast.unparse(block.test) for stmt in block.body for n in ast.walk(stmt)}
+        package = name if is_package else name.rpartition(".")[0]
+        targets: set[str | None] = set()
+        for node in ast.walk(tree):
+            if id(node) in typing_only:
+                continue
+            if isinstance(node, ast.Import):
+                targets.update(known(alias.name) for alias in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    up = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    base = ".".join([*up, *([node.module] if node.module else [])])
+                for alias in node.names:
+                    targets.add(f"{base}.{alias.name}" if f"{base}.{alias.name}" in files else known(base))
+        graph[name] = {t for t in targets if t is not None and t != name}
+    return graph
+
+
+def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan's algorithm)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                out.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_module_imports_one_that_imports_it_back():
+    graph = _module_imports()
+    assert {"lerp.pipeline.method", "lerp.stack", "lerp.cli"} <= set(graph)
+    assert "lerp.pipeline.stage" in graph["lerp.pipeline.stages"]  # the reading sees through the package
+    circles = _circles(graph)
+    assert not circles, "import circles: " + "; ".join(
+        " <-> ".join(c) + " (" + ", ".join(f"{a} imports {b}" for a in c for b in sorted(graph[a]) if b in c) + ")"
+        for c in circles)

@@ -50,7 +50,8 @@ def test_regression_learns_the_curves_reward():
             obs = np.column_stack([np.full(101, eta), rng.normal(size=101)]).astype(np.float32)
             trajs.append(Trajectory(obs, np.zeros((100, 1), np.float32), np.zeros(100), eta=float(eta)))
     model = RewardModel(2, 1, (32, 32), 2, False, np.zeros(2, np.float32), np.ones(2, np.float32))
-    train_regression(model, trajs, curve, 400, 10, 60, 10.0, 1e-4, 3e-3, 32, 400, seed=0, show_progress=False)
+    train_regression(model, trajs, curve, snippets=400, min_len=10, max_len=60, scale=10.0, l2=1e-4,
+                     learning_rate=3e-3, batch_size=32, updates=400, seed=0, show_progress=False)
     pred = np.array([model.predict_return(t) for t in trajs])
     target = np.array([sigmoid_curve(curve, np.array([t.eta]))[0] * 10 for t in trajs])
     assert np.corrcoef(pred, target)[0, 1] > 0.95

@@ -3,278 +3,32 @@
 Every config field is an option (``--noise-levels 0.0,0.05``, ``--objective drex``, ``--rl-steps 1e6``);
 names shared by several stages carry the stage as a prefix. A subcommand run on an existing run folder
 starts from the config saved there, so options given to ``lerp run`` need not be repeated.
+
+The options and their parser are :mod:`lerp.options`', which imports no torch, Ray or Stable-Baselines3 itself;
+this module imports what a command needs when it runs, not before it has parsed the command line.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import errno
 import json
-import math
 import os
 import sys
-import typing
+import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from lerp.config import PRESETS, SECTIONS, Config, resolve
-from lerp.envs import tasks
 from lerp.errors import LerpError
-from lerp.methods import get_method, methods
-from lerp.rewards.objectives import objectives
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse refusing as the rest of lerp refuses: a :class:`LerpError` (one ``lerp: error:`` line, exit 2,
-    from :func:`main`) naming where to look, instead of a usage block and ``lerp run: error:``."""
-
-    def error(self, message: str) -> typing.NoReturn:
-        raise LerpError(f"{message} (see `{self.prog} --help`)")
-
-    def parse_args(self, args: Any = None, namespace: Any = None) -> Any:
-        """argparse's, with options no subcommand knows pointed at that subcommand's help."""
-        known, extra = self.parse_known_args(args, namespace)
-        if extra:
-            command = getattr(known, "command", None)
-            where = f"{self.prog} {command}" if command else self.prog
-            raise LerpError(f"unrecognized arguments: {' '.join(extra)} (see `{where} --help`)")
-        return known
-
-
-def _sections(shown: Config) -> list[tuple[str, Any]]:
-    """(section name, the section's settings with HalfCheetah-v5 quick values) of the core sections and of
-    every method that brings its own (``Method.options``)."""
-    out: list[tuple[str, Any]] = [(section, getattr(shown, section)) for section in SECTIONS]
-    for m in methods().values():
-        if m.options is not None:
-            out.append((m.section, resolve("HalfCheetah-v5", "quick", method=m.name).method_options))
-    return out
-
-
-def _fields(shown: Config) -> list[tuple[str, str, Any, str]]:
-    """(section, field, type, option name) for every config field. Core fields are named plainly unless two
-    sections share a name; a method's own are prefixed with the method (``--gail-disc-updates``)."""
-    sections = _sections(shown)
-    counts: dict[str, int] = {}
-    for _section, sub in sections[:len(SECTIONS)]:
-        for f in dataclasses.fields(sub):
-            counts[f.name] = counts.get(f.name, 0) + 1
-    out = []
-    for section, sub in sections:
-        hints = typing.get_type_hints(type(sub))
-        for f in dataclasses.fields(sub):
-            name = f.name if section in SECTIONS and counts[f.name] == 1 else f"{section}_{f.name}"
-            out.append((section, f.name, hints[f.name], "--" + name.replace("_", "-")))
-    return out
-
-
-def _parse_value(text: str, typ: Any) -> Any:
-    origin = typing.get_origin(typ)
-    args = typing.get_args(typ)
-    if type(None) in args:  # an optional value: "none" clears it
-        if text.lower() in ("none", "null", ""):
-            return None
-        typ = next(a for a in args if a is not type(None))
-        origin = typing.get_origin(typ)
-    try:
-        if typ is bool:
-            low = text.lower()
-            if low in ("1", "true", "yes", "on"):
-                return True
-            if low in ("0", "false", "no", "off"):
-                return False
-            raise ValueError(text)
-        if typ is int:
-            value = float(text)
-            if not math.isfinite(value) or value != int(value):
-                raise ValueError(text)
-            return int(value)
-        if typ is float:
-            value = float(text)
-            if not math.isfinite(value):
-                raise ValueError(text)
-            return value
-        if origin is tuple:
-            inner = typing.get_args(typ)[0]
-            return tuple(_parse_value(t.strip(), inner) for t in text.split(",") if t.strip())
-        return text
-    except ValueError:
-        kind = ("true/false" if typ is bool else "finite number" if typ is float
-                else getattr(typ, "__name__", "comma-separated list"))
-        raise argparse.ArgumentTypeError(f"{text!r} is not a valid {kind}") from None
-
-
-def _show(value: Any) -> str:
-    if isinstance(value, tuple):
-        return ",".join(str(v) for v in value)
-    return str(value)
-
-
-def _add_common(p: argparse.ArgumentParser, stage: str | None) -> None:
-    shown = resolve("HalfCheetah-v5", "quick")
-    g = p.add_argument_group("run")
-    g.add_argument("--task", default=None, help=f"task (default: HalfCheetah-v5; one of {', '.join(tasks())})")
-    g.add_argument("--method", default=None, help="method (default: lerp, or the --objective's; `lerp methods` "
-                   f"lists them: {', '.join(methods())})")
-    g.add_argument("--preset", default=None, choices=PRESETS, help="budget preset (default: quick)")
-    g.add_argument("--seed", type=int, default=None, help="run seed (default: 0)")
-    g.add_argument("--out", default=None, help="run folder (default: runs/<task>-<method>-<seed>)")
-    g.add_argument("--threads", type=int, default=None, help="torch threads (default: 1)")
-    g.add_argument("--overwrite", action="store_true",
-                   help="redo a finished stage whose config changed or whose files are damaged, and what depends "
-                   "on it (the old one is kept in .replaced/)")
-    g.add_argument("--wait", action="store_true",
-                   help="wait for another lerp process working on the same run folder instead of refusing")
-    g.add_argument("--demos", default=None, metavar="FILE.npz",
-                   help="bring your own demonstrations instead of training a demonstrator (default: none)")
-    if stage is None:
-        g.add_argument("--reuse", default=None, metavar="RUN_DIR",
-                       help="copy finished stages with identical configs from another run folder "
-                            "(e.g. the same seed with another objective; default: none)")
-        g.add_argument("--until", default=None, metavar="STAGE",
-                       help="stop after this stage, e.g. reward for a reward-inference study (default: all)")
-        g.add_argument("--redo", default=None, metavar="STAGE[,STAGE]",
-                       help="rebuild these finished stages (e.g. a damaged one) and every stage that depends on "
-                       "them (default: none)")
-    groups: dict[str, argparse._ArgumentGroup] = {}
-    subs = dict(_sections(shown))
-    for section, name, typ, opt in _fields(shown):
-        if section not in groups:
-            doc = (type(subs[section]).__doc__ or "").strip().splitlines()[0]
-            groups[section] = p.add_argument_group(section, doc)
-        meta = next(f for f in dataclasses.fields(subs[section]) if f.name == name).metadata
-        default = getattr(subs[section], name)
-        extra = f" (choices: {', '.join(objectives())})" if name == "objective" else ""
-        # SUPPRESS: only options given appear, so that "--target-return none" (a None value) is seen as given
-        groups[section].add_argument(opt, dest=f"{section}.{name}", default=argparse.SUPPRESS, metavar=_metavar(typ),
-                                     type=_parser_for(typ),
-                                     help=f"{meta.get('help', '')}{extra} (default: {_show(default)})")
-
-
-def _parser_for(typ: Any) -> Any:
-    def parse(text: str) -> Any:
-        return _parse_value(text, typ)
-
-    return parse
-
-
-def _metavar(typ: Any) -> str:
-    if type(None) in typing.get_args(typ):
-        return "X|none"
-    if typing.get_origin(typ) is tuple:
-        return "A,B,..."
-    return {bool: "BOOL", int: "N", float: "X"}.get(typ, "STR")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog="lerp", description="Learn rewards from suboptimal demonstrations (LERP, LERP-L, D-REX, LESS) and "
-        "train policies that beat the demonstrator. Defaults shown are those of HalfCheetah-v5 with the quick "
-        "preset; --task and --preset change the budgets.")
-    sub = parser.add_subparsers(dest="command")
-    from lerp.pipeline.stages import STAGES
-
-    p = sub.add_parser("run", help="the whole pipeline of a method, demonstrator to report (the default command)",
-                       description="Run every stage of the method, skipping finished ones, then write "
-                       "report.json/md and plots.")
-    _add_common(p, None)
-    for name, stage in STAGES.items():
-        _add_common(sub.add_parser(name, help=stage.help, description=stage.help[0].upper() + stage.help[1:] + "."),
-                    name)
-    sub.add_parser("methods", help="list the methods `lerp run --method` runs, one line each")
-    p = sub.add_parser("report", help="(re)write report.json, report.md and plots of a run folder")
-    p.add_argument("--out", required=True, help="run folder")
-    p.add_argument("--wait", action="store_true", help="wait for another lerp process working on the folder")
-    p = sub.add_parser("analyze", help="reward-inference analysis (Table 2, Figure 2) of several run folders")
-    p.add_argument("runs", nargs="+", help="run folders")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--unseen", action="append", default=None, metavar="[TASK=]FILE.npz",
-                   help="trajectories of better agents, with true rewards (repeatable; default: the runs' own)")
-    p = sub.add_parser("theory", help="check the paper's lemmas exactly on small tabular MDPs (about a minute)")
-    p.add_argument("--out", default="theory", help="output folder (default: theory)")
-    p.add_argument("--mdps", type=int, default=20, help="random MDPs for the whole-method experiment (default: 20)")
-    p.add_argument("--seed", type=int, default=0, help="seed (default: 0)")
-    p = sub.add_parser("sweep", help="a grid of runs (tasks x methods x seeds) on Ray, resumable",
-                       description="Run every (task, method, seed) of the grid as a Ray task (the stages "
-                       "shared by the methods of a task and seed made once); rerun to resume.")
-    p.add_argument("--tasks", required=True, help="comma-separated tasks")
-    p.add_argument("--methods", required=True, help="comma-separated methods (`lerp methods`)")
-    p.add_argument("--seeds", required=True, help="seeds: 0-8, 0,3,5 or 0-2,7")
-    p.add_argument("--preset", default="quick", choices=PRESETS, help="budget preset (default: quick)")
-    p.add_argument("--out", required=True, help="sweep folder")
-    p.add_argument("--address", default=None,
-                   help="a running Ray cluster (e.g. auto); default: a local Ray sized to this machine")
-    p.add_argument("--cpus-per-run", type=int, default=1, help="CPUs (and torch threads) per run (default: 1)")
-    p.add_argument("--retry-failed", action="store_true", help="run failed runs again (default: list them)")
-    p.add_argument("--set", action="append", default=[], metavar="OPTION=VALUE",
-                   help="a `lerp run` option for every run, e.g. --set rl-steps=1e6 (repeatable)")
-    p = sub.add_parser("table", help="Table 1, Figure 1 and aggregates (IQM, intervals) of a sweep or runs")
-    p.add_argument("runs", nargs="+", help="sweep folders or run folders")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default: 0)")
-    p = sub.add_parser("status", help="where runs stand: stages finished, the learner's step, the process on it")
-    p.add_argument("runs", nargs="+", help="run folders")
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p = sub.add_parser("summarize", help="a returns table (mean +- std over seeds) of several run folders")
-    p.add_argument("runs", nargs="+", help="run folders")
-    p.add_argument("--out", required=True, help="markdown file to write (a .json beside it)")
-    p.add_argument("--title", default="Returns", help="heading of the file (default: Returns)")
-    return parser
-
-
-def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
-    """Resolve the config: saved run config (if any) < preset < explicit options."""
-    out = Path(args.out) if args.out else None
-    saved: dict[str, Any] = {}
-    if out is not None and out.exists() and not out.is_dir():
-        raise LerpError(f"--out {out} is a file, not a run folder")
-    if out is not None and (out / "config.json").exists():
-        from lerp.io import read_json
-
-        saved = read_json(out / "config.json")
-        if not isinstance(saved, dict) or "task" not in saved:
-            raise LerpError(f"{out / 'config.json'} is not a lerp config")
-    task = args.task or saved.get("task") or "HalfCheetah-v5"
-    preset = args.preset or saved.get("preset") or "quick"
-    seed = args.seed if args.seed is not None else int(saved.get("seed", 0))
-    threads = args.threads if args.threads is not None else int(saved.get("threads", 1))
-    overrides: dict[str, dict[str, Any]] = {}
-    if saved and task == saved.get("task") and preset == saved.get("preset"):
-        base = resolve(task, preset, seed, method=saved.get("method"))
-        saved_sections = [(section, saved.get(section) or {}, getattr(base, section)) for section in SECTIONS]
-        if base.method_options is not None:
-            saved_sections.append((get_method(base.method).section, saved.get("method_options") or {},
-                                   base.method_options))
-        for section, values, defaults in saved_sections:
-            for key, value in values.items():
-                default = getattr(defaults, key, None)
-                value = tuple(value) if isinstance(value, list) else value
-                if default is not None and value != default:
-                    overrides.setdefault(section, {})[key] = value
-    for key, value in vars(args).items():
-        if "." in key:
-            section, name = key.split(".", 1)
-            overrides.setdefault(section, {})[name] = value
-    explicit_objective = vars(args).get("reward.objective")
-    method = getattr(args, "method", None)
-    if method is None and explicit_objective is None and saved.get("task") == task:
-        method = saved.get("method")  # the folder's method, unless --objective names another
-    if method is not None and explicit_objective is None:
-        overrides.get("reward", {}).pop("objective", None)  # the method decides it
-    cfg = resolve(task, preset, seed, overrides, threads, method)
-    if explicit_objective is not None and get_method(cfg.method).objective is None:
-        raise LerpError(f"--objective is for the preference methods (`lerp methods`); method {cfg.method!r} does "
-                        "not train a reward with one")
-    if out is None:
-        out = Path("runs") / f"{task.replace('/', '_')}-{cfg.method}-{seed}"
-    return cfg, out
+from lerp.options import build_parser, config_from_args
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
         argv = ["run", *argv]
+    hook, threading.excepthook = threading.excepthook, _writer_thread_hook(threading.excepthook)
     try:
         return _dispatch(build_parser().parse_args(argv))
     except LerpError as exc:
@@ -283,24 +37,44 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `lerp summarize ... | head`: the reader left; no traceback
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
-    except OSError as exc:  # the machine's, not lerp's: a full disk, a read-only or missing folder
-        where = f" ({exc.filename})" if exc.filename else ""
-        hint = "; finished stages are kept: free some space and rerun" if exc.errno == errno.ENOSPC else ""
-        print(f"lerp: error: {exc.strerror or exc}{where}{hint}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print("lerp: interrupted; finished stages are kept, the interrupted one will be redone (the learner's from "
               "its last snapshot)", file=sys.stderr)
         return 130
+    except Exception as exc:  # an OSError, or a write failure reported as another type (safetensors')
+        from lerp.io import as_os_error
+
+        failure = as_os_error(exc)
+        if failure is None:
+            raise
+        print(f"lerp: error: {_os_error_line(failure)}", file=sys.stderr)
+        return 2
+    finally:
+        threading.excepthook = hook
+
+
+def _writer_thread_hook(hook: Callable[[threading.ExceptHookArgs], Any]) -> Callable[[threading.ExceptHookArgs], Any]:
+    """``hook``, but silent on a write failure in TensorBoard's writer thread: that thread's writer raises it again in
+    the thread that writes next (where it becomes one ``lerp: error:`` line), so it is no traceback of its own."""
+    def quiet(args: threading.ExceptHookArgs) -> Any:
+        if type(args.thread).__name__ == "_AsyncWriterThread" and isinstance(args.exc_value, OSError):
+            return None
+        return hook(args)
+
+    return quiet
+
+
+def _os_error_line(exc: OSError) -> str:
+    """The machine's problem, not lerp's (a full disk, a read-only or missing folder), in one line."""
+    where = f" ({exc.filename})" if exc.filename else ""
+    hint = "; finished stages are kept: free some space and rerun" if exc.errno == errno.ENOSPC else ""
+    return f"{exc.strerror or exc}{where}{hint}"
 
 
 def _dispatch(args: argparse.Namespace) -> int:
-    from lerp import pipeline
-    from lerp.analysis.report import write_report
-    from lerp.pipeline.runs import RunFolder
-    from lerp.pipeline.stage import RunOptions
-
     if args.command == "methods":
+        from lerp.methods import methods
+
         for m in methods().values():
             print(f"{m.name:<8} {m.summary}")
         return 0
@@ -319,7 +93,7 @@ def _dispatch(args: argparse.Namespace) -> int:
         print((Path(args.out) / "report.md").read_text())
         return 0
     if args.command == "sweep":
-        from lerp.sweep import SweepSpec, parse_seeds, run_sweep
+        from lerp.sweep import SweepSpec, parse_seeds, plan, plan_markdown, run_sweep
 
         if args.cpus_per_run < 1:
             raise LerpError(f"--cpus-per-run must be at least 1, got {args.cpus_per_run}")
@@ -332,6 +106,9 @@ def _dispatch(args: argparse.Namespace) -> int:
         spec = SweepSpec(tuple(t.strip() for t in args.tasks.split(",") if t.strip()),
                          tuple(m.strip() for m in args.methods.split(",") if m.strip()), parse_seeds(args.seeds),
                          args.preset, tuple(extra))
+        if args.plan:
+            print(plan_markdown(plan(Path(args.out), spec, args.cpus_per_run)), end="")
+            return 0
         status = run_sweep(Path(args.out), spec, args.address, args.cpus_per_run, args.retry_failed)
         failed = [k for k, v in status.items() if v.get("status") == "failed"]
         return 1 if failed else 0
@@ -354,6 +131,19 @@ def _dispatch(args: argparse.Namespace) -> int:
 
         print(write_summary(args.runs, Path(args.out), args.title))
         return 0
+    if args.command == "export":
+        from lerp.pipeline.export import export_run
+
+        if not args.minari:
+            raise LerpError("say the format: lerp export RUN --minari")
+        for dataset_id, folder in export_run(args.run, args.dataset_prefix, args.out, overwrite=args.overwrite).items():
+            print(f"{dataset_id}: {folder}")
+        return 0
+    from lerp import pipeline
+    from lerp.analysis.report import write_report
+    from lerp.pipeline.runs import RunFolder
+    from lerp.pipeline.stage import RunOptions
+
     if args.command == "report":
         out = Path(args.out)
         if not (out / "config.json").exists():
@@ -366,17 +156,26 @@ def _dispatch(args: argparse.Namespace) -> int:
         print(out / "report.md")
         return 0
     cfg, out = config_from_args(args)
+    if args.demos is not None and args.minari is not None:
+        raise LerpError("give --demos or --minari, not both")
     if args.demos is not None and not Path(args.demos).is_file():
         raise LerpError(f"no such file: {args.demos}")
+    if args.minari is not None:  # the demos stage's source "minari:DATASET" (lerp.data.minari_io)
+        from lerp.data.minari_io import data_path, source
+
+        data_path(args.minari)  # a missing dataset is refused before anything runs
+        args.demos = source(args.minari)
     if args.command == "run":
         redo = tuple(s.strip() for s in (args.redo or "").split(",") if s.strip())
+        print(f"run folder: {out}", flush=True)
         report = pipeline.run_all(out, cfg, args.overwrite, args.reuse, args.demos, args.until, redo, args.wait)
         print((out / "report.md").read_text())
         rl = report.get("rl")
         if rl and report.get("demos"):
             print(f"final: {rl['mean']:.1f} +- {rl['std']:.1f} vs demonstrations {report['demos']['mean']:.1f}")
+        print(f"run folder: {out} (report.md, report.json and the plots are there)")
         return 0
-    run = RunFolder(out, cfg.task, cfg.seed)
+    run = RunFolder(out, cfg.task, cfg.seed, mend=args.overwrite)
     options = RunOptions(args.demos, args.overwrite)
     with run.lock(args.wait):
         if args.demos is not None and args.command != "demos":
@@ -386,6 +185,8 @@ def _dispatch(args: argparse.Namespace) -> int:
     print(f"{args.command}: done ({run.stage_dir(args.command)})")
     return 0
 
+
+__all__ = ["build_parser", "config_from_args", "main"]
 
 if __name__ == "__main__":
     raise SystemExit(main())

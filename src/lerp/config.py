@@ -12,8 +12,12 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from lerp.envs import families, get_task
+from lerp.data.pairs import DEFAULT_ETA_FLOOR
+from lerp.envs import families, get_task, task_spaces
+from lerp.envs.base import is_discrete
 from lerp.errors import LerpError
+from lerp.pipeline.method import get_method, methods
+from lerp.rewards.objectives import get_objective
 
 
 def setting(default: Any, help: str, added: bool = False) -> Any:  # noqa: A002 - 'help' mirrors argparse
@@ -161,7 +165,7 @@ class RewardConfig:
 
     objective: str = _f("lerp", "preference objective: drex (eq. 11), lerp (eq. 14), lerp-l (linear weight) or less "
                         "(`lerp methods` lists them)")
-    eta_floor: float = _f(0.01, "eta below this is raised to it before log (log 0 = -inf)")
+    eta_floor: float = _f(DEFAULT_ETA_FLOOR, "eta below this is raised to it before log (log 0 = -inf)")
     ensemble: int = _f(3, "ensemble members; their outputs are averaged")
     hidden: tuple[int, ...] = _f((256, 256), "hidden sizes (empty: a linear reward)")
     linear_term: bool = _f(False, "add a linear function of the standardised, clamped input to each member's MLP "
@@ -298,8 +302,6 @@ def resolve(task: str = "HalfCheetah-v5", preset: str = "quick", seed: int = 0,
     For a preference method (``lerp``, ``drex``, ...) the method is its objective: ``method="drex"`` and
     ``overrides={"reward": {"objective": "drex"}}`` are the same run; naming both differently is an error.
     """
-    from lerp.methods import get_method, methods
-
     if preset not in PRESETS:
         raise LerpError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
     spec = get_task(task)
@@ -375,8 +377,7 @@ def _check_numbers(name: str, settings: Any) -> None:
 
 def validate(cfg: Config) -> None:
     """Reject values that would fail deep inside a library or give a meaningless run, naming the field."""
-    from lerp.rewards.normalizers import NORMALIZERS
-    from lerp.rewards.objectives import get_objective
+    from lerp.rewards.normalizers import NORMALIZERS  # here: it imports stable_baselines3, which the parser does not
 
     for section in SECTIONS:
         _check_numbers(section, getattr(cfg, section))
@@ -402,9 +403,6 @@ def validate(cfg: Config) -> None:
     if cfg.reward.linear_term and families()[get_task(cfg.task).family].image_observations:
         raise LerpError(f"reward.linear_term is for vector observations; {cfg.task}'s reward is the reference's CNN")
     if cfg.rl.learner_init == "bc":
-        from lerp.envs import task_spaces
-        from lerp.envs.base import is_discrete
-
         obs_space, act_space = task_spaces(cfg.task)
         if is_discrete(act_space) or len(obs_space.shape or ()) != 1:
             raise LerpError(f"learner_init bc starts a Gaussian actor on vector observations; {cfg.task} has "
@@ -480,8 +478,6 @@ def from_dict(d: dict[str, Any]) -> Config:
         overrides = {s: {k: tuple(v) if isinstance(v, list) else v for k, v in d.get(s, {}).items()}
                      for s in SECTIONS if s in d}
         if d.get("method_options"):
-            from lerp.methods import get_method
-
             overrides[get_method(d["method"]).section] = {k: tuple(v) if isinstance(v, list) else v
                                                           for k, v in d["method_options"].items()}
         return resolve(d["task"], d.get("preset", "quick"), int(d.get("seed", 0)), overrides,

@@ -1,4 +1,7 @@
-"""Progress display: a tqdm bar on a terminal, periodic plain lines in logs (CI, ``nohup``, files)."""
+"""Progress display: a tqdm bar on a terminal, periodic plain lines in logs (CI, ``nohup``, files).
+
+A count that passes its total (PPO collects whole rollouts, so it ends a few hundred steps past the steps asked
+for) takes the total with it: the display reads 30208/30208 (100%), never 30208/30000 (101%)."""
 
 from __future__ import annotations
 
@@ -21,6 +24,7 @@ class LineProgress:
 
     def update(self, n: int = 1) -> None:
         self.n += n
+        self.total = max(self.total, self.n) if self.total else self.total
         now = time.time()
         if now - self.last >= self.interval:
             self.last = now
@@ -47,11 +51,23 @@ class LineProgress:
         self.close()
 
 
+class _Bar(tqdm):  # type: ignore[type-arg]
+    """tqdm's bar, whose total grows with a count that passes it (see the module docstring)."""
+
+    total: Any
+    n: Any
+
+    def update(self, n: float | None = 1) -> bool | None:
+        if self.total and self.n + (n or 0) > self.total:
+            self.total = self.n + (n or 0)
+        return super().update(n)
+
+
 def progress(total: int, desc: str, unit: str = "step", disable: bool = False, initial: int = 0) -> Any:
     """A progress bar with steps/s from ``initial`` on (where a resumed run starts); plain periodic lines when
     stderr is not a terminal."""
     if disable:
         return tqdm(total=total, initial=initial, disable=True)
     if sys.stderr.isatty():
-        return tqdm(total=total, initial=initial, desc=desc, unit=unit, mininterval=1.0, leave=False)
+        return _Bar(total=total, initial=initial, desc=desc, unit=unit, mininterval=1.0, leave=False)
     return LineProgress(total, desc, unit, initial=initial)

@@ -10,18 +10,28 @@ Layout of a sweep folder::
 
 Each run is a Ray task declaring the CPUs it needs (``--cpus-per-run``; a GPU too once a task family asks
 for one), and runs ``lerp run`` in a subprocess so that a failing run cannot take its worker down. By
-default an embedded local Ray sized to this machine runs the grid (two runs at a time on two cores);
-``--address`` names a running cluster. A cell's runs wait for their (task, seed)'s shared stages.
+default an embedded local Ray of its own, sized to this machine, runs the grid (two runs at a time on two
+cores), whatever Ray cluster runs on the machine too; ``--address`` names a running cluster, checked to answer
+before anything starts. A cell's runs wait for their (task, seed)'s shared stages.
+
+A run whose worker or node is lost (a machine going down, its ``lerp run`` SIGKILLed) is run again by
+Ray on another worker (:data:`RETRIES` times at most), and goes on from its run folder's last finished stage
+(the learner from its snapshot): the folder's lock dies with the process that held it, and the new attempt
+waits for it (``--wait``) where a lost machine's lock outlives it on a shared file system for a while.
 
 Rerunning the same command skips finished runs, resumes interrupted ones from their last finished stage
 (the run folders do that), and lists failed runs with their one-line error; ``--retry-failed`` runs them
-again.
+again. :func:`plan` (``--plan``) says what a grid still needs, in CPU-hours, without starting anything.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import os
+import shlex
+import signal
+import socket
+import statistics
 import subprocess
 import sys
 import time
@@ -79,7 +89,7 @@ def parse_seeds(text: str) -> tuple[int, ...]:
 
 def validate(spec: SweepSpec) -> None:
     """Every cell's config resolves (tasks, methods, preset and options checked before anything starts)."""
-    from lerp.cli import build_parser, config_from_args
+    from lerp.options import build_parser, config_from_args
 
     parser = build_parser()
     for task in spec.tasks:
@@ -101,18 +111,24 @@ def paths(root: Path, cell: Cell) -> tuple[Path, Path]:
 
 SHARED_UNTIL = "pairs"
 """The last stage every method of a (task, seed) shares: the shared folder is made up to it."""
-SHARED_METHOD = "lerp"
-"""The method whose run makes the shared folder (its stages up to SHARED_UNTIL read no setting of a method,
-so every method of the grid, preference or not, copies them with ``--reuse``; GIRIL takes those it has)."""
+
+
+def shared_method() -> str:
+    """The method whose run makes the shared folder (``Method.makes_shared_folder``: its stages up to
+    SHARED_UNTIL read no setting of a method, so every method of the grid, preference or not, copies them with
+    ``--reuse``; GIRIL takes those it has)."""
+    from lerp.pipeline.method import shared_folder_method
+
+    return shared_folder_method().name
 
 
 def command(root: Path, spec: SweepSpec, cell: Cell, threads: int) -> list[str]:
     out, _ = paths(root, cell)
     base = [sys.executable, "-m", "lerp.cli", "run", "--task", cell.task, "--preset", spec.preset,
-            "--seed", str(cell.seed), "--out", str(out), "--threads", str(threads), *spec.options]
+            "--seed", str(cell.seed), "--out", str(out), "--threads", str(threads), "--wait", *spec.options]
     if cell.method is None:
         # the stages before the reward are the same for every preference method: make them once
-        return [*base, "--method", SHARED_METHOD, "--until", SHARED_UNTIL]
+        return [*base, "--method", shared_method(), "--until", SHARED_UNTIL]
     return [*base, "--method", cell.method, "--reuse", str(paths(root, reuse_from(spec, cell))[0])]
 
 
@@ -135,7 +151,7 @@ def _error_line(log: Path) -> str:
     errors = [ln for ln in lines if ln.startswith("lerp: error:")]
     if errors:
         return errors[-1]
-    tail = [ln for ln in lines if ln.strip()]
+    tail = [ln for ln in lines if ln.strip() and not ln.startswith(ATTEMPT)]
     return tail[-1][:300] if tail else "failed without output"
 
 
@@ -144,26 +160,70 @@ def _die_with_parent() -> None:
     keeps a run folder's lock after the sweep is stopped."""
     try:
         import ctypes
-        import signal
 
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):
         pass
 
 
-def execute(cmd: list[str], log: str, after: Any = None) -> dict[str, Any]:
+RETRIES = 3
+"""How many times Ray runs a run again whose worker or node was lost, or whose ``lerp run`` was SIGKILLed;
+each attempt goes on from the run folder's last finished stage. A run that fails with an error is not run
+again (``--retry-failed`` does that)."""
+
+ATTEMPT = "# lerp sweep attempt"
+"""The line each attempt of a run writes to its log first: the sweep's token, the node, host and pid."""
+
+
+class RunKilled(RuntimeError):
+    """A run's ``lerp run`` was SIGKILLed while its worker lives on (the OOM killer, a kill -9): Ray runs it
+    again, up to :data:`RETRIES` times, as it does a run whose worker or node was lost."""
+
+
+def _node_id() -> str:
+    try:
+        import ray
+
+        return str(ray.get_runtime_context().get_node_id())
+    except Exception:  # not in a Ray worker
+        return "-"
+
+
+def execute(cmd: list[str], log: str, after: Any = None, token: str = "") -> dict[str, Any]:
     """Run one ``lerp run`` command with its output in ``log``; ``after`` is the result of the run it copies
-    stages from (the shared stages, or the run of the method it builds on)."""
+    stages from (the shared stages, or the run of the method it builds on). ``token`` names the sweep command
+    that runs it: the attempts of the run under one command are counted from the log (an attempt on a lost
+    node leaves its line there too). A SIGKILLed ``lerp run`` raises :class:`RunKilled`."""
     if after is not None and not after["ok"]:
         return {"ok": False, "error": f"the run it builds on failed: {after['error']}"}
     Path(log).parent.mkdir(parents=True, exist_ok=True)
     start = time.time()
     with open(log, "a") as f:
-        f.write(f"\n$ {' '.join(cmd)}\n")
+        f.write(f"\n{ATTEMPT} {token} node {_node_id()} host {socket.gethostname()} pid {os.getpid()} "
+                f"at {time.strftime('%Y-%m-%dT%H:%M:%S')}\n$ {' '.join(cmd)}\n")
         f.flush()
         rc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"},
                             preexec_fn=_die_with_parent if sys.platform == "linux" else None).returncode
-    return {"ok": rc == 0, "error": None if rc == 0 else _error_line(Path(log)), "seconds": time.time() - start}
+    if rc == -signal.SIGKILL:  # not SIGINT or SIGTERM: a stop of the sweep itself is no loss to make good
+        raise RunKilled("lerp run was killed (SIGKILL)")
+    return {"ok": rc == 0, "error": None if rc == 0 else _error_line(Path(log)) if rc > 0 else
+            f"lerp run was stopped by {signal.Signals(-rc).name if -rc in signal.valid_signals() else -rc}",
+            "seconds": time.time() - start,
+            "attempts": len(attempts(Path(log), token)) if token else 1}
+
+
+def attempts(log: Path, token: str) -> list[dict[str, str]]:
+    """The attempts a sweep command (its ``token``) made of a run, read from the run's log: node, host, pid."""
+    try:
+        lines = log.read_text(errors="replace").splitlines()
+    except OSError:
+        return []
+    out = []
+    for line in lines:
+        words = line.split()
+        if line.startswith(f"{ATTEMPT} {token} ") and len(words) >= 13:  # ATTEMPT is 4 words
+            out.append({"node": words[6], "host": words[8], "pid": words[10]})
+    return out
 
 
 def is_finished(folder: Path, method: str, shared: bool = False) -> bool:
@@ -182,6 +242,84 @@ def running_stage(folder: Path) -> str | None:
     return partial[0].name[1:].removesuffix(".partial") if partial else None
 
 
+def check_address(address: str, timeout: float = 5.0) -> str:
+    """The cluster address ``ray.init`` is given for ``--address``, once its head answers, or a
+    :class:`LerpError` naming the address. ``auto`` is ``RAY_ADDRESS``, else the cluster of the last ``ray
+    start`` on this machine (its address file), and nothing else: Ray's own ``auto`` falls back to any Ray
+    process it finds on the machine, another user's embedded sweep included. A TCP connect to the head's port,
+    ``timeout`` seconds at most, stands for Ray's own attempts, which go on for minutes where nothing listens."""
+    from ray._private.services import canonicalize_bootstrap_address
+    from ray._private.utils import read_ray_address
+
+    local = "leave --address out for a local Ray of this command's own"
+    target = address
+    if address == "auto":
+        target = os.environ.get("RAY_ADDRESS") or read_ray_address() or ""
+        if not target:
+            raise LerpError(f"--address auto: no Ray cluster started with `ray start` on this machine (and no "
+                            f"RAY_ADDRESS); start one with `ray start --head`, give its HOST:PORT, or {local}")
+    if "://" in target:  # ray://HOST:PORT, Ray Client: ray.init takes it as it is
+        hostport, resolved = target.split("://", 1)[1].split("/", 1)[0], target
+    else:
+        try:
+            hostport = resolved = canonicalize_bootstrap_address(target) or ""
+        except ValueError as exc:
+            raise LerpError(f"--address {address}: {exc} (give HOST:PORT, e.g. 10.0.0.1:6379)") from None
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit():
+        raise LerpError(f"--address {address}: give HOST:PORT, e.g. 10.0.0.1:6379")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as exc:
+        reason = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc)).lower()
+        where = (f" at {hostport} (from {'RAY_ADDRESS' if os.environ.get('RAY_ADDRESS') else 'the last `ray start`'})"
+                 if address == "auto" else " there")
+        raise LerpError(f"--address {address}: no Ray cluster answers{where} ({reason} within "
+                        f"{timeout:.0f} s); check the head node's address (`ray start --head` prints it), or "
+                        f"{local}") from None
+    return resolved
+
+
+def connect(address: str | None, num_cpus: int | None = None) -> None:
+    """``ray.init``: without ``address`` an embedded local Ray of this command's own, sized to ``num_cpus`` (this
+    machine's CPUs), whatever cluster runs on the machine (``address="local"``: a plain ``ray.init()`` would
+    join the cluster of ``RAY_ADDRESS`` or of the last ``ray start`` here, and refuse ``num_cpus`` there);
+    with one, the cluster there, once :func:`check_address` has it answer."""
+    import ray
+
+    if address is None or address == "local":
+        ray.init(address="local", num_cpus=num_cpus or os.cpu_count() or 1, include_dashboard=False,
+                 log_to_driver=False, configure_logging=False)
+    else:
+        ray.init(address=check_address(address), log_to_driver=False, configure_logging=False)
+
+
+def _ray_error(exc: BaseException) -> str:
+    """One line for a Ray error (a run lost on every attempt, a worker that crashed)."""
+    cause = getattr(exc, "cause", None)
+    err = cause if isinstance(cause, BaseException) else exc
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[0] if text else ''}"[:300]
+
+
+def _alive_nodes() -> dict[str, str]:
+    import ray
+
+    try:
+        return {n["NodeID"]: str(n.get("NodeManagerAddress", "?")) for n in ray.nodes() if n.get("Alive")}
+    except Exception:  # the head is gone: ray.wait and ray.get say so
+        return {}
+
+
+def remote_execute(cpus_per_run: int) -> Any:
+    """:func:`execute` as a Ray task declaring its CPUs, run again (:data:`RETRIES`) where its worker or node is
+    lost or its ``lerp run`` SIGKILLed (:class:`RunKilled`), not where the run fails with an error."""
+    import ray
+
+    return ray.remote(num_cpus=cpus_per_run, max_retries=RETRIES,  # type: ignore[call-overload]
+                      retry_exceptions=[RunKilled])(execute)  # Ray takes a list of exceptions; its stub says bool
+
+
 def run_sweep(root: Path, spec: SweepSpec, address: str | None = None, cpus_per_run: int = 1,
               retry_failed: bool = False, num_cpus: int | None = None, interval: float = 30.0) -> dict[str, Any]:
     """Run (or resume) the grid and return the status of every cell."""
@@ -192,29 +330,27 @@ def run_sweep(root: Path, spec: SweepSpec, address: str | None = None, cpus_per_
     state_path = root / "sweep.json"
     state: dict[str, Any] = read_json(state_path) if state_path.exists() else {}
     status: dict[str, dict[str, Any]] = state.get("status", {})
-    state = {"spec": dataclasses.asdict(spec), "status": status}
+    state = {"spec": dataclasses.asdict(spec), "status": status, "nodes_lost": state.get("nodes_lost", [])}
     write_json(state_path, state)
 
     cells = spec.cells()
     todo = [c for c in cells if c.method is not None and not is_finished(paths(root, c)[0], c.method)]
     for c in cells:
         if c not in todo:
-            status[c.name] = {"status": "done"}
+            status[c.name] = {**status.get(c.name, {}), "status": "done"}
     failed_before = [c for c in todo if status.get(c.name, {}).get("status") == "failed"]
     if not retry_failed:
         todo = [c for c in todo if c not in failed_before]
     if not todo:
         write_json(state_path, state)
         _print_status(cells, status, root, {})
+        _print_next(root, cells, status)
         return status
 
-    if address is None:
-        ray.init(num_cpus=num_cpus or os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
-                 configure_logging=False)
-    else:
-        ray.init(address=address, log_to_driver=False, configure_logging=False)
+    connect(address, num_cpus)
+    token = f"{socket.gethostname()}:{os.getpid()}:{time.time():.0f}"
     try:
-        remote = ray.remote(num_cpus=cpus_per_run)(execute)
+        remote = remote_execute(cpus_per_run)
         shared: dict[tuple[str, int], Any] = {}
         refs: dict[Any, Cell] = {}
         made: dict[Cell, Any] = {}
@@ -222,32 +358,55 @@ def run_sweep(root: Path, spec: SweepSpec, address: str | None = None, cpus_per_
             key = (c.task, c.seed)
             if key not in shared:
                 s = Cell(c.task, None, c.seed)
-                if is_finished(paths(root, s)[0], SHARED_METHOD, shared=True):
+                if is_finished(paths(root, s)[0], shared_method(), shared=True):
                     shared[key] = None
                 else:
-                    shared[key] = remote.remote(command(root, spec, s, cpus_per_run), str(paths(root, s)[1]))
+                    shared[key] = remote.remote(command(root, spec, s, cpus_per_run), str(paths(root, s)[1]),
+                                                None, token)
                     refs[shared[key]] = s
             after = made.get(reuse_from(spec, c), shared[key])  # the run it builds on, if that one is running
-            ref = remote.remote(command(root, spec, c, cpus_per_run), str(paths(root, c)[1]), after)
+            ref = remote.remote(command(root, spec, c, cpus_per_run), str(paths(root, c)[1]), after, token)
             refs[ref] = c
             made[c] = ref
             status[c.name] = {"status": "pending"}
         write_json(state_path, state)
         pending = list(refs)
+        nodes = _alive_nodes()
         last = 0.0
         while pending:
             ready, pending = ray.wait(pending, num_returns=1, timeout=min(interval, 5.0))
             for ref in ready:
                 cell = refs[ref]
-                result = ray.get(ref)
-                status[cell.name] = ({"status": "done", "seconds": round(result.get("seconds", 0), 1)}
-                                     if result["ok"] else {"status": "failed", "error": result["error"]})
+                try:
+                    result = ray.get(ref)
+                except ray.exceptions.RayError as exc:  # lost on every attempt, or a worker crash
+                    result = {"ok": False, "error": _ray_error(exc)}
+                tries = len(attempts(paths(root, cell)[1], token))
+                status[cell.name] = ({"status": "done", "seconds": round(result.get("seconds", 0), 1),
+                                      "attempts": tries} if result["ok"]
+                                     else {"status": "failed", "error": result["error"], "attempts": tries})
                 write_json(state_path, state)
+            now = _alive_nodes()
+            if now:
+                for node in set(nodes) - set(now):
+                    on_it = [refs[r].name for r in pending if (a := attempts(paths(root, refs[r])[1], token))
+                             and a[-1]["node"] == node]
+                    state["nodes_lost"].append({"node": node, "address": nodes[node], "runs": on_it,
+                                                "at": time.strftime("%Y-%m-%dT%H:%M:%S")})
+                    write_json(state_path, state)
+                    print(f"[lerp {time.strftime('%H:%M:%S')}] sweep: lost node {node[:12]} ({nodes[node]}) with "
+                          f"{', '.join(on_it) or 'no run'} on it; Ray runs them again elsewhere (from their last "
+                          f"finished stage, up to {RETRIES} times)", flush=True)
+                nodes = now
             if time.time() - last >= interval or not pending:
                 last = time.time()
                 _print_status(cells, status, root, {refs[r]: None for r in pending})
     finally:
         ray.shutdown()
+    again = sorted(c.name for c in cells if status.get(c.name, {}).get("attempts", 1) > 1)
+    if again:
+        print(f"  ran again after a lost node or worker: {', '.join(again)}", flush=True)
+    _print_next(root, cells, status)
     return status
 
 
@@ -263,3 +422,228 @@ def _print_status(cells: list[Cell], status: dict[str, dict[str, Any]], root: Pa
     print(f"[lerp {time.strftime('%H:%M:%S')}] {line}", flush=True)
     for c in failed:
         print(f"  failed: {c.name}: {status[c.name].get('error')}", flush=True)
+
+
+def _print_next(root: Path, cells: list[Cell], status: dict[str, dict[str, Any]]) -> None:
+    """The command that comes next: the table of the finished runs (and, with failed runs, how to redo them)."""
+    folder = shlex.quote(str(root))
+    if any(status.get(c.name, {}).get("status") == "failed" for c in cells):
+        print("  once their error is mended: this command again with --retry-failed", flush=True)
+    if any(status.get(c.name, {}).get("status") == "done" for c in cells):
+        print(f"next: lerp table {folder} --out {shlex.quote(str(root / 'table'))}   "
+              "(Table 1, Figure 1 and the aggregates of the finished runs)", flush=True)
+
+
+# --- the plan: what a grid still needs, before anything is spent -------------------------------------------
+
+POLICY_STAGES = frozenset({"rl", "gail", "airl", "giril", "me-irl"})
+"""Stages that train a policy with PPO for the preset's learner budget: estimated as ``rl`` by the table."""
+REWARD_STAGES = frozenset({"reward", "ssrr_reward"})
+
+STAGE_ESTIMATES: dict[tuple[str, str], dict[str, float]] = {
+    # wall seconds of a stage with one CPU, two runs at a time on the 2-core AMD EPYC (AVX2) machine these
+    # numbers were measured on; "*" is any other stage (demos, bc, rollouts, pairs, eval: seconds to minutes)
+    ("*", "smoke"): {"demonstrator": 5.0, "reward": 2.0, "rl": 5.0, "*": 1.0},
+    # CartPole-v1 and Hopper-v5 smoke runs: 7-40 s of stages, under a minute with the process start
+    ("*", "quick"): {"demonstrator": 70.0, "reward": 500.0, "rl": 600.0, "*": 5.0},
+    # MuJoCo quick: the demonstrator 23-118 s (nine Hopper-v5 seeds), the reward 400-640 s and PPO 470-680 s
+    # (results/levers.md): a method's run 15-25 min, its shared stages 1-2 min
+    ("*", "paper"): {"demonstrator": 3400.0, "reward": 1570.0, "rl": 7800.0, "unseen": 60.0, "*": 20.0},
+    # MuJoCo paper (medians of results/paper-preset's AVX2 runs; their PPO resumed across days, so its
+    # last attempt's time is a lower bound: README, about 4 hours a run two at a time)
+    ("atari", "quick"): {"demonstrator": 100.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
+                         "reward": 950.0, "rl": 3500.0, "eval": 75.0, "*": 5.0},
+    # Kung Fu Master quick runs (results/atari-quick.md): 80-85 min a run
+    ("atari", "paper"): {"demonstrator": 100.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
+                         "reward": 950.0, "rl": 43200.0, "eval": 300.0, "*": 5.0},
+    # the learner's 12.5M steps at 270-330 steps/s, 11-13 h (README; never run to the end), the rest as quick
+}
+"""Per-stage estimates for :func:`plan` where the sweep folder has no finished stage of the same task, preset
+and method to measure: keyed by (task family or ``*``, preset)."""
+RUN_OVERHEAD_S = 10.0
+"""Seconds a ``lerp run`` command takes beside its stages (starting Python, importing torch and the simulators,
+writing the report): a CartPole-v1 smoke run took 14 s for 6 s of stages on the machine of the table."""
+
+
+def shared_stages() -> tuple[str, ...]:
+    """The stages a (task, seed)'s shared folder makes."""
+    from lerp.methods import get_method
+
+    stages = get_method(shared_method()).stages
+    return stages[:stages.index(SHARED_UNTIL) + 1]
+
+
+def own_stages(spec: SweepSpec, cell: Cell) -> tuple[str, ...]:
+    """The stages a cell's run makes itself (those it copies, from its shared folder or from the run of the
+    method it builds on but that run's evaluation, cost nothing there)."""
+    from lerp.methods import get_method
+
+    if cell.method is None:
+        return shared_stages()
+    src = reuse_from(spec, cell)
+    copied = set(shared_stages()) if src.method is None else set(get_method(src.method).stages[:-1])
+    return tuple(s for s in get_method(cell.method).stages if s not in copied)
+
+
+def _table_estimate(task: str, preset: str, stage: str) -> float:
+    from lerp.envs import get_task
+
+    family = get_task(task).family
+    table = STAGE_ESTIMATES.get((family, preset)) or STAGE_ESTIMATES[("*", preset)]
+    kind = "rl" if stage in POLICY_STAGES else "reward" if stage in REWARD_STAGES else stage
+    return table.get(kind, table["*"])
+
+
+def _marker_seconds(folder: Path, stage: str) -> float | None:
+    try:
+        value = read_json(folder / stage / "DONE").get("seconds")
+    except (LerpError, AttributeError):
+        return None
+    return float(value) if isinstance(value, (int, float)) else None
+
+
+def measured(root: Path, spec: SweepSpec) -> dict[tuple[str, str, str], list[float]]:
+    """The wall seconds of every finished stage a folder of the sweep made itself, by (task, method or
+    ``shared``, stage), from the stages' markers (``report.json``'s ``timing`` holds the same), for the runs of
+    the grid's preset."""
+    out: dict[tuple[str, str, str], list[float]] = {}
+    for folder in sorted([*root.glob("shared/*"), *root.glob("runs/*")]):
+        try:
+            cfg = read_json(folder / "config.json")
+        except LerpError:
+            continue
+        if not isinstance(cfg, dict) or cfg.get("preset") != spec.preset:
+            continue
+        shared = folder.parent.name == "shared"
+        cell = Cell(str(cfg.get("task")), None if shared else str(cfg.get("method")), int(cfg.get("seed", 0)))
+        try:
+            stages = own_stages(spec, cell)
+        except (LerpError, KeyError):  # a method no longer known
+            continue
+        for stage in stages:
+            seconds = _marker_seconds(folder, stage)
+            if seconds is not None:
+                out.setdefault((cell.task, cell.method or "shared", stage), []).append(seconds)
+    return out
+
+
+def _learner_fraction(folder: Path, stage: str) -> float:
+    """How far an interrupted or running learner got (its snapshot's steps over its budget), else 0."""
+    from lerp.pipeline.runs import snapshot_dir
+
+    try:
+        steps = read_json(snapshot_dir(folder, stage) / "state.json").get("timesteps", 0)
+        budget = read_json(folder / "config.json")["rl"]["steps"]
+        return min(max(float(steps) / float(budget), 0.0), 1.0)
+    except (LerpError, KeyError, TypeError, ValueError, ZeroDivisionError, AttributeError):
+        return 0.0
+
+
+def plan(root: Path, spec: SweepSpec, cpus_per_run: int = 1) -> dict[str, Any]:
+    """What the grid in ``root`` still needs, starting nothing: each cell (runs and shared folders) done,
+    under way (its folder's lock held now), interrupted (stages finished, no process on it), failed (in
+    ``sweep.json``) or to do, with the wall seconds its remaining stages take, measured from the sweep's own
+    finished stages of the same task, method and preset (their median) or else :data:`STAGE_ESTIMATES`, and the
+    CPU-hours (seconds times ``cpus_per_run``)."""
+    from lerp.pipeline.status import held_by
+
+    validate(spec)
+    try:
+        recorded = read_json(root / "sweep.json").get("status", {}) if (root / "sweep.json").exists() else {}
+    except (LerpError, AttributeError):
+        recorded = {}
+    seen = measured(root, spec)
+    rows: list[dict[str, Any]] = []
+    shared_cells = list(dict.fromkeys(Cell(c.task, None, c.seed) for c in spec.cells()))
+    for cell in [*shared_cells, *spec.cells()]:
+        folder = paths(root, cell)[0]
+        stages = own_stages(spec, cell)
+        finished = is_finished(folder, shared_method() if cell.method is None else cell.method, cell.method is None)
+        left = [] if finished else [s for s in stages if not (folder / s / "DONE").exists()]
+        holder = held_by(folder) if folder.is_dir() and not finished else ""
+        if finished:
+            state = "done"
+        elif holder:
+            state = "under way"
+        elif recorded.get(cell.name, {}).get("status") == "failed":
+            state = "failed"
+        elif any((folder / s / "DONE").exists() for s in stages) or running_stage(folder):
+            state = "interrupted"
+        else:
+            state = "to do"
+        seconds, sources = 0.0, set[str]()
+        for stage in left:
+            key = (cell.task, cell.method or "shared", stage)
+            if seen.get(key):
+                est, sources = statistics.median(seen[key]), sources | {"measured"}
+            else:
+                est, sources = _table_estimate(cell.task, spec.preset, stage), sources | {"table"}
+            if stage in POLICY_STAGES:
+                est *= 1.0 - _learner_fraction(folder, stage)
+            seconds += est
+        if left:
+            seconds += RUN_OVERHEAD_S
+        rows.append({"cell": cell.name, "task": cell.task, "method": cell.method, "seed": cell.seed,
+                     "state": state, "held_by": holder, "stages_left": left, "seconds": round(seconds, 1),
+                     "cpu_hours": seconds * cpus_per_run / 3600,
+                     "estimate": "+".join(sorted(sources)) if left else "",
+                     "error": recorded.get(cell.name, {}).get("error") if state == "failed" else None})
+    todo = [r for r in rows if r["state"] != "failed"]
+    return {"root": str(root), "spec": dataclasses.asdict(spec), "cpus_per_run": cpus_per_run, "rows": rows,
+            "runs": len(spec.cells()), "shared": len(shared_cells),
+            "cpu_hours_left": sum(r["cpu_hours"] for r in todo),
+            "cpu_hours_failed": sum(r["cpu_hours"] for r in rows if r["state"] == "failed"),
+            "counts": {s: sum(r["state"] == s for r in rows if r["method"] is not None)
+                       for s in ("done", "under way", "interrupted", "failed", "to do")},
+            "machine_cpus": os.cpu_count() or 1}
+
+
+def _seeds(seeds: list[int]) -> str:
+    """0,1,2,5 as 0-2,5."""
+    spans: list[list[int]] = []
+    for s in sorted(seeds):
+        if spans and spans[-1][-1] == s - 1:
+            spans[-1].append(s)
+        else:
+            spans.append([s])
+    return ",".join(str(r[0]) if len(r) == 1 else f"{r[0]}-{r[-1]}" for r in spans)
+
+
+def plan_markdown(p: dict[str, Any]) -> str:
+    """The plan as text: one row per (task, method) with the seeds in each state, then the runs under way,
+    interrupted or failed, then the CPU-hours left and what they mean in hours on some CPUs."""
+    spec = p["spec"]
+    lines = [f"plan: {p['root']}: {len(spec['tasks'])} tasks x {len(spec['methods'])} methods x "
+             f"{len(spec['seeds'])} seeds = {p['runs']} runs (and {p['shared']} shared folders), preset "
+             f"{spec['preset']}, {p['cpus_per_run']} CPU(s) per run; nothing started", "",
+             "| task | method | done | under way | interrupted | failed | to do | CPU-hours left | estimated from |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in p["rows"]:
+        groups.setdefault((r["task"], r["method"] or "(shared stages)"), []).append(r)
+    for (task, method), rows in groups.items():
+        cells = []
+        for state in ("done", "under way", "interrupted", "failed", "to do"):
+            seeds = [r["seed"] for r in rows if r["state"] == state]
+            cells.append(f"{len(seeds)} ({_seeds(seeds)})" if seeds else "")
+        hours = sum(r["cpu_hours"] for r in rows if r["state"] != "failed")
+        sources = sorted({s for r in rows for s in r["estimate"].split("+") if s})
+        lines.append(f"| {task} | {method} | {' | '.join(cells)} | {hours:.2f} | {', '.join(sources)} |")
+    busy = [r for r in p["rows"] if r["state"] in ("under way", "interrupted", "failed")]
+    if busy:
+        lines.append("")
+    for r in busy:
+        what = (f"held by {r['held_by']}" if r["state"] == "under way" else r["error"] if r["state"] == "failed"
+                else "no process on it")
+        lines.append(f"- {r['cell']}: {r['state']}, {what}; left: {', '.join(r['stages_left']) or 'the report'}")
+    left, cpus = p["cpu_hours_left"], p["machine_cpus"]
+    lines += ["", f"CPU-hours left: {left:.2f} ({p['counts']['done']} of {p['runs']} runs done)"
+              + (f"; failed runs: {p['cpu_hours_failed']:.2f} more with --retry-failed" if p["counts"]["failed"]
+                 else ""),
+              f"wall time at full use: about {left / cpus:.2f} h on this machine's {cpus} CPUs, "
+              f"{left / 64:.2f} h on 64 CPUs (a run's stages run one after another: never under the longest "
+              "run's own time)",
+              "estimated from: measured = the median of the sweep's own finished stages of the same task, method "
+              "and preset; table = lerp.sweep.STAGE_ESTIMATES (this 2-core AMD EPYC AVX2 machine, two runs at "
+              "a time)"]
+    return "\n".join(lines) + "\n"

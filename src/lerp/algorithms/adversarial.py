@@ -1,5 +1,8 @@
 """Adversarial imitation: GAIL (Ho and Ermon 2016), AIRL (Fu, Luo and Levine 2018) and deep sample-based
-ME-IRL (Ziebart et al. 2008, as guided cost learning estimates it: Finn, Levine and Abbeel 2016), one trainer.
+ME-IRL (Ziebart et al. 2008, as guided cost learning estimates it: Finn, Levine and Abbeel 2016), one trainer
+and one :class:`Discriminator` type with a subclass for each (:class:`GAILDiscriminator`,
+:class:`AIRLDiscriminator`, :class:`MaxEntDiscriminator`), as the ``imitation`` library has one adversarial
+trainer base with GAIL and AIRL subclasses.
 
 A discriminator tells the demonstrations' transitions (s_t, a_t, s_{t+1}) from the policy's. PPO trains
 the policy on a reward made from the discriminator's logit; after every PPO rollout the discriminator
@@ -33,9 +36,9 @@ scales them as it does any reward.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -50,7 +53,6 @@ from lerp.envs.base import action_dim, action_features, is_discrete, pays_contro
 from lerp.nets import body_for, is_image, mlp
 from lerp.rewards.model import RewardModel
 
-KINDS = ("gail", "airl", "me-irl")
 LOG_WEIGHT_CLIP = 10.0
 """ME-IRL's importance log-weights are clipped to this distance from their median."""
 OUTPUT_L2 = 1e-2
@@ -61,21 +63,29 @@ keeps it near 0."""
 
 class Discriminator(nn.Module):
     """The logit of D: ``f`` (a one-member RewardModel on s_{t+1}[, a_t]) and, for AIRL, the shaping
-    potential ``h`` on s_t (an MLP of the same hidden sizes on standardised states)."""
+    potential ``h`` on s_t (an MLP of the same hidden sizes on standardised states). A subclass is one kind
+    (:class:`GAILDiscriminator`, :class:`AIRLDiscriminator`, :class:`MaxEntDiscriminator`): its logit, its
+    update step and the reward its learner gets; this base is GAIL's in each."""
 
-    def __init__(self, kind: str, obs_dim: int | Sequence[int], act_dim: int, hidden: Sequence[int],
-                 use_actions: bool, gamma: float, in_mean: np.ndarray | None, in_std: np.ndarray | None,
+    kind: ClassVar[str]
+    """The kind's name: the name of its method's stage."""
+    output: ClassVar[str]
+    """What the saved reward model's output is (its ``meta``)."""
+    against: ClassVar[str]
+    """What the learner is trained against, for the stage's help."""
+    needs_log_pi: ClassVar[bool] = False
+    """Whether an update needs the policy's log pi(a|s) of both sides."""
+
+    def __init__(self, obs_dim: int | Sequence[int], act_dim: int, hidden: Sequence[int], use_actions: bool,
+                 gamma: float, in_mean: np.ndarray | None, in_std: np.ndarray | None,
                  discrete_actions: bool = False, frame_mask: Sequence[Sequence[int]] = ()) -> None:
         super().__init__()
-        if kind not in KINDS:
-            raise ValueError(f"unknown adversarial kind {kind!r}")
-        self.kind, self.gamma = kind, gamma
+        self.gamma = gamma
         self.use_actions = use_actions
         if not isinstance(obs_dim, int | np.integer):  # image stacks: the reward model's CNN, scaled and masked
             self.reward = RewardModel(tuple(obs_dim), act_dim, hidden, 1, use_actions,
                                       discrete_actions=discrete_actions, frame_mask=frame_mask)
-            space = gym.spaces.Box(0, 255, tuple(obs_dim), np.uint8)
-            self.potential = body_for(space, 0, hidden, 1, cnn="drex") if kind == "airl" else None
+            self.potential = self.make_potential(gym.spaces.Box(0, 255, tuple(obs_dim), np.uint8), hidden)
             return
         assert in_mean is not None and in_std is not None
         n_in = obs_dim + (act_dim if use_actions else 0)
@@ -86,7 +96,11 @@ class Discriminator(nn.Module):
                                   discrete_actions=discrete_actions)
         self.obs_mean = torch.as_tensor(in_mean, dtype=torch.float32)
         self.obs_std = torch.as_tensor(in_std, dtype=torch.float32)
-        self.potential = mlp(obs_dim, hidden, 1) if kind == "airl" else None
+        self.potential = self.make_potential(int(obs_dim), hidden)
+
+    def make_potential(self, obs: int | gym.spaces.Box, hidden: Sequence[int]) -> nn.Module | None:
+        """The shaping potential h on ``obs`` (a state size, or the space of image stacks); None: no shaping."""
+        return None
 
     def f(self, tr: Transitions) -> torch.Tensor:
         """f of each transition [N]: GAIL's logit, AIRL's reward-plus-shaping term."""
@@ -108,11 +122,66 @@ class Discriminator(nn.Module):
 
     def logit(self, tr: Transitions, log_pi: torch.Tensor | None) -> torch.Tensor:
         """The logit of D [N]; AIRL needs the policy's log pi(a_t|s_t)."""
-        out = self.f(tr)
-        if self.kind == "airl":
-            assert log_pi is not None, "AIRL's discriminator needs log pi(a|s)"
-            out = out - log_pi
-        return out
+        return self.f(tr)
+
+    def learner_reward(self, tr: Transitions, log_pi: Callable[[], torch.Tensor], airl_reward: str) -> torch.Tensor:
+        """The learner's reward of each transition [N] (:class:`AdversarialReward`): -log(1 - D) here;
+        ``log_pi`` gives the learner's log pi(a_t|s_t) where the kind needs it."""
+        return F.softplus(self.logit(tr, None))
+
+    def step(self, opt: torch.optim.Optimizer, gen: Transitions, demos: Transitions,
+             log_pi: tuple[torch.Tensor, torch.Tensor] | None) -> tuple[float, float, float]:
+        """One update on the policy's transitions and the demonstrations: :func:`discriminator_step` here."""
+        return discriminator_step(self, opt, gen, demos, log_pi)
+
+
+class GAILDiscriminator(Discriminator):
+    """GAIL's discriminator: logit f(s_{t+1}[, a_t]), the learner rewarded with -log(1 - D)."""
+
+    kind = "gail"
+    output = "discriminator logit"
+    against = "a discriminator of the demonstrations"
+
+
+class AIRLDiscriminator(Discriminator):
+    """AIRL's discriminator: logit f(s_t, a_t, s_{t+1}) - log pi(a_t|s_t), f = g(s_{t+1}) + gamma h(s_{t+1})
+    - h(s_t); the learner rewarded with -log(1 - D) (``airl_reward="softplus"``) or with f."""
+
+    kind = "airl"
+    output = "AIRL g (unshaped)"
+    against = "a discriminator of the demonstrations"
+    needs_log_pi = True
+
+    def make_potential(self, obs: int | gym.spaces.Box, hidden: Sequence[int]) -> nn.Module:
+        if isinstance(obs, int):
+            return mlp(obs, hidden, 1)
+        return body_for(obs, 0, hidden, 1, cnn="drex")
+
+    def logit(self, tr: Transitions, log_pi: torch.Tensor | None) -> torch.Tensor:
+        assert log_pi is not None, "AIRL's discriminator needs log pi(a|s)"
+        return self.f(tr) - log_pi
+
+    def learner_reward(self, tr: Transitions, log_pi: Callable[[], torch.Tensor], airl_reward: str) -> torch.Tensor:
+        if airl_reward == "softplus":
+            return F.softplus(self.logit(tr, log_pi()))
+        return self.f(tr)
+
+
+class MaxEntDiscriminator(Discriminator):
+    """Deep sample-based ME-IRL's reward r = f(s_{t+1}[, a_t]) in the discriminator's place: the learner is
+    rewarded with r itself, and an update is :func:`maxent_step`."""
+
+    kind = "me-irl"
+    output = "ME-IRL reward"
+    against = "a reward trained by max-entropy IRL"
+    needs_log_pi = True
+
+    def learner_reward(self, tr: Transitions, log_pi: Callable[[], torch.Tensor], airl_reward: str) -> torch.Tensor:
+        return self.f(tr)
+
+    def step(self, opt: torch.optim.Optimizer, gen: Transitions, demos: Transitions,
+             log_pi: tuple[torch.Tensor, torch.Tensor] | None) -> tuple[float, float, float]:
+        return maxent_step(self, opt, gen, demos, log_pi)
 
 
 @dataclass
@@ -138,15 +207,13 @@ class AdversarialReward:
     def __call__(self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray) -> np.ndarray:
         tr = Transitions(states(obs), action_features(self.act_space, acts).astype(np.float32), states(next_obs),
                          dones)
+
+        def log_pi() -> torch.Tensor:
+            assert self.log_prob is not None, "AIRL's softplus reward needs the learner's log pi(a|s)"
+            return self.log_prob(obs, acts)
+
         with torch.no_grad():
-            kind = self.disc.kind
-            if kind == "gail":
-                rew = F.softplus(self.disc.logit(tr, None))
-            elif kind == "airl" and self.airl_reward == "softplus":
-                assert self.log_prob is not None, "AIRL's softplus reward needs the learner's log pi(a|s)"
-                rew = F.softplus(self.disc.logit(tr, self.log_prob(obs, acts)))
-            else:
-                rew = self.disc.f(tr)
+            rew = self.disc.learner_reward(tr, log_pi, self.airl_reward)
         out = rew.numpy().astype(np.float64)
         if self.ctrl_cost and pays_control_cost(self.act_space):
             out = out - self.ctrl_cost * np.square(acts).sum(axis=1)
@@ -202,11 +269,10 @@ class DiscriminatorUpdates(BaseCallback):
             g = gen.take(self.rng.integers(len(gen), size=min(self.batch_size, len(gen))))
             d = self.demos.take(self.rng.integers(len(self.demos), size=min(self.batch_size, len(self.demos))))
             log_pi = None
-            if self.disc.kind in ("airl", "me-irl"):
+            if self.disc.needs_log_pi:
                 log_pi = (self._log_prob(g.obs, self._env_actions(g.acts)),
                           self._log_prob(d.obs, self._env_actions(d.acts)))
-            step = maxent_step if self.disc.kind == "me-irl" else discriminator_step
-            loss, acc_gen, acc_demo = step(self.disc, self.opt, g, d, log_pi)
+            loss, acc_gen, acc_demo = self.disc.step(self.opt, g, d, log_pi)
         self.history.append({"timesteps": int(self.num_timesteps), "loss": loss, "acc_policy": acc_gen,
                              "acc_demos": acc_demo, "transitions": len(gen)})
         self.logger.record("disc/loss", loss)
@@ -262,14 +328,14 @@ def maxent_step(disc: Discriminator, opt: torch.optim.Optimizer, gen: Transition
     return float(loss.detach()), acc_gen, acc_demo
 
 
-def make_discriminator(kind: str, demos: Sequence[Trajectory], obs_space: Any, act_space: Any,
+def make_discriminator(kind: type[Discriminator], demos: Sequence[Trajectory], obs_space: Any, act_space: Any,
                        hidden: Sequence[int], use_actions: bool, gamma: float,
                        frame_mask: Sequence[Sequence[int]] = ()) -> Discriminator:
-    """A discriminator whose inputs are standardised with the demonstrations' state statistics (image
-    stacks: scaled to [0, 1], ``frame_mask`` rows zeroed, through the reward CNN)."""
+    """A discriminator of the ``kind`` subclass whose inputs are standardised with the demonstrations' state
+    statistics (image stacks: scaled to [0, 1], ``frame_mask`` rows zeroed, through the reward CNN)."""
     if is_image(obs_space):
-        return Discriminator(kind, tuple(obs_space.shape), action_dim(act_space), hidden, use_actions, gamma,
-                             None, None, discrete_actions=is_discrete(act_space), frame_mask=frame_mask)
+        return kind(tuple(obs_space.shape), action_dim(act_space), hidden, use_actions, gamma,
+                    None, None, discrete_actions=is_discrete(act_space), frame_mask=frame_mask)
     flat = np.concatenate([t.obs.reshape(len(t.obs), -1) for t in demos]).astype(np.float32)
-    return Discriminator(kind, int(np.prod(obs_space.shape)), action_dim(act_space), hidden, use_actions, gamma,
-                         flat.mean(0), flat.std(0) + 1e-6, discrete_actions=is_discrete(act_space))
+    return kind(int(np.prod(obs_space.shape)), action_dim(act_space), hidden, use_actions, gamma,
+                flat.mean(0), flat.std(0) + 1e-6, discrete_actions=is_discrete(act_space))

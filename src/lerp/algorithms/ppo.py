@@ -20,12 +20,13 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+from torch.distributions import Distribution
 
 from lerp.algorithms import snapshot
 from lerp.config import PPOConfig
 from lerp.data.rollouts import collect
 from lerp.envs import make_batch
-from lerp.envs.batch import BatchVecEnv
+from lerp.envs.vecenv import BatchVecEnv
 from lerp.io import write_json
 from lerp.nets import resolve_precision, sb3_policy_for
 from lerp.policies import PPOPolicy, actor_head
@@ -81,7 +82,7 @@ class AutocastPPO(PPO):
 ADAM = {"eps": 1e-5, "foreach": True}
 """PPO's optimiser settings: SB3's (Adam with eps 1e-5), with torch's ``foreach`` implementation, which updates
 all parameters in a few calls instead of about ten per parameter; on CPU torch otherwise picks the per-parameter
-loop. The same weights bit for bit (``tests/test_env_batch.py``); results/benchmarks.md, session 18."""
+loop. The same weights bit for bit (``tests/test_env_batch.py``); results/benchmarks.md."""
 
 
 def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None,
@@ -250,8 +251,6 @@ def no_distribution_checks() -> Iterator[None]:
     SB3 builds a new Normal/Categorical for every forward pass, and validating its arguments (finite
     means, positive scales) costs a large share of a small policy's step; the numbers computed are the
     same either way (``test_distribution_checks_do_not_change_ppo``)."""
-    from torch.distributions import Distribution
-
     before = Distribution._validate_args
     Distribution.set_default_validate_args(False)
     try:
@@ -298,7 +297,7 @@ class ActorInit:
             return float(torch.nn.functional.mse_loss(actor_head(policy, x), y))
 
 
-def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, threads: int = 1,
+def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, threads: int = 1,
               model: RewardModel | None = None, reward_norm: str = "scale", ctrl_cost: float = 0.0,
               ensemble_penalty: float = 0.0, eval_every: int = 0, eval_episodes: int = 3, desc: str = "ppo",
               deterministic_eval: bool = True, extra_callbacks: list[BaseCallback] | None = None,

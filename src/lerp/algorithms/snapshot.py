@@ -31,7 +31,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
 from lerp.errors import LerpError
-from lerp.io import read_json, save_npz, sha256_file, sync_dir, sync_tree, write_json
+from lerp.io import read_json, save_npz, sha256_file, sync_dir, sync_tree, write_json, writing
+from lerp.stack import stack_versions
 
 FORMAT = 1
 FILES = ("weights.safetensors", "stats.npz")
@@ -75,20 +76,21 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
     """Write a snapshot of ``model`` (an SB3 PPO) to ``folder``, replacing the one there atomically."""
     tmp, old = _beside(folder, ".tmp"), _beside(folder, ".old")
     shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    tensors = {f"policy.{k}": v.detach().cpu().contiguous().clone() for k, v in model.policy.state_dict().items()}
-    optim = model.policy.optimizer.state_dict()
-    for index, state in optim["state"].items():
-        for name, value in state.items():
-            tensors[f"optim.{index}.{name}"] = torch.as_tensor(value).detach().cpu().contiguous().clone()
-    save_file(tensors, str(tmp / "weights.safetensors"))
-    save_npz(tmp / "stats.npz", _stats(venv))
-    write_json(tmp / "state.json", {"format": FORMAT, "fingerprint": fingerprint, "inputs": dict(inputs or {}),
-                                    "timesteps": int(model.num_timesteps), "n_updates": int(model._n_updates),
-                                    "param_groups": optim["param_groups"], "progress": progress,
-                                    "resumed": resumed, "files": {f: sha256_file(tmp / f) for f in FILES},
-                                    "stack": _stack()})
-    sync_tree(tmp)  # on disk before it replaces the last good one
+    with writing(folder, tmp):  # a failed write (a full disk) leaves the last good snapshot and no temp folder
+        tmp.mkdir(parents=True)
+        tensors = {f"policy.{k}": v.detach().cpu().contiguous().clone() for k, v in model.policy.state_dict().items()}
+        optim = model.policy.optimizer.state_dict()
+        for index, state in optim["state"].items():
+            for name, value in state.items():
+                tensors[f"optim.{index}.{name}"] = torch.as_tensor(value).detach().cpu().contiguous().clone()
+        save_file(tensors, str(tmp / "weights.safetensors"))
+        save_npz(tmp / "stats.npz", _stats(venv))
+        write_json(tmp / "state.json", {"format": FORMAT, "fingerprint": fingerprint, "inputs": dict(inputs or {}),
+                                        "timesteps": int(model.num_timesteps), "n_updates": int(model._n_updates),
+                                        "param_groups": optim["param_groups"], "progress": progress,
+                                        "resumed": resumed, "files": {f: sha256_file(tmp / f) for f in FILES},
+                                        "stack": stack_versions()})
+        sync_tree(tmp)  # on disk before it replaces the last good one
     if folder.exists():
         shutil.rmtree(old, ignore_errors=True)
         os.replace(folder, old)
@@ -97,16 +99,10 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
     shutil.rmtree(old, ignore_errors=True)
 
 
-def _stack() -> dict[str, str]:
-    from lerp.pipeline.runs import stack_versions  # here: the pipeline package imports this module
-
-    return stack_versions()
-
-
 def stack_change(state: dict[str, Any]) -> dict[str, list[str]]:
     """What differs between the stack that wrote a snapshot and this one ({name: [then, now]}; empty for a
     snapshot from before stacks were kept): a learner resumed on another stack is not the same run twice over."""
-    then, now = state.get("stack") or {}, _stack() if state.get("stack") else {}
+    then, now = state.get("stack") or {}, stack_versions() if state.get("stack") else {}
     return {k: [then.get(k, ""), now.get(k, "")] for k in sorted(set(then) | set(now)) if then.get(k) != now.get(k)}
 
 

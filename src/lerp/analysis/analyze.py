@@ -33,9 +33,9 @@ from lerp.data import trajectories as tj  # noqa: E402
 from lerp.envs import get_task, task_spaces  # noqa: E402
 from lerp.errors import LerpError  # noqa: E402
 from lerp.io import read_json, write_json  # noqa: E402
-from lerp.methods import get_method  # noqa: E402
+from lerp.pipeline.helpers import run_reward_metrics  # noqa: E402
+from lerp.pipeline.method import get_method  # noqa: E402
 from lerp.pipeline.runs import RunFolder  # noqa: E402
-from lerp.pipeline.stages import run_reward_metrics  # noqa: E402
 
 SETS = ("synthetic", "initial", "unseen", "better")
 

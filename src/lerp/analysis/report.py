@@ -22,12 +22,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from lerp.analysis.summary import verdict  # noqa: E402
+from lerp.analysis.table import padded_limits  # noqa: E402
 from lerp.config import Config  # noqa: E402
 from lerp.data import trajectories as tj  # noqa: E402
 from lerp.envs import family_of, get_task  # noqa: E402
-from lerp.io import read_json, write_json  # noqa: E402
+from lerp.io import read_json, save_figure, write_json, write_text  # noqa: E402
 from lerp.methods import get_method  # noqa: E402
+from lerp.pipeline.helpers import rl_reward_settings, run_reward_metrics  # noqa: E402
 from lerp.pipeline.runs import RunFolder  # noqa: E402
+from lerp.pipeline.stages import STAGES  # noqa: E402
 
 SCHEMA_VERSION = 2
 
@@ -38,8 +41,6 @@ def _maybe(path: Path) -> Any:
 
 def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """report.json's content, and the reward metrics (with their scatter points) it was made from."""
-    from lerp.pipeline.stages import STAGES
-
     root = run.root
     for name in STAGES:  # every finished stage the report reads is checked against its checksums first
         if run.is_done(name):
@@ -124,8 +125,6 @@ def freeze_note(frozen: dict[str, Any], demos_mean: float, episodes: int) -> str
 def _reward_metrics(run: RunFolder, cfg: Config, stage: str) -> dict[str, Any] | None:
     """The reward stage's metrics, recomputed when the run's RL settings (which define the reward PPO
     optimises) differ from those they were computed with (e.g. a reward stage copied with --reuse)."""
-    from lerp.pipeline.stages import rl_reward_settings, run_reward_metrics
-
     metrics = _maybe(run.root / stage / "metrics.json")
     if metrics and metrics.get("rl_reward_settings") != rl_reward_settings(cfg):
         metrics = run_reward_metrics(run, cfg)
@@ -178,7 +177,7 @@ def write_markdown(report: dict[str, Any], path: Path) -> None:
     if stacks:  # the learner's stack (the last stage's), as the reader most often needs it
         lines += ["", "Made with " + ", ".join(f"{k} {v}" for k, v in stacks[-1].items()) + "."]
     lines += ["", "Plots: `learning_curve.png`, `noise_curve.png`, `reward_scatter.png`."]
-    path.write_text("\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
 
 
 def write_plots(report: dict[str, Any], root: Path, points: dict[str, Any] | None = None) -> None:
@@ -194,9 +193,11 @@ def write_plots(report: dict[str, Any], root: Path, points: dict[str, Any] | Non
         ax.set_xlabel("PPO steps")
         ax.set_ylabel("ground-truth return")
         ax.set_title(f"{r['task']}: learning curve")
+        levels = [r["demos"]["mean"], r["demos"]["best"]] if r["demos"] else []
+        ax.set_ylim(*padded_limits([*ys, *levels]))  # the demonstrations' lines inside the frame, not on it
         ax.legend(fontsize=8)
         fig.tight_layout()
-        fig.savefig(root / "learning_curve.png", dpi=100)
+        save_figure(fig, root / "learning_curve.png")
         plt.close(fig)
     if r["noise_curve"]:
         fig, ax = plt.subplots(figsize=(6, 4))
@@ -206,7 +207,7 @@ def write_plots(report: dict[str, Any], root: Path, points: dict[str, Any] | Non
         ax.set_ylabel("ground-truth return of pi_eta")
         ax.set_title(f"{r['task']}: return vs noise (BC + eq. 10)")
         fig.tight_layout()
-        fig.savefig(root / "noise_curve.png", dpi=100)
+        save_figure(fig, root / "noise_curve.png")
         plt.close(fig)
     if points:
         plot_reward_scatter(points, f"{r['task']}: learned reward ({r['method']})", root / "reward_scatter.png")
@@ -225,7 +226,7 @@ def plot_reward_scatter(metrics: dict[str, Any], title: str, path: Path) -> None
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path)
     plt.close(fig)
 
 

@@ -11,8 +11,10 @@ from typing import Any
 import numpy as np
 
 from lerp.analysis import stats
+from lerp.envs import family_of, get_task
 from lerp.errors import LerpError
 from lerp.io import read_json
+from lerp.pipeline.method import methods
 
 
 def load_reports(paths: Sequence[str | Path]) -> list[dict[str, Any]]:
@@ -30,16 +32,18 @@ def load_reports(paths: Sequence[str | Path]) -> list[dict[str, Any]]:
 _ms = stats.format_mean_std
 
 
-ONE_MODE = ("bc", "random")
-"""Methods whose policy has one mode: BC acts with its mean action, random samples."""
+def _one_mode(r: dict[str, Any]) -> bool:
+    """Whether a report's method has a policy of one mode (``Method.one_policy_mode``: BC acts with its mean
+    action, random samples); a method this version does not know has not."""
+    method = methods().get(r.get("method") or r.get("objective") or "")
+    return method is not None and method.one_policy_mode
 
 
 def choose_mode(reports: Sequence[dict[str, Any]]) -> str:
     """The policy mode a table of these runs reports: the one most of their learned policies were evaluated
     in first ('stochastic', the reference's protocol, on a tie); each run then gives its value in that mode
     (:func:`in_mode`), so no row averages the two."""
-    modes = [r["rl"].get("policy_mode") for r in reports
-             if r.get("rl") and (r.get("method") or r.get("objective")) not in ONE_MODE]
+    modes = [r["rl"].get("policy_mode") for r in reports if r.get("rl") and not _one_mode(r)]
     return max(("stochastic", "deterministic"), key=modes.count)
 
 
@@ -52,7 +56,7 @@ def in_mode(r: dict[str, Any], mode: str) -> dict[str, Any] | None:
         return None
     other = rl.get("other_mode")
     if other is None and rl.get("policy_mode") not in (mode, None) and \
-            (r.get("method") or r.get("objective")) not in ONE_MODE:  # an older report kept the other mode only
+            not _one_mode(r):  # an older report kept the other mode only
         kept = {k: rl[k] for k in ("policy_mode", "mean", "std", "mean_length", "mean_progress") if k in rl}
         return {"policy_mode": mode, "mean": None, "std": None, "mean_length": None, "mean_progress": None,
                 "episodes": rl.get("episodes"), "timesteps": rl.get("timesteps"), "other_mode": kept}
@@ -72,8 +76,6 @@ def _can_win_by_surviving(task: str | None) -> bool:
     """Whether standing still until the time limit can pass for progress: on tasks that end at a fall and
     whose progress measure is neither survival itself (CartPole) nor the return (Atari's score);
     HalfCheetah cannot fall."""
-    from lerp.envs import family_of, get_task
-
     try:
         family = family_of(task or "")
         return get_task(task or "").terminates and not (family.survival_counts_as_progress

@@ -14,6 +14,7 @@ Reads every run's ``report.json`` (a sweep folder's ``runs/``, or run folders na
 
 from __future__ import annotations
 
+import math
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
@@ -28,7 +29,7 @@ import numpy as np  # noqa: E402
 from lerp.analysis import stats  # noqa: E402
 from lerp.analysis.summary import choose_mode, in_mode, load_reports  # noqa: E402
 from lerp.errors import LerpError  # noqa: E402
-from lerp.io import write_json  # noqa: E402
+from lerp.io import save_figure, write_json  # noqa: E402
 
 
 def find_runs(paths: Sequence[str | Path]) -> tuple[list[Path], list[Path]]:
@@ -63,7 +64,7 @@ def _num(x: float, digits: int = 1) -> str:
 
 
 def beats_with_progress(r: dict[str, Any]) -> bool:
-    """Above the demonstrations' mean return *and* at least their forward progress (issue 11's criterion: a
+    """Above the demonstrations' mean return *and* at least their forward progress (the project's criterion: a
     higher return earned by standing until the time limit does not count). Where a run has no progress
     measure, the return alone."""
     prog, dprog = r["rl"].get("mean_progress"), r["demos"].get("mean_progress")
@@ -211,7 +212,8 @@ def figure1(reports: list[dict[str, Any]], t: dict[str, Any], path: Path) -> Non
     fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 3.6 * rows), squeeze=False)
     for ax, task in zip(axes.flat, tasks, strict=False):
         row = next(r for r in t["rows"] if r["task"] == task)
-        for m in t["methods"]:
+        shown: list[float] = [row["demos_mean"], row["demos_best"]]
+        for k, m in enumerate(t["methods"]):
             curves = [r["curve"] for r in reports if r["task"] == task and (r.get("method") or r["objective"]) == m
                       and r.get("curve")]
             if not curves:
@@ -220,10 +222,12 @@ def figure1(reports: list[dict[str, Any]], t: dict[str, Any], path: Path) -> Non
             xs = np.array([p["timesteps"] for p in curves[0][:n]])
             ys = np.array([[p["mean_return"] for p in c[:n]] for c in curves])
             mean, std = ys.mean(0), ys.std(0, ddof=1) if len(ys) > 1 else np.zeros(ys.shape[1])
-            ax.plot(xs, mean, label=f"{m} ({len(curves)})")
-            ax.fill_between(xs, mean - std, mean + std, alpha=0.2)
+            line, = ax.plot(xs, mean, label=f"{m} ({len(curves)})", zorder=2 + k, **curve_style(k))
+            ax.fill_between(xs, mean - std, mean + std, alpha=0.15, color=line.get_color(), zorder=1)
+            shown += [*(mean - std), *(mean + std)]
         ax.axhline(row["demos_mean"], color="k", ls="--", lw=1, label="demos mean")
         ax.axhline(row["demos_best"], color="gray", ls=":", lw=1, label="demos best")
+        ax.set_ylim(*padded_limits(shown))  # the demonstrations' lines inside the frame, not on it
         ax.set_title(task, fontsize=10)
         ax.set_xlabel("PPO steps")
         ax.set_ylabel("ground-truth return")
@@ -231,8 +235,30 @@ def figure1(reports: list[dict[str, Any]], t: dict[str, Any], path: Path) -> Non
     for ax in list(axes.flat)[len(tasks):]:
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path)
     plt.close(fig)
+
+
+_STYLES = ("-", "--", "-.", ":")
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+
+
+def curve_style(k: int) -> dict[str, Any]:
+    """The line of the ``k``-th method of a panel: its own line style and marker, each later one thinner and with
+    smaller markers and drawn above the earlier ones, so that two methods with the same curve both show."""
+    return {"ls": _STYLES[k % len(_STYLES)], "marker": _MARKERS[k % len(_MARKERS)], "lw": max(2.6 - 0.4 * k, 0.8),
+            "ms": max(7.0 - 0.8 * k, 2.5), "markevery": 1, "mfc": "none" if k % 2 else None}
+
+
+def padded_limits(values: list[float], pad: float = 0.08) -> tuple[float, float]:
+    """Axis limits holding every finite value with ``pad`` of their span free on either side (a horizontal line
+    at the extreme value then lies inside the frame, not on its border); one value: +- 1, or +- 5% of it."""
+    finite = [float(v) for v in values if v is not None and math.isfinite(v)]
+    if not finite:
+        return 0.0, 1.0
+    lo, hi = min(finite), max(finite)
+    span = hi - lo if hi > lo else max(abs(hi) * 0.05, 1.0)
+    return lo - pad * span, hi + pad * span
 
 
 def aggregates_plot(t: dict[str, Any], path: Path) -> None:
@@ -245,10 +271,11 @@ def aggregates_plot(t: dict[str, Any], path: Path) -> None:
     ax.bar(names, vals, yerr=err, capsize=4)
     ax.axhline(1.0, color="k", ls="--", lw=1, label="demonstrations")
     ax.axhline(0.0, color="gray", ls=":", lw=1, label="random")
+    ax.set_ylim(*padded_limits([*vals, *(v for m in names for v in agg[m]["iqm_ci"]), 0.0, 1.0]))  # random inside
     ax.set_ylabel("IQM of normalised score")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path)
     plt.close(fig)
 
 

@@ -119,7 +119,13 @@ def load(path: str | Path, obs_space: gym.Space[Any] | None = None,
     path = Path(path)
     if not path.exists():
         raise LerpError(f"no such file: {path}")
-    arrays = read_npz(path)
+    return from_arrays(read_npz(path), str(path), obs_space, act_space)
+
+
+def from_arrays(arrays: dict[str, np.ndarray], path: str, obs_space: gym.Space[Any] | None = None,
+                act_space: gym.Space[Any] | None = None) -> list[Trajectory]:
+    """Trajectories from the arrays of a trajectory file (the table above), with every check of :func:`load`;
+    ``path`` names their source in the errors (an importer of another format builds the arrays and calls this)."""
     stack_k = int(arrays["stack"]) if "frames" in arrays and "stack" in arrays else 0
     missing = [k for k in ("obs", "acts", "lengths") if k not in arrays and not (k == "obs" and stack_k)]
     if missing:
@@ -176,7 +182,7 @@ def load(path: str | Path, obs_space: gym.Space[Any] | None = None,
     return out
 
 
-def _check_actions(path: Path, acts: np.ndarray, space: gym.Space[Any]) -> None:
+def _check_actions(path: str, acts: np.ndarray, space: gym.Space[Any]) -> None:
     if isinstance(space, spaces.Discrete):
         ok = acts.ndim == 1 and np.all(acts == np.round(acts))
         if not ok:

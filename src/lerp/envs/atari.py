@@ -243,7 +243,7 @@ paper's noise levels {0.05, 0.25, 0.50, 0.75, 0.95}, 15000 pairs at the paper pr
 with the progress prior, the CNN reward trained on minibatches of 16 pairs, and in RL the sigmoid of each
 member's output standardised on its training data (``sigmoid-fixed``). D-REX's sigmoid of the raw output was
 the preset before: on Kung Fu Master's three quick seeds, with the same rewards, the learner scored 4440, 1770
-and 5990 against 4350, 950 and 2730 (results/atari-quick.md, session 9)."""
+and 5990 against 4350, 950 and 2730 (results/atari-quick.md)."""
 
 
 TARGETS: dict[str, float | None] = {"KungFuMaster": 2000.0, "SpaceInvaders": 250.0, "Qbert": 300.0,
@@ -256,9 +256,9 @@ climbing: the game where the method can show its effect soonest); its weak full 
 steps and score about 1.3 times their first 1000 steps, hence 2000 here (1500 over the first 1000 steps
 before). Ms Pac-Man 243-657 over 154k steps; Space Invaders and Q*bert stay near random for 200k steps and
 pass theirs at about 230k and 256k; their weak games mostly end within 1000 agent steps, and their targets
-were not measured again on full games. Seaquest (session 14, seed 0, 8 full games a checkpoint every 25.6k
+were not measured again on full games. Seaquest (seed 0, 8 full games a checkpoint every 25.6k
 steps, ``results/atari-quick.md``): 240 at 25.6k steps, 437 at 51.2k, then a plateau of 280-505 up to 300k (random
-play scores about 70, the D-REX reference's demonstrators 524), hence 400. Enduro and Pong (session 14, the same
+play scores about 70, the D-REX reference's demonstrators 524), hence 400. Enduro and Pong (the same
 test): PPO does not leave random play's score within the quick budget here (Enduro 0 at every checkpoint to 300k
 steps, Pong -20.0 to -20.8), so at the quick preset their demonstrators are frozen at 300k steps as random
 players; their targets are the reference demonstrators' levels (Enduro 85.5, Pong 3.7), which only the paper

@@ -9,8 +9,9 @@ the same observations, rewards, terminations and progress straight from the simu
 once, without gymnasium's per-step Python (MuJoCo: :data:`lerp.envs.mujoco.LEAN`). A lean step must
 give the environment's numbers bit for bit (``tests/test_env_batch.py`` checks every registered one).
 
-:class:`BatchVecEnv` is SB3's ``DummyVecEnv`` stepping such a batch: the same seeding, resets and
-``terminal_observation`` / ``TimeLimit.truncated`` entries, and ``info["progress"]``.
+:class:`lerp.envs.vecenv.BatchVecEnv` is SB3's ``DummyVecEnv`` stepping such a batch (the same seeding, resets
+and ``terminal_observation`` / ``TimeLimit.truncated`` entries, and ``info["progress"]``); it lives apart, so that
+the task registry, which reads this module, imports no SB3 or torch.
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.vec_env import DummyVecEnv
 
 StepResult = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 """observations [k, ...], rewards [k], terminated [k], truncated [k], progress [k] of the slots stepped."""
@@ -84,39 +84,4 @@ class EnvBatch:
         return obs, rews, term, trunc, x - self._x0[slots]
 
 
-class BatchVecEnv(DummyVecEnv):
-    """SB3's DummyVecEnv over an :class:`EnvBatch`: all environments stepped in one call.
-
-    Resets, seeds (``seed(s)`` gives environment i the seed ``s + i`` at the next reset) and the info
-    entries PPO and :class:`~lerp.rewards.vecenv.RewardVecEnv` read (``terminal_observation``,
-    ``TimeLimit.truncated``, ``progress``) are DummyVecEnv's; an environment's own info keys (the reward
-    terms) are not passed on."""
-
-    def __init__(self, batch: EnvBatch) -> None:
-        self.batch = batch
-        super().__init__([lambda env=env: env for env in batch.envs])  # type: ignore[misc]
-        self._all = np.arange(self.num_envs)
-
-    def reset(self) -> Any:
-        for i in range(self.num_envs):
-            self._save_obs(i, self.batch.reset(i, seed=self._seeds[i]))
-            self.reset_infos[i] = {}
-        self._reset_seeds()
-        self._reset_options()
-        return self._obs_from_buf()
-
-    def step_wait(self) -> Any:
-        obs, rews, term, trunc, prog = self.batch.step(self._all, self.actions)
-        infos: list[dict[str, Any]] = []
-        for i in range(self.num_envs):
-            done = bool(term[i] or trunc[i])
-            info: dict[str, Any] = {"progress": float(prog[i]), "TimeLimit.truncated": bool(trunc[i] and not term[i])}
-            self.buf_dones[i] = done
-            if done:
-                info["terminal_observation"] = obs[i]
-                self._save_obs(i, self.batch.reset(i))
-            else:
-                self._save_obs(i, obs[i])
-            infos.append(info)
-        self.buf_rews[:] = rews
-        return self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones), infos  # fresh dicts
+__all__ = ["EnvBatch", "Lean", "StepResult"]

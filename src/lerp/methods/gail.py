@@ -17,16 +17,22 @@ from typing import Any
 
 import torch
 
-from lerp.algorithms.adversarial import AdversarialReward, DiscriminatorUpdates, make_discriminator
+from lerp.algorithms.adversarial import (
+    AdversarialReward,
+    Discriminator,
+    DiscriminatorUpdates,
+    GAILDiscriminator,
+    make_discriminator,
+)
 from lerp.config import require_at_least_one, setting
 from lerp.data.transitions import Transitions
-from lerp.envs import get_task, task_spaces
+from lerp.envs import families, get_task, task_spaces
 from lerp.errors import LerpError
 from lerp.io import write_json
-from lerp.methods import Method
 from lerp.nets import save_module
+from lerp.pipeline.helpers import ctrl_cost, load_demos, load_rollouts, run_reward_metrics, train_learner
+from lerp.pipeline.method import Method
 from lerp.pipeline.stage import Stage, StageContext
-from lerp.pipeline.stages import ctrl_cost, load_demos, load_rollouts, register, run_reward_metrics, train_learner
 from lerp.rewards.training import output_statistics
 
 
@@ -64,27 +70,23 @@ def smoke_options(preset: str, spec: Any) -> dict[str, Any]:
     """Smaller discriminator steps at the smoke preset; on image observations a discriminator of states
     (the reward CNN reads frames only)."""
     out: dict[str, Any] = {"batch_size": 64, "updates": 2} if preset == "smoke" else {}
-    from lerp.envs import families
-
     if families()[spec.family].image_observations:
         out["use_actions"] = False
     return out
 
 
-def adversarial_stage(kind: str, options: type | None = None) -> Stage:
-    """The stage that trains the discriminator and PPO together (``kind``: gail, airl or me-irl), registered
-    once; it reads the method options of ``options`` only (AIRL's stage is SSRR's first step too: an SSRR run
-    reuses a finished AIRL run's ``airl`` stage with ``--reuse``)."""
-    from lerp.pipeline.stages import STAGES
-
-    if kind in STAGES:
-        return STAGES[kind]
+def adversarial_stage(disc_type: type[Discriminator], options: type | None = None) -> Stage:
+    """The stage, named after its kind (``disc_type``: :class:`~lerp.algorithms.adversarial.GAILDiscriminator`,
+    ``AIRLDiscriminator`` or ``MaxEntDiscriminator``), that trains the discriminator and PPO together; it reads
+    the method options of ``options`` only (AIRL's stage is SSRR's first step too: an SSRR run reuses a finished
+    AIRL run's ``airl`` stage with ``--reuse``)."""
+    kind = disc_type.kind
 
     def run(ctx: StageContext) -> None:
         cfg, opt = ctx.cfg, ctx.cfg.method_options
         obs_space, act_space = task_spaces(cfg.task)
         demos = load_demos(ctx.run)
-        disc = make_discriminator(kind, demos, obs_space, act_space, cfg.reward.hidden, opt.use_actions,
+        disc = make_discriminator(disc_type, demos, obs_space, act_space, cfg.reward.hidden, opt.use_actions,
                                   cfg.ppo.gamma, frame_mask=get_task(cfg.task).frame_mask)
         reward = AdversarialReward(disc, act_space, ctrl_cost(cfg), getattr(opt, "learner_reward", "softplus"))
         updates = DiscriminatorUpdates(disc, Transitions.of(demos, act_space), act_space, opt.updates,
@@ -95,8 +97,7 @@ def adversarial_stage(kind: str, options: type | None = None) -> Stage:
         if not all(torch.isfinite(p).all() for p in disc.parameters()):
             raise LerpError(f"{kind}: the discriminator diverged (non-finite weights); not storing it")
         model = disc.reward.eval()
-        model.meta = {"method": kind, "output": {"gail": "discriminator logit", "airl": "AIRL g (unshaped)",
-                                                 "me-irl": "ME-IRL reward"}[kind]}
+        model.meta = {"method": kind, "output": disc_type.output}
         output_statistics(model, load_rollouts(ctx.run), act_space=act_space)
         model.save(ctx.out)
         if disc.potential is not None:
@@ -111,15 +112,13 @@ def adversarial_stage(kind: str, options: type | None = None) -> Stage:
             ctx.log(f"discriminator accuracy at the end: demonstrations {last['acc_demos']:.2f}, "
                     f"policy {last['acc_policy']:.2f}")
 
-    what = "a reward trained by max-entropy IRL" if kind == "me-irl" else "a discriminator of the demonstrations"
-    return register(Stage(kind, f"{kind.upper()}: PPO against {what} (the ground truth hidden)", run,
-                          reads=("ppo", "rl", "reward.hidden", "method_options", "eval.deterministic",
-                                 "eval.max_steps"), inputs=("demos", "pairs", "@init"), version=1,
-                          option_fields=options))
+    return Stage(kind, f"{kind.upper()}: PPO against {disc_type.against} (the ground truth hidden)", run,
+                 reads=("ppo", "rl", "reward.hidden", "method_options", "eval.deterministic", "eval.max_steps"),
+                 inputs=("demos", "pairs", "@init"), version=1, option_fields=options)
 
 
 STAGES = ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "gail", "eval")
-adversarial_stage("gail", AdversarialOptions)
 METHOD = Method("gail", "GAIL (Ho and Ermon 2016): PPO against a discriminator of demonstration transitions, "
                 "reward -log(1 - D)", STAGES, policy_stage="gail", reward_stage="gail", options=AdversarialOptions,
-                preset_options=smoke_options, defaults=(("rl", "reward_norm", "softplus"),))
+                preset_options=smoke_options, defaults=(("rl", "reward_norm", "softplus"),),
+                own_stages=(adversarial_stage(GAILDiscriminator, AdversarialOptions),))

@@ -14,13 +14,13 @@ import torch
 
 from lerp.config import require_at_least_one, setting
 from lerp.data.transitions import Transitions
-from lerp.envs import get_task, task_spaces
+from lerp.envs import families, get_task, task_spaces
 from lerp.errors import LerpError
 from lerp.io import write_json
-from lerp.methods import Method
 from lerp.nets import save_module
+from lerp.pipeline.helpers import ctrl_cost, load_demos, train_learner
+from lerp.pipeline.method import Method
 from lerp.pipeline.stage import Stage, StageContext
-from lerp.pipeline.stages import ctrl_cost, load_demos, register, train_learner
 from lerp.rewards.giril import FrameCVAE, IntrinsicReward, train_cvae
 
 
@@ -42,8 +42,6 @@ class GIRILOptions:
 
 
 def preset_options(preset: str, spec: Any) -> dict[str, Any]:
-    from lerp.envs import families
-
     out: dict[str, Any] = {}
     if families()[spec.family].image_observations:  # a convolutional VAE: smaller steps, smaller batches
         out = {"learning_rate": 1e-4, "batch_size": 32}
@@ -75,10 +73,11 @@ def _giril(ctx: StageContext) -> None:
     train_learner(ctx, "giril", reward_fn=IntrinsicReward(model, act_space, ctrl_cost(cfg)))
 
 
-register(Stage("giril", "GIRIL: a conditional VAE of the demonstrations, then PPO on its prediction error (the "
-               "ground truth hidden)", _giril, reads=("ppo", "rl", "reward.hidden", "method_options",
-                                                     "eval.deterministic", "eval.max_steps"),
-               inputs=("demos", "@init"), version=2))
+STAGE = Stage("giril", "GIRIL: a conditional VAE of the demonstrations, then PPO on its prediction error (the "
+              "ground truth hidden)", _giril, reads=("ppo", "rl", "reward.hidden", "method_options",
+                                                    "eval.deterministic", "eval.max_steps"),
+              inputs=("demos", "@init"), version=2)
 METHOD = Method("giril", "GIRIL (Yu et al. 2020): PPO on the curiosity reward of a conditional VAE of the "
                 "demonstrations", ("demonstrator", "demos", "unseen", "bc", "giril", "eval"),
-                policy_stage="giril", reward_stage=None, options=GIRILOptions, preset_options=preset_options)
+                policy_stage="giril", reward_stage=None, options=GIRILOptions, preset_options=preset_options,
+                own_stages=(STAGE,))

@@ -28,10 +28,11 @@ from lerp.envs import task_spaces
 from lerp.envs.base import action_dim, is_discrete
 from lerp.errors import LerpError
 from lerp.io import read_json, write_json
-from lerp.methods import Method
-from lerp.methods.gail import AIRLOptions, adversarial_stage
+from lerp.methods.airl import AIRL_STAGE
+from lerp.methods.gail import AIRLOptions
+from lerp.pipeline.helpers import load_rollouts, run_reward_metrics
+from lerp.pipeline.method import Method
 from lerp.pipeline.stage import Stage, StageContext
-from lerp.pipeline.stages import load_rollouts, register, run_reward_metrics
 from lerp.policies import PPOPolicy
 from lerp.rewards.model import RewardModel
 from lerp.rewards.ssrr import fit_sigmoid, level_scores, sigmoid_curve, train_regression
@@ -96,8 +97,9 @@ def _reward(ctx: StageContext) -> None:
     states = np.concatenate([t.obs[1:].reshape(len(t), -1) for t in trajs]).astype(np.float32)
     model = RewardModel(states.shape[1], action_dim(act_space), cfg.reward.hidden, cfg.reward.ensemble,
                         False, states.mean(0), states.std(0) + 1e-6, discrete_actions=is_discrete(act_space))
-    history = train_regression(model, trajs, fit, opt.snippets, opt.min_len, opt.max_len, opt.scale, opt.l2,
-                               opt.reg_learning_rate, opt.reg_batch_size, opt.reg_updates, ctx.seed)
+    history = train_regression(model, trajs, fit, snippets=opt.snippets, min_len=opt.min_len, max_len=opt.max_len,
+                               scale=opt.scale, l2=opt.l2, learning_rate=opt.reg_learning_rate,
+                               batch_size=opt.reg_batch_size, updates=opt.reg_updates, seed=ctx.seed)
     if not all(torch.isfinite(p).all() for p in model.parameters()):
         raise LerpError("ssrr_reward: the regression diverged (non-finite weights); not storing it")
     output_statistics(model.eval(), load_rollouts(ctx.run))
@@ -109,15 +111,15 @@ def _reward(ctx: StageContext) -> None:
     ctx.log(", ".join(f"{k} {v:.3f}" for k, v in metrics.items() if isinstance(v, float)))
 
 
-adversarial_stage("airl", AIRLOptions)
-register(Stage("ssrr_noise", "SSRR: noise-injected rollouts of the AIRL policy, scored by AIRL's reward, and the "
-               "sigmoid fitted to score against noise", _noise, reads=("rollouts",), inputs=("airl",), version=1))
-register(Stage("ssrr_reward", "SSRR: the reward ensemble regressed on the fitted sigmoid", _reward,
-               reads=("reward.hidden", "reward.ensemble", "method_options"), inputs=("ssrr_noise", "pairs"),
-               version=1))
+NOISE_STAGE = Stage("ssrr_noise", "SSRR: noise-injected rollouts of the AIRL policy, scored by AIRL's reward, and "
+                    "the sigmoid fitted to score against noise", _noise, reads=("rollouts",), inputs=("airl",),
+                    version=1)
+REWARD_STAGE = Stage("ssrr_reward", "SSRR: the reward ensemble regressed on the fitted sigmoid", _reward,
+                     reads=("reward.hidden", "reward.ensemble", "method_options"), inputs=("ssrr_noise", "pairs"),
+                     version=1)
 METHOD = Method("ssrr", "SSRR (Chen et al. 2020): AIRL, noise into its policy, a sigmoid of AIRL's score against "
                 "noise, a reward regressed on it", ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs",
                                                     "airl", "ssrr_noise", "ssrr_reward", "rl", "eval"),
                 reward_stage="ssrr_reward", options=SSRROptions, preset_options=preset_options,
                 vector_only="its regression reward here is an MLP on flat states (the paper runs SSRR on MuJoCo "
-                            "only)", builds_on="airl")
+                            "only)", builds_on="airl", own_stages=(AIRL_STAGE, NOISE_STAGE, REWARD_STAGE))

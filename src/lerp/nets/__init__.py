@@ -21,6 +21,8 @@ from safetensors.torch import load_file, save_file
 from torch import nn
 
 from lerp.errors import LerpError
+from lerp.io import writing
+from lerp.nets.cnn import CNNS
 
 
 def mlp(n_in: int, hidden: Sequence[int], n_out: int, activation: type[nn.Module] = nn.ReLU) -> nn.Sequential:
@@ -46,8 +48,6 @@ def body_for(obs_space: gym.Space[Any], n_extra: int, hidden: Sequence[int], n_o
     Vectors: an MLP with ``hidden``. Image stacks: the CNN named ``cnn`` (``lerp.nets.cnn.CNNS``), which
     reads inputs already scaled to [0, 1] and takes no extra features."""
     if is_image(obs_space):
-        from lerp.nets.cnn import CNNS
-
         if n_extra:
             raise LerpError("image observations cannot be combined with action features (use_actions)")
         if cnn not in CNNS:
@@ -72,9 +72,11 @@ def sb3_policy_for(obs_space: gym.Space[Any]) -> Any:
 def save_module(folder: Path, name: str, state: dict[str, torch.Tensor], meta: dict[str, Any]) -> None:
     """Save a ``state_dict`` and its JSON description (``meta`` must say how to rebuild the module)."""
     folder.mkdir(parents=True, exist_ok=True)
-    save_file({k: v.detach().cpu().contiguous().clone() for k, v in state.items()},
-              str(folder / f"{name}.safetensors"))
-    (folder / f"{name}.json").write_text(json.dumps(meta, indent=2) + "\n")
+    with writing(folder / f"{name}.safetensors"):  # a failure (a full disk) as an OSError naming the file
+        save_file({k: v.detach().cpu().contiguous().clone() for k, v in state.items()},
+                  str(folder / f"{name}.safetensors"))
+    with writing(folder / f"{name}.json"):
+        (folder / f"{name}.json").write_text(json.dumps(meta, indent=2) + "\n")
 
 
 def load_module(folder: Path, name: str, kind: str) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:

@@ -23,18 +23,16 @@ the stages it reads) matches, refused with a clear message when it does not, and
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import itertools
 import json
 import os
-import platform
 import shutil
 import socket
 import sys
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager, suppress
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -42,10 +40,33 @@ import filelock
 
 from lerp.errors import LerpError
 from lerp.io import _json_default, read_json, sha256_file, sync_dir, sync_tree, write_json
+from lerp.stack import STACK_PACKAGES as STACK_PACKAGES  # the stack record, kept importable from here
+from lerp.stack import stack_versions
 
 MARKER = "DONE"
 LOCK, LOCK_OWNER = ".lock", ".lock.json"
 """The lock file of the process working on a run folder, and the note of who holds it."""
+
+
+def damaged_run_file(path: Path, problem: str) -> LerpError:
+    """The error for a run folder's own ``config.json`` or ``run.json`` that cannot be read, saying what to do."""
+    how = ("from the options given (and the task, seed, preset and method its finished stages were made with, where "
+           "they name none)" if path.name == "config.json" else "for the run's task and seed")
+    return LerpError(f"{problem}; rerun with --overwrite to rewrite {path.name} {how}, e.g. `lerp run --out "
+                     f"{path.parent} --overwrite`: the finished stages made with the same settings are kept")
+
+
+def made_for(root: Path) -> dict[str, Any]:
+    """The task and seed the finished stages of the run folder ``root`` were made for (their config records), or
+    {} where none has finished: what a damaged ``run.json`` or ``config.json`` is rewritten with."""
+    for marker in sorted(root.glob(f"*/{MARKER}")):
+        try:
+            record = json.loads((marker.parent / "config.json").read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(record, dict) and "task" in record and "seed" in record:
+            return {"task": record["task"], "seed": int(record["seed"])}
+    return {}
 
 
 def partial_dir(root: Path, name: str) -> Path:
@@ -105,7 +126,9 @@ def fingerprint(obj: Any) -> str:
 class RunFolder:
     """A run's root folder, bound to one task and seed."""
 
-    def __init__(self, root: str | os.PathLike[str], task: str, seed: int) -> None:
+    def __init__(self, root: str | os.PathLike[str], task: str, seed: int, mend: bool = False) -> None:
+        """Open (or make) the run folder of ``task`` and ``seed``; ``mend`` (``--overwrite``): a damaged ``run.json``
+        is rewritten for them instead of refused (its finished stages stay as they are)."""
         self.root = Path(root)
         self.task = task
         self.seed = seed
@@ -118,17 +141,32 @@ class RunFolder:
                 raise LerpError(f"{self.root} exists and is not a lerp run folder; use another --out")
             self.root.mkdir(parents=True, exist_ok=True)
             tmp = self.root / f".run.json.{os.getpid()}.tmp"
-            write_json(tmp, {"task": task, "seed": seed, "created": time.strftime("%Y-%m-%dT%H:%M:%S")}, durable=True)
-            try:  # two processes making one folder: the first one's name stays, and both check it below
-                os.link(tmp, meta)
-            except FileExistsError:
-                pass
-            except OSError:  # a file system without hard links
-                os.replace(tmp, meta)
-            tmp.unlink(missing_ok=True)
-        info = read_json(meta)
-        if not isinstance(info, dict) or "task" not in info:
-            raise LerpError(f"{self.root} is not a lerp run folder (run.json has no task)")
+            try:
+                write_json(tmp, {"task": task, "seed": seed, "created": time.strftime("%Y-%m-%dT%H:%M:%S")},
+                           durable=True)
+                try:  # two processes making one folder: the first one's name stays, and both check it below
+                    os.link(tmp, meta)
+                except FileExistsError:
+                    pass
+                except OSError:  # a file system without hard links
+                    os.replace(tmp, meta)
+            finally:
+                tmp.unlink(missing_ok=True)
+        try:
+            info = read_json(meta)
+            problem = None if isinstance(info, dict) and "task" in info else f"{meta} has no task"
+        except LerpError as exc:  # truncated, not JSON
+            info, problem = None, str(exc)
+        if problem is not None and mend:
+            made = made_for(self.root)
+            if made and made != {"task": task, "seed": seed}:
+                raise LerpError(f"{problem}; its finished stages were made for {made['task']}, seed {made['seed']}: "
+                                f"rerun with --overwrite --task {made['task']} --seed {made['seed']} to rewrite it")
+            info = {"task": task, "seed": seed, "created": time.strftime("%Y-%m-%dT%H:%M:%S"), "rewritten": True}
+            write_json(meta, info, durable=True)
+        elif problem is not None:
+            raise damaged_run_file(meta, problem)
+        assert isinstance(info, dict)
         if info["task"] != task:
             raise LerpError(f"run folder {self.root} was made for {info['task']}, not {task}; "
                             "use another --out")
@@ -170,15 +208,17 @@ class RunFolder:
             self._lock = filelock.FileLock(self.root / LOCK)
         owner = self.root / LOCK_OWNER
         try:
-            self._lock.acquire(timeout=-1 if wait else 0)
+            self._lock.acquire(timeout=0)
         except filelock.Timeout:
             try:
                 who = json.loads(owner.read_text())
                 holder = f"pid {who.get('pid')} on {who.get('host')}, since {who.get('since')}"
             except (OSError, json.JSONDecodeError):
                 holder = "another process"
-            raise LerpError(f"run folder {self.root} is in use by another lerp process ({holder}); wait for "
-                            "it to finish or pass --wait") from None
+            if not wait:
+                raise LerpError(f"run folder {self.root} is in use by another lerp process ({holder}); wait for "
+                                "it to finish or pass --wait") from None
+            self._wait_for_lock(holder)
         try:
             if self._lock.lock_counter == 1:
                 write_json(owner, {"pid": os.getpid(), "host": socket.gethostname(),
@@ -186,6 +226,25 @@ class RunFolder:
             yield
         finally:
             self._lock.release()
+
+    WAIT_NOTE_EVERY = 60.0
+    """Seconds between two lines of a process waiting for the folder's lock (``--wait``)."""
+
+    def _wait_for_lock(self, holder: str) -> None:
+        """Wait for the process holding the lock (``--wait``), saying so at once and every :attr:`WAIT_NOTE_EVERY`
+        seconds."""
+        assert self._lock is not None
+        start = time.time()
+        _note(f"run folder {self.root} is in use by another lerp process ({holder}); waiting for it to finish "
+              "(--wait)")
+        while True:
+            try:
+                self._lock.acquire(timeout=self.WAIT_NOTE_EVERY)
+            except filelock.Timeout:
+                _note(f"still waiting for run folder {self.root} ({holder}): {_minutes(time.time() - start)} so far")
+                continue
+            _note(f"run folder {self.root} is free after {_minutes(time.time() - start)}; going on")
+            return
 
     def stage_fingerprint(self, name: str) -> str:
         return str(read_json(self.require(name) / "config.json")["fingerprint"])
@@ -232,17 +291,17 @@ class RunFolder:
         if final.exists():  # rebuilt (--redo, --overwrite): not resumed from a snapshot of an earlier attempt
             self.drop_snapshot(name)
         partial.mkdir(parents=True)
-        write_json(partial / "config.json", record)
         start = time.time()
         try:
+            write_json(partial / "config.json", record)
             yield partial
-        except BaseException:
+            sync_tree(partial)  # the files on disk before the marker that vouches for them
+            write_json(partial / MARKER, {"format": 2, "seconds": round(time.time() - start, 2),
+                                          "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
+                                          "stack": stack_versions(), "files": file_checksums(partial)}, durable=True)
+        except BaseException:  # the stage failed, or its files or marker could not be written (a full disk)
             shutil.rmtree(partial, ignore_errors=True)  # nothing half-made is left behind (or counted on)
             raise
-        sync_tree(partial)  # the files on disk before the marker that vouches for them
-        write_json(partial / MARKER, {"format": 2, "seconds": round(time.time() - start, 2),
-                                      "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
-                                      "stack": stack_versions(), "files": file_checksums(partial)}, durable=True)
         self._install(name, partial)
 
     def _complete(self, partial: Path, record: dict[str, Any]) -> bool:
@@ -305,37 +364,12 @@ class RunFolder:
         return read_json(marker).get("stack") if marker.exists() else None
 
 
-STACK_PACKAGES = ("lerp", "numpy", "torch", "gymnasium", "mujoco", "stable-baselines3", "ale-py")
-"""The distributions whose versions decide a stage's numbers (a MuJoCo or SB3 release changes the episodes)."""
+def _note(msg: str) -> None:
+    print(f"[lerp {time.strftime('%H:%M:%S')}] {msg}", flush=True)
 
 
-@functools.cache
-def stack_versions() -> dict[str, str]:
-    """Python's version and those of :data:`STACK_PACKAGES` that are installed, as each stage's marker keeps
-    them: the same seed on another stack gives other numbers, and a result says which stack made it.
-
-    ``cpu`` is part of the stack too: the machine, the vector instructions torch's kernels use (AVX2, AVX512)
-    and the processor's name. The same code and packages on an AVX2 and an AVX-512 machine sum in other
-    orders, and a seed's PPO run, which amplifies the last bit, then takes another course (seen here)."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    import torch
-
-    out = {"python": platform.python_version()}
-    for name in STACK_PACKAGES:
-        with suppress(PackageNotFoundError):
-            out[name] = version(name)
-    out["cpu"] = ", ".join(p for p in (platform.machine(), torch.backends.cpu.get_cpu_capability(), _cpu_name()) if p)
-    return out
-
-
-def _cpu_name() -> str:
-    """The processor's model name (Linux's /proc/cpuinfo; else what :mod:`platform` knows)."""
-    with suppress(OSError):
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return platform.processor()
+def _minutes(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.0f} min"
 
 
 def _known_stage_dirs(root: Path) -> list[str]:
@@ -372,8 +406,12 @@ def copy_finished_stage(src_root: Path, dst: RunFolder, name: str, expected_fing
     partial = partial_dir(dst.root, name)
     if partial.exists():
         shutil.rmtree(partial)
-    shutil.copytree(src, partial)
-    sync_tree(partial)
+    try:
+        shutil.copytree(src, partial)
+        sync_tree(partial)
+    except BaseException:  # a full disk half-way: no half copy left behind
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
     os.replace(partial, dst.root / name)
     sync_dir(dst.root)
     dst.drop_snapshot(name)  # an interrupted attempt's, now replaced by the copy

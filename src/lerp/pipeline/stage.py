@@ -18,11 +18,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import torch
 from threadpoolctl import threadpool_limits
 
 from lerp.config import Config, fingerprint_view, to_dict
 from lerp.io import read_json
+from lerp.pipeline.method import get_method
 from lerp.pipeline.runs import RunFolder, copy_finished_stage
 
 
@@ -135,8 +135,6 @@ class Stage:
 
     def inputs_of(self, cfg: Config) -> tuple[str, ...]:
         """The input stages of this stage in a run of ``cfg``'s method."""
-        from lerp.methods import get_method
-
         m = get_method(cfg.method)
         names = {"@reward": m.reward_stage, "@policy": m.policy_stage,
                  "@init": "bc" if cfg.rl.learner_init == "bc" else ""}
@@ -150,6 +148,8 @@ def limited_threads(threads: int) -> Iterator[None]:
     Without the BLAS limit, OpenBLAS starts a thread per core for the reward ensemble's matmuls once a
     batch passes 8 rows or so, and two runs side by side (a sweep on two cores) then fight over the cores:
     PPO on 16 environments ran at 2.1k instead of 4.5k steps/s here."""
+    import torch  # here: the stages' registry is read by the command line's parser, which imports no torch
+
     before = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:

@@ -1,17 +1,20 @@
-"""The stages of the preference pipeline, each a :class:`~lerp.pipeline.stage.Stage` filling its folder.
+"""The core stages, those of the preference pipeline, each a :class:`~lerp.pipeline.stage.Stage` filling its
+folder, and the registry of every stage by name (:data:`STAGES`).
 
 demonstrator -> demos -> (unseen) -> bc -> rollouts -> pairs -> reward -> rl -> eval
 
 Each ``run`` function reads its inputs from the run folder and writes its artifacts into ``ctx.out``;
 fingerprints, skipping, reuse, markers and timing are the runner's (:func:`~lerp.pipeline.stage.run_stage`).
-A method with other stages defines them in its own module and adds them with :func:`register`.
+What stages share (loading a run's inputs, the learner's PPO, the reward metrics) is
+:mod:`lerp.pipeline.helpers`, importable from here too. A method with other stages defines them in its own
+module and lists them in its ``Method.own_stages``; the registry reads :data:`CORE_STAGES` and those lists.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -19,75 +22,34 @@ import numpy as np
 import torch
 
 from lerp.algorithms.bc import DemonstrationMMD, train_bc
-from lerp.algorithms.ppo import ActorInit, Checkpoints, Snapshotting, train_ppo
-from lerp.analysis.metrics import reward_metrics
+from lerp.algorithms.ppo import Checkpoints, train_ppo
 from lerp.config import Config, PairsConfig
+from lerp.data import minari_io
 from lerp.data import trajectories as tj
 from lerp.data.pairs import PairSet, make_pairs
 from lerp.data.rollouts import collect, noise_curve, noise_rollouts
 from lerp.envs import get_task, task_spaces
 from lerp.errors import LerpError
 from lerp.io import read_json, save_npz, write_json
-from lerp.methods import get_method
 from lerp.nets import resolve_precision
-from lerp.pipeline.runs import RunFolder, inside
+from lerp.pipeline.helpers import (
+    ctrl_cost,
+    learned_reward,
+    learner_init,
+    load_demos,
+    load_pairs,
+    load_rollouts,
+    rl_reward_settings,
+    run_reward_metrics,
+    train_learner,
+)
+from lerp.pipeline.method import Method, get_method, methods
+from lerp.pipeline.runs import inside
 from lerp.pipeline.stage import Stage, StageContext, stage_seed
 from lerp.policies import BCPolicy, PPOPolicy, RandomPolicy
 from lerp.rewards.model import RewardModel
-from lerp.rewards.normalizers import LearnedReward
 from lerp.rewards.training import train_reward
 
-
-def ctrl_cost(cfg: Config) -> float:
-    """The control penalty of RL: ``rl.ctrl_cost``, or the task's when negative."""
-    return cfg.rl.ctrl_cost if cfg.rl.ctrl_cost >= 0 else get_task(cfg.task).ctrl_cost
-
-
-def learned_reward(model: RewardModel, cfg: Config) -> LearnedReward:
-    """The reward PPO optimises in this run (also the one the analysis correlates)."""
-    return LearnedReward(model, cfg.rl.reward_norm, ctrl_cost(cfg), task_spaces(cfg.task)[1], cfg.rl.ensemble_penalty)
-
-
-def load_demos(run: RunFolder) -> list[tj.Trajectory]:
-    return tj.load(run.require("demos") / "demos.npz", *task_spaces(run.task))
-
-
-def load_rollouts(run: RunFolder, split: str = "rollouts") -> list[tj.Trajectory]:
-    path = run.require("rollouts") / f"{split}.npz"
-    return tj.load(path, *task_spaces(run.task)) if path.exists() else []
-
-
-def load_pairs(run: RunFolder) -> dict[str, PairSet]:
-    arrays = tj.read_npz(run.require("pairs") / "pairs.npz")
-    return {split: PairSet.from_arrays(arrays, f"{split}_") for split in ("train", "val", "test")
-            if f"{split}_better" in arrays}
-
-
-def rl_reward_settings(cfg: Config) -> dict[str, Any]:
-    """The settings that turn the model's output into the reward PPO optimises."""
-    return {"reward_norm": cfg.rl.reward_norm, "ctrl_cost": ctrl_cost(cfg), "ensemble_penalty": cfg.rl.ensemble_penalty}
-
-
-def run_reward_metrics(run: RunFolder, cfg: Config, model: RewardModel | None = None,
-                       pairs: dict[str, PairSet] | None = None,
-                       unseen: Sequence[tj.Trajectory] = ()) -> dict[str, Any]:
-    """Reward-inference metrics of a run's model on its held-out rollouts, test pairs, demonstrations (and
-    ``unseen`` trajectories), for the reward PPO optimises under ``cfg`` (``corr_*``) and the raw ensemble
-    mean (``raw_corr_*``); empty when the run kept no test pairs."""
-    if model is None:
-        stage = get_method(cfg.method).reward_stage
-        if stage is None:
-            return {}
-        model = RewardModel.load(run.require(stage))
-    pairs = pairs if pairs is not None else load_pairs(run)
-    if "test" not in pairs:
-        return {}
-    metrics = reward_metrics(model, load_rollouts(run, "heldout"), pairs["test"], load_demos(run), unseen,
-                             eta_floor=cfg.reward.eta_floor, rl_reward=learned_reward(model, cfg))
-    return {**metrics, "rl_reward_settings": rl_reward_settings(cfg)}
-
-
-# ---- stages ----------------------------------------------------------------------------------------
 
 def _demonstrator(ctx: StageContext) -> None:
     cfg, d = ctx.cfg, ctx.cfg.demonstrator
@@ -97,8 +59,8 @@ def _demonstrator(ctx: StageContext) -> None:
     ckpt = Checkpoints(ctx.out / "checkpoints", cfg.task, ctx.seed, d.checkpoint_every, d.steps, d.unseen_steps,
                        target, cfg.demos.deterministic, tuple(cfg.ppo.net_arch), episodes=d.checkpoint_episodes,
                        max_steps_per_episode=d.checkpoint_max_steps)
-    train_ppo(cfg.task, cfg.ppo, d.steps + d.unseen_steps, ctx.seed, ctx.out, cfg.threads, desc="demonstrator",
-              extra_callbacks=[ckpt])
+    train_ppo(cfg.task, cfg.ppo, d.steps + d.unseen_steps, ctx.seed, ctx.out, threads=cfg.threads,
+              desc="demonstrator", extra_callbacks=[ckpt])
     frozen = next(c for c in ckpt.saved if c["timesteps"] == ckpt.frozen_at)
     write_json(ctx.out / "demonstrator.json", {
         "demonstrator": frozen["checkpoint"], "timesteps": frozen["timesteps"],
@@ -112,7 +74,8 @@ def _demonstrator(ctx: StageContext) -> None:
 def _demos(ctx: StageContext) -> None:
     cfg = ctx.cfg
     if ctx.options.demos_file is not None:
-        trajs = tj.load(ctx.options.demos_file, *task_spaces(cfg.task))
+        load = minari_io.load if minari_io.is_source(ctx.options.demos_file) else tj.load
+        trajs = load(ctx.options.demos_file, *task_spaces(cfg.task))
         meta = {"task": cfg.task, "source": str(ctx.options.demos_file)}
     else:
         info = read_json(ctx.input("demonstrator") / "demonstrator.json")
@@ -128,6 +91,8 @@ def _demos(ctx: StageContext) -> None:
 
 
 def _demos_from_file(cfg: Config, path: str) -> tuple[dict[str, Any], tuple[str, ...]]:
+    if minari_io.is_source(path):  # "minari:DATASET" (lerp demos --minari)
+        return minari_io.record(path), ()
     if not Path(path).is_file():
         raise LerpError(f"no such file: {path}")
     digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
@@ -258,49 +223,13 @@ def _reward(ctx: StageContext) -> None:
             + " (the unseen and better sets: lerp analyze)")
 
 
-def learner_init(ctx: StageContext) -> ActorInit | None:
-    """``rl.learner_init``: None (PPO's own initialisation) or BC's actions at the demonstrations' states for the
-    learner's actor to start from (continuous actions, vector observations: :func:`~lerp.config.validate`)."""
-    cfg = ctx.cfg
-    if cfg.rl.learner_init == "scratch":
-        return None
-    states = np.concatenate([t.obs[:-1] for t in load_demos(ctx.run)]).astype(np.float32)
-    actions = BCPolicy.load(ctx.input("bc")).act(states, np.random.default_rng(0))
-    ctx.log(f"the learner's actor starts from BC ({len(states)} demonstration states, log std "
-            f"{cfg.rl.learner_log_std})")
-    return ActorInit(states, actions, cfg.rl.learner_log_std)
-
-
-def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any, Any]:
-    """PPO with the learner's budget and settings (``ppo``, ``rl.steps``, the learning curve of ``rl``, the seed
-    of ``rl.draw``) on the reward ``reward`` describes (:func:`~lerp.algorithms.ppo.train_ppo`'s model / reward_fn
-    arguments), the ground truth hidden; saves the policy and the last training episodes into the stage folder.
-    On a fixed reward (``model``, not a ``reward_fn`` that learns beside PPO) it keeps snapshots at every point
-    of the learning curve and goes on from the last one after an interruption (:mod:`lerp.algorithms.snapshot`)."""
-    cfg = ctx.cfg
-    snapshots = (Snapshotting(ctx.snapshot, cfg.rl.curve_every or max(cfg.rl.steps // 10, 1), ctx.fingerprint,
-                              ctx.input_contents)
-                 if reward.get("reward_fn") is None else None)
-    ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.drawn_seed(cfg.rl.draw), ctx.out, cfg.threads,
-                              eval_every=cfg.rl.curve_every, eval_episodes=cfg.rl.curve_episodes, desc=desc,
-                              deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps,
-                              init=learner_init(ctx), snapshots=snapshots, target_kl=cfg.rl.target_kl, **reward)
-    if (ctx.out / "resumed.json").exists():
-        ctx.log(f"went on from a snapshot: {read_json(ctx.out / 'resumed.json')}")
-    PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
-    write_json(ctx.out / "train_episodes.json", {"true_return_last20": list(cb.true_returns),
-                                                 "learned_return_last20": list(cb.learned_returns)})
-    return ppo, venv, cb
-
-
 def _rl(ctx: StageContext) -> None:
     cfg = ctx.cfg
     model = RewardModel.load(ctx.input(ctx.stage.inputs_of(cfg)[0]))
     c = ctrl_cost(cfg)
     ctx.log(f"PPO on the learned reward for {cfg.rl.steps} steps (normalisation {cfg.rl.reward_norm}, "
             f"control penalty {c})")
-    train_learner(ctx, "rl", model=model, reward_norm=cfg.rl.reward_norm, ctrl_cost=c,
-                  ensemble_penalty=cfg.rl.ensemble_penalty)
+    train_learner(ctx, "rl", model=model, **rl_reward_settings(cfg))
 
 
 def _eval(ctx: StageContext) -> None:
@@ -325,18 +254,7 @@ def _eval(ctx: StageContext) -> None:
     write_json(ctx.out / "eval.json", result)
 
 
-STAGES: dict[str, Stage] = {}
-
-
-def register(stage: Stage) -> Stage:
-    """Add a stage to the registry (a method module calls this for the stages it brings)."""
-    if stage.name in STAGES and STAGES[stage.name] is not stage:
-        raise ValueError(f"stage {stage.name!r} is registered twice")
-    STAGES[stage.name] = stage
-    return stage
-
-
-for _stage in [
+CORE_STAGES: tuple[Stage, ...] = (
     Stage("demonstrator", "train the partially trained PPO demonstrator on the true reward (keeps checkpoints)",
           _demonstrator, reads=("ppo", "demonstrator", "demos.deterministic"), version=2,
           needs_demonstrator=True),
@@ -356,8 +274,60 @@ for _stage in [
           reads=("ppo", "rl", "eval.deterministic", "eval.max_steps"), inputs=("@reward", "@init"), version=2),
     Stage("eval", "ground-truth evaluation of the learned policy, BC and a random policy", _eval,
           reads=("eval", "method"), inputs=("@policy", "bc"), version=2),
-]:
-    register(_stage)
+)
+"""The preference pipeline's stages, in order (:data:`~lerp.pipeline.method.PREFERENCE_STAGES`); every method
+runs some of them."""
+
+
+def _listed(core: Sequence[Stage], known: Mapping[str, Method]) -> dict[str, Stage]:
+    """The core stages, then every method's own stages (one object per name), by name."""
+    out: dict[str, Stage] = {}
+    for stage in (*core, *(s for m in known.values() for s in m.own_stages)):
+        if out.get(stage.name, stage) is not stage:
+            raise ValueError(f"stage {stage.name!r} is registered twice")
+        out[stage.name] = stage
+    return out
+
+
+class StageRegistry(Mapping[str, Stage]):
+    """Every stage by name: the core stages, then those of every method (``Method.own_stages``) in the order of
+    :func:`~lerp.pipeline.method.methods`, read when first looked up (and again when the methods are). A stage
+    set here (:func:`register`, or one put in place of another under its name) comes before the listed one."""
+
+    def __init__(self, core: Sequence[Stage]) -> None:
+        self._core = tuple(core)
+        self._listed: dict[str, Stage] = {}
+        self._listed_from: dict[str, Method] | None = None
+        self._set: dict[str, Stage] = {}
+
+    def _stages(self) -> dict[str, Stage]:
+        known = methods()
+        if known is not self._listed_from:
+            self._listed, self._listed_from = _listed(self._core, known), known
+        return {**self._listed, **self._set}
+
+    def __getitem__(self, name: str) -> Stage:
+        return self._stages()[name]
+
+    def __setitem__(self, name: str, stage: Stage) -> None:
+        self._set[name] = stage
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._stages())
+
+    def __len__(self) -> int:
+        return len(self._stages())
+
+
+STAGES = StageRegistry(CORE_STAGES)
+
+
+def register(stage: Stage) -> Stage:
+    """Add a stage no method lists (a method's own stages are in its ``Method.own_stages``)."""
+    if stage.name in STAGES and STAGES[stage.name] is not stage:
+        raise ValueError(f"stage {stage.name!r} is registered twice")
+    STAGES[stage.name] = stage
+    return stage
 
 
 def get_stage(name: str) -> Stage:
@@ -366,5 +336,6 @@ def get_stage(name: str) -> Stage:
     return STAGES[name]
 
 
-__all__ = ["STAGES", "ctrl_cost", "get_stage", "learned_reward", "load_demos", "load_pairs", "load_rollouts",
-           "pair_settings", "register", "run_reward_metrics", "train_learner"]
+__all__ = ["CORE_STAGES", "STAGES", "StageRegistry", "ctrl_cost", "get_stage", "learned_reward", "learner_init",
+           "load_demos", "load_pairs", "load_rollouts", "pair_settings", "register", "rl_reward_settings",
+           "run_reward_metrics", "train_learner"]

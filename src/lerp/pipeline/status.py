@@ -6,6 +6,9 @@ from, the last point of its learning curve and how long ago that snapshot was sa
 this attempt and the time left at that speed); the process working on it (the lock's owner note, if that
 process holds the lock now); and, once evaluated, the final return against the demonstrations'. A long run
 is looked at, not waited for or disturbed.
+
+A sweep folder (``lerp sweep``'s ``--out``), or any of its entries (``SWEEP/*``), stands for the run folders in
+it: its shared folders (``SWEEP/shared/``) and its runs (``SWEEP/runs/``).
 """
 
 from __future__ import annotations
@@ -53,7 +56,7 @@ def _flock_holders(path: Path) -> set[int] | None:
     return pids
 
 
-def _holder(root: Path) -> str:
+def held_by(root: Path) -> str:
     """Who works on the run: the lock's owner note, if its process holds the lock now (read from /proc/locks; where
     that cannot be read, if the process is alive)."""
     try:
@@ -114,7 +117,7 @@ def run_status(root: str | Path) -> dict[str, Any]:
         raise LerpError(f"{root} is not a lerp run folder (no config.json)")
     cfg = from_dict(read_json(root / "config.json"))
     try:  # demonstrations imported from a file: the run has no demonstrator stages
-        from_file = read_json(root / "demos" / "config.json")["config"].get("source") == "file"
+        from_file = read_json(root / "demos" / "config.json")["config"].get("source") in ("file", "minari")
     except (LerpError, KeyError, TypeError, AttributeError):
         from_file = False
     names = [s.name for s in method_stages(cfg, RunOptions(demos_file="given" if from_file else None))]
@@ -122,7 +125,7 @@ def run_status(root: str | Path) -> dict[str, Any]:
     under_way = [n for n in names if partial_dir(root, n).exists()]  # a rebuild of a finished one too
     out: dict[str, Any] = {"run": str(root), "task": cfg.task, "method": cfg.method, "seed": cfg.seed,
                            "preset": cfg.preset, "stages": names, "done": done, "under_way": under_way,
-                           "held_by": _holder(root), "learner": None, "final": None}
+                           "held_by": held_by(root), "learner": None, "final": None}
     for n in names:  # under way, or interrupted: it goes on from its snapshot
         try:  # the snapshot may be replaced or dropped between two reads: then it is seen on the next look
             saved = (snapshot_dir(root, n) / "state.json").stat().st_mtime
@@ -143,10 +146,40 @@ def run_status(root: str | Path) -> dict[str, Any]:
     return out
 
 
+def _is_run(path: Path) -> bool:
+    return (path / "config.json").is_file() or (path / "run.json").is_file()
+
+
+def _is_sweep(path: Path) -> bool:
+    """A ``lerp sweep`` folder: its ``sweep.json``, or a ``runs/`` of run folders."""
+    runs = path / "runs"
+    return (path / "sweep.json").is_file() or (runs.is_dir() and any(map(_is_run, runs.iterdir())))
+
+
+def run_folders(roots: list[str | Path]) -> list[Path]:
+    """The folders named, with a sweep folder standing for the run folders in it (its ``shared/`` and
+    ``runs/``), each of those for its run folders, and a sweep's other entries (``logs/``, ``sweep.json``) for
+    none; any other path stays, to be reported as no run folder. In order, each folder once."""
+    out: list[Path] = []
+    for root in map(Path, roots):
+        if _is_run(root) or not root.exists():
+            out.append(root)
+        elif root.is_dir() and _is_sweep(root):
+            out += [p for sub in ("shared", "runs") if (root / sub).is_dir()
+                    for p in sorted((root / sub).iterdir()) if _is_run(p)]
+        elif _is_sweep(root.parent):
+            if root.is_dir() and root.name in ("shared", "runs"):
+                out += [p for p in sorted(root.iterdir()) if _is_run(p)]
+        else:
+            out.append(root)
+    return list(dict.fromkeys(out))
+
+
 def statuses(roots: list[str | Path]) -> list[dict[str, Any]]:
-    """:func:`run_status` of each folder; one that is no run gives a row with its error, not an end to the list."""
+    """:func:`run_status` of each folder (:func:`run_folders`: a sweep folder gives its runs); one that is no run
+    gives a row with its error, not an end to the list."""
     rows = []
-    for root in roots:
+    for root in run_folders(roots):
         try:
             rows.append(run_status(root))
         except LerpError as exc:

@@ -21,20 +21,24 @@ The features are state-action whatever the reward model reads (``reward.use_acti
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import torch
 
 from lerp.data.pairs import PairSet, first_steps
 from lerp.data.trajectories import Trajectory
 from lerp.envs.base import action_features
 from lerp.rewards.objectives import Objective, PairContext
 
+if TYPE_CHECKING:  # torch is imported where the weight is computed: the registry is read without it
+    import torch
+
 MIN_RELATIVE_DISTANCE = 0.05
 
 
 def _weight(ctx: PairContext) -> torch.Tensor:
+    import torch
+
     assert ctx.distance is not None
     return 1.0 / torch.sqrt(ctx.distance.clamp_min(MIN_RELATIVE_DISTANCE))
 

@@ -24,7 +24,7 @@ from torch import nn
 from lerp.data.trajectories import Trajectory
 from lerp.errors import LerpError
 from lerp.nets import body_for, load_module, mlp, save_module
-from lerp.nets.cnn import kept_rows
+from lerp.nets.cnn import FusedCNNs, kept_rows
 
 IMAGE_CHUNK = 512
 """Image stacks per CNN forward pass outside training (bounds the memory of long trajectories)."""
@@ -214,8 +214,6 @@ def fast_ensemble(model: RewardModel) -> Callable[[np.ndarray], np.ndarray]:
     to ``model`` are not seen."""
     if not model.is_image:
         return FrozenEnsemble(model)
-    from lerp.nets.cnn import FusedCNNs
-
     bf16 = model.meta.get("precision") == "bfloat16"
     fused = FusedCNNs(list(model.members)).eval()
 

@@ -32,15 +32,16 @@ import functools
 import importlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import torch
-import torch.nn.functional as F
 
 from lerp.data.pairs import DEFAULT_ETA_FLOOR, PairSet
 from lerp.data.trajectories import Trajectory
 from lerp.errors import LerpError
+
+if TYPE_CHECKING:  # torch is imported where a weight is computed: the registry is read without it
+    import torch
 
 
 @dataclass(frozen=True)
@@ -68,10 +69,14 @@ class Objective:
 
 
 def _drex(ctx: PairContext) -> torch.Tensor:
+    import torch
+
     return torch.ones_like(ctx.eta_better)
 
 
 def _lerp(ctx: PairContext) -> torch.Tensor:
+    import torch
+
     if not 0.0 < ctx.eta_floor < 1.0:
         raise LerpError(f"eta_floor must lie in (0, 1), got {ctx.eta_floor}")
     gap = torch.log(ctx.eta_worse.clamp_min(ctx.eta_floor)) - torch.log(ctx.eta_better.clamp_min(ctx.eta_floor))
@@ -114,6 +119,8 @@ def get_objective(name: str) -> Objective:
 def pair_weight(eta_better: torch.Tensor, eta_worse: torch.Tensor, objective: str,
                 eta_floor: float = DEFAULT_ETA_FLOOR, distance: torch.Tensor | None = None) -> torch.Tensor:
     """The objective's weight w for each pair (see the module docstring)."""
+    import torch
+
     obj = get_objective(objective)
     for name, eta in (("eta_better", eta_better), ("eta_worse", eta_worse)):
         if torch.isnan(eta).any() or (eta < 0).any() or (eta > 1).any():
@@ -138,6 +145,9 @@ def preference_loss(return_better: torch.Tensor | np.ndarray, return_worse: torc
     eq. (14) read with the less noisy snippet preferred; eta values are floored at ``eta_floor``
     before the log. ``distance`` is the scaled snippet feature distance that LESS's weight reads.
     """
+    import torch
+    import torch.nn.functional as F
+
     as_numpy = isinstance(return_better, np.ndarray)
     rb, rw, eb, ew = (torch.as_tensor(v, dtype=torch.float64 if as_numpy else None)
                       for v in (return_better, return_worse, eta_better, eta_worse))

@@ -77,10 +77,12 @@ def sample_snippets(trajs: Sequence[Trajectory], n: int, min_len: int, max_len: 
     return which, start, length
 
 
-def train_regression(model: RewardModel, trajs: Sequence[Trajectory], curve: Sequence[float], snippets: int,
+def train_regression(model: RewardModel, trajs: Sequence[Trajectory], curve: Sequence[float], *, snippets: int,
                      min_len: int, max_len: int, scale: float, l2: float, learning_rate: float, batch_size: int,
                      updates: int, seed: int, show_progress: bool = True) -> list[dict[str, Any]]:
-    """Step 3 for every member of ``model`` (each on its own snippets); returns the loss history."""
+    """Step 3 for every member of ``model`` (each on its own snippets); returns the loss history. The settings
+    are SSRR's (``ssrr.snippets``, ``min_len``, ``max_len``, ``scale``, ``l2``, and ``reg_learning_rate``,
+    ``reg_batch_size``, ``reg_updates`` as ``learning_rate``, ``batch_size``, ``updates``)."""
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
     index = SnippetIndex(trajs, model.use_actions)

@@ -20,29 +20,13 @@ from typing import Any
 import numpy as np
 import torch
 
+from lerp.data.pairs import DEFAULT_ETA_FLOOR
 from lerp.rewards.objectives import preference_loss
+from lerp.theory.maxent import maxent_irl
+from lerp.theory.mdp import MDP
 
 OBJECTIVES = ("drex", "lerp", "lerp-l")
 """The noise-weighted objectives the lab compares (LESS weighs by snippet features, which tabular states lack)."""
-
-
-@dataclass(frozen=True)
-class MDP:
-    """A finite MDP: P [S, A, S] transitions, R [S, A] rewards, d0 [S] start distribution."""
-
-    P: np.ndarray
-    R: np.ndarray
-    d0: np.ndarray
-    gamma: float
-    name: str = "mdp"
-
-    @property
-    def n_states(self) -> int:
-        return self.P.shape[0]
-
-    @property
-    def n_actions(self) -> int:
-        return self.P.shape[1]
 
 
 def random_mdp(n_states: int, n_actions: int, rng: np.random.Generator, gamma: float = 0.9,
@@ -219,7 +203,7 @@ class TabularConfig:
     updates: int = field(default=300, metadata={"help": "Adam steps on the whole pair set"})
     lr: float = field(default=0.05, metadata={"help": "Adam learning rate"})
     l2: float = field(default=1e-3, metadata={"help": "L2 penalty on the reward table"})
-    eta_floor: float = field(default=0.01, metadata={"help": "eta floor of the LERP weight"})
+    eta_floor: float = field(default=DEFAULT_ETA_FLOOR, metadata={"help": "eta floor of the LERP weight"})
 
 
 def sample_trajectories(mdp: MDP, pi: np.ndarray, n: int, horizon: int, rng: np.random.Generator
@@ -319,8 +303,6 @@ def tabular_method(mdp: MDP, cfg: TabularConfig, seed: int, objectives: tuple[st
         result["objectives"][obj] = {"value": v, "beats_demonstrator": v > value["demonstrator"] + 1e-9,
                                      "reward_corr": corr, "reward": r.tolist()}
     if maxent:  # ME-IRL from the demonstrations alone (no noise, no pairs): Table 2's ME-IRL column, exactly
-        from lerp.theory.maxent import maxent_irl
-
         r = maxent_irl(mdp, demo_s, demo_a)
         Q_l, _ = value_iteration(mdp, np.repeat(r[:, None], mdp.n_actions, 1), tol=1e-9)
         v = float(d0 @ policy_value(mdp, greedy(Q_l)))

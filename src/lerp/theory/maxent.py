@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from lerp.theory.lab import MDP
+from lerp.theory.mdp import MDP
 
 
 def soft_value_iteration(mdp: MDP, r: torch.Tensor, iters: int | None = None, tol: float = 1e-8) -> torch.Tensor:
