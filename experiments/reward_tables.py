@@ -8,33 +8,18 @@ writes them now, without the run folders (no reward is recomputed; the figures a
 from __future__ import annotations
 
 import argparse
-from collections import defaultdict
 from pathlib import Path
-from typing import Any
 
-from lerp.analysis import stats
-from lerp.analysis.analyze import SETS, _markdown
+from lerp.analysis.analyze import group_runs, markdown
 from lerp.io import read_json, write_json
-
-KEYS = ["pref_acc_entire", "pref_acc_similar"] + [f"{k}_{s}" for s in SETS for k in ("corr", "spearman")]
 
 
 def remake(folder: Path, out: Path) -> None:
     report = read_json(folder / "report.json")
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
-    for m in report["runs"]:
-        groups[(m["task"], m.get("method") or m["objective"])].append(m)
-    grouped = []
-    for (task, method), runs in sorted(groups.items()):
-        row: dict[str, Any] = {"task": task, "method": method, "seeds": [m["seed"] for m in runs]}
-        for k in KEYS:
-            vals = [m.get(k) for m in runs]
-            mean, std, n = stats.mean_std(vals)
-            row[k] = {"mean": mean if n else None, "std": std if n > 1 else None, "n": n, "values": vals}
-        grouped.append(row)
+    groups, grouped = group_runs(report["runs"])
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "report.json", {"runs": report["runs"], "groups": grouped})
-    md = _markdown(dict(groups)).rstrip("\n").split("\n")
+    md = markdown(groups).rstrip("\n").split("\n")
     if md[-1].startswith("Figures:"):  # name the figures this folder keeps
         pngs = sorted(p.name for p in folder.glob("*.png"))
         md[-1] = ("Figures: " + ", ".join(f"`{p}`" for p in pngs) + "." if pngs else "No figures are kept here.")

@@ -78,6 +78,28 @@ def _ms(values: list[float | None]) -> str:
     return stats.format_mean_std(values, 3)
 
 
+METRIC_KEYS = ["pref_acc_entire", "pref_acc_similar"] + [f"{k}_{s}" for s in SETS for k in ("corr", "spearman")]
+"""The per-run numbers that Table 2 and Figure 2 average over seeds."""
+
+
+def group_runs(per_run: list[dict[str, Any]]) -> tuple[dict[tuple[str, str], list[dict[str, Any]]],
+                                                        list[dict[str, Any]]]:
+    """The runs by (task, method), and per group each of :data:`METRIC_KEYS` as mean, sample std, count and
+    values over its seeds (what ``report.json``'s ``groups`` holds)."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for m in per_run:
+        groups[(m["task"], m.get("method") or m["objective"])].append(m)
+    grouped = []
+    for (task, method), ms in sorted(groups.items()):
+        row: dict[str, Any] = {"task": task, "method": method, "seeds": [m["seed"] for m in ms]}
+        for k in METRIC_KEYS:
+            vals = [m.get(k) for m in ms]
+            mean, std, n = stats.mean_std(vals)
+            row[k] = {"mean": mean if n else None, "std": std if n > 1 else None, "n": n, "values": vals}
+        grouped.append(row)
+    return dict(groups), grouped
+
+
 def analyze(runs: list[str | Path], out: Path, unseen: list[str] | None = None) -> dict[str, Any]:
     """Analyse ``runs`` and write ``out``/report.md, report.json and PNG figures."""
     unseen_files: dict[str, Path] = {}
@@ -95,27 +117,16 @@ def analyze(runs: list[str | Path], out: Path, unseen: list[str] | None = None) 
         unseen_files[task] = Path(path)
     per_run = [analyze_run(Path(r), unseen_files) for r in runs]
     out.mkdir(parents=True, exist_ok=True)
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
-    for m in per_run:
-        groups[(m["task"], m["method"])].append(m)
-    keys = ["pref_acc_entire", "pref_acc_similar"] + [f"{k}_{s}" for s in SETS for k in ("corr", "spearman")]
-    grouped = []
-    for (task, obj), ms in sorted(groups.items()):
-        row: dict[str, Any] = {"task": task, "method": obj, "seeds": [m["seed"] for m in ms]}
-        for k in keys:
-            vals = [m.get(k) for m in ms]
-            mean, std, n = stats.mean_std(vals)
-            row[k] = {"mean": mean if n else None, "std": std if n > 1 else None, "n": n, "values": vals}
-        grouped.append(row)
+    groups, grouped = group_runs(per_run)
     report = {"runs": [{k: v for k, v in m.items() if not k.startswith("points_")} for m in per_run],
               "groups": grouped}
     write_json(out / "report.json", report)
-    (out / "report.md").write_text(_markdown(groups))
+    (out / "report.md").write_text(markdown(groups))
     _figures(out, groups, per_run)
     return report
 
 
-def _markdown(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> str:
+def markdown(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> str:
     tasks = sorted({t for t, _ in groups})
     objs = sorted({o for _, o in groups})
     lines = ["# Reward inference", "",
