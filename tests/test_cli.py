@@ -429,7 +429,7 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     for copy in (other, rebuilt, corrupt, alone, legacy):
         shutil.copytree(out, copy)
     state = json.loads((snap / "state.json").read_text())
-    assert set(state["inputs"]) == {"reward", "bc"}  # what the reward it learns on and the BC it starts from hold
+    assert set(state["inputs"]) == {"reward"}  # what the reward it learns on holds
     del state["inputs"]  # as a snapshot written before inputs were kept (2026-12-18): matched on its fingerprint
     (legacy / ".rl.snapshot" / "state.json").write_text(json.dumps(state))
 

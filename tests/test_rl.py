@@ -286,16 +286,16 @@ def test_learner_starts_from_bc_end_to_end(tmp_path):
 
 
 def test_each_task_family_gets_its_learner_start():
-    """The learner starts from BC at the smoke and quick presets on the MuJoCo tasks that end at a fall (their
-    ``TaskSpec.learner_init``), from scratch on HalfCheetah, on discrete or image tasks and at the paper preset;
-    every method's learner follows the preset, and an explicit option wins."""
+    """The learner starts from BC at the quick preset on the MuJoCo tasks that end at a fall (their
+    ``TaskSpec.learner_init``), from scratch on HalfCheetah, on discrete or image tasks and at the smoke and
+    paper presets; every method's learner follows the preset, and an explicit option wins."""
     from lerp.config import resolve
     from lerp.envs import families
 
     for family in families().values():
         for spec in family.tasks.values():
             for preset in ("smoke", "quick", "paper"):
-                want = "bc" if (family.name == "mujoco" and spec.terminates and preset != "paper") else "scratch"
+                want = "bc" if (family.name == "mujoco" and spec.terminates and preset == "quick") else "scratch"
                 assert resolve(spec.name, preset).rl.learner_init == want, (spec.name, preset)
     for method in ("drex", "lerp-l", "less", "gail", "airl", "ssrr", "me-irl", "giril"):
         assert resolve("Walker2d-v5", "quick", method=method).rl.learner_init == "bc"

@@ -204,8 +204,8 @@ class RLConfig:
     learner_init: str = _f("scratch", "the learner's starting policy: scratch (PPO's own initialisation) or bc "
                            "(the PPO actor regressed on BC's actions at the demonstrations' states, the observation "
                            "normaliser started from those states; the critic is untouched). Task preset: bc at the "
-                           "smoke and quick presets on the MuJoCo tasks that end at a fall, scratch elsewhere and "
-                           "at the paper preset", added=True)
+                           "quick preset on the MuJoCo tasks that end at a fall, scratch elsewhere (the smoke preset, "
+                           "a check that every stage runs, and the paper preset, the paper's protocol)", added=True)
     learner_log_std: float = _f(-1.0, "with learner_init bc: the log std the learner's Gaussian starts from (PPO's "
                                 "own initialisation is 0: a std of 1 on actions in [-1, 1] hides the BC policy)",
                                 added=True)
@@ -260,7 +260,7 @@ def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
     over: dict[str, dict[str, Any]] = {
         "demonstrator": {"steps": spec.demonstrator_steps[preset], "target_return": spec.demonstrator_target},
         "rl": {"steps": spec.rl_steps[preset], "ctrl_cost": spec.ctrl_cost,
-               "learner_init": "scratch" if preset == "paper" else spec.learner_init},
+               "learner_init": spec.learner_init if preset == "quick" else "scratch"},
         "pairs": {"progress_prior": not spec.terminates, "min_eta_gap": 0.3 if spec.terminates else 0.05},
         "demos": {"max_steps": spec.max_steps},
         "rollouts": {"max_steps": spec.max_steps},

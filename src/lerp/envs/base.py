@@ -60,9 +60,9 @@ class TaskSpec:
     max_steps: int = 1000
     """Episode length cap of demonstrations, rollouts and evaluation."""
     learner_init: str = "scratch"
-    """Where the learner's PPO starts at the smoke and quick presets (``rl.learner_init``): ``scratch`` or
-    ``bc`` (the actor regressed on BC, for continuous actions on vector observations). The paper preset
-    always starts from scratch, as the paper does."""
+    """Where the learner's PPO starts at the quick preset (``rl.learner_init``): ``scratch`` or ``bc`` (the
+    actor regressed on BC, for continuous actions on vector observations). The paper preset always starts
+    from scratch, as the paper does, and so does the smoke preset (a check that every stage runs)."""
     preset_overrides: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
     """Further ``{preset: {section: {field: value}}}`` the family sets for this task."""
     note: str = ""
