@@ -13,8 +13,11 @@ SWEEP=${SWEEP:-sweeps/table1-quick}
 OUT=${OUT:-results/table1-quick}
 
 phases=(
-  # the tasks that end at a fall, where the learner starts from BC: LERP, D-REX and GAIL on nine seeds
-  "--tasks Hopper-v5,Walker2d-v5 --methods lerp,drex,gail --seeds 0-8"
+  # the tasks that end at a fall, where the learner starts from BC: LERP, D-REX and GAIL on nine seeds,
+  # three seeds at a time so that a partial sweep covers both tasks
+  "--tasks Hopper-v5,Walker2d-v5 --methods lerp,drex,gail --seeds 0-2"
+  "--tasks Hopper-v5,Walker2d-v5 --methods lerp,drex,gail --seeds 3-5"
+  "--tasks Hopper-v5,Walker2d-v5 --methods lerp,drex,gail --seeds 6-8"
   # HalfCheetah-v5 (learner from scratch): LERP and D-REX on nine seeds
   "--tasks HalfCheetah-v5 --methods lerp,drex --seeds 0-8"
   # Ant-v5 and Humanoid-v5: LERP and D-REX on three seeds
