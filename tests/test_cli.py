@@ -105,10 +105,13 @@ def smoke_run(tmp_path_factory):
 def test_smoke_run_end_to_end(smoke_run):
     out, res = smoke_run
     report = json.loads((out / "report.json").read_text())
-    # the contract (schema 2): a key added, dropped or renamed must come with a schema_version bump
+    # the contract (schema 3): a key added, dropped or renamed must come with a schema_version bump
     assert set(report) == {"schema_version", "task", "method", "objective", "seed", "preset", "progress_label",
                            "demos", "bc", "random", "noise_curve", "reward", "rl", "curve", "timing", "stack",
-                           "notes"}
+                           "notes", "learner"}
+    # the learner's PPO as the run resolved it: the smoke preset starts it from scratch
+    assert report["learner"]["algorithm"] == "PPO" and report["learner"]["init"] == "scratch"
+    assert report["learner"]["init_log_std"] is None and report["learner"]["n_envs"] >= 1
     assert report["task"] == "Hopper-v5" and report["objective"] == "lerp"
     assert set(report["demos"]) >= {"returns", "mean", "best", "std", "mean_length", "mean_progress"}
     for section in ("bc", "random"):
@@ -129,13 +132,19 @@ def test_smoke_run_end_to_end(smoke_run):
     for stage in ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "reward", "rl", "eval"):
         assert (out / stage / "DONE").exists()
         assert not list((out / stage).rglob("*.pkl")) and not list((out / stage).rglob("*.zip"))
-    assert report["schema_version"] == 2 and report["method"] == "lerp"
+    assert report["schema_version"] == 3 and report["method"] == "lerp"
     assert report["progress_label"] == "forward progress (m)"
     import mujoco
 
     assert set(report["stack"]) == set(report["timing"])  # every stage says what made it
     assert report["stack"]["rl"]["mujoco"] == mujoco.__version__ and "torch" in report["stack"]["rl"]
     assert report["stack"]["rl"]["cpu"].startswith(platform.machine())
+    from lerp.devices import describe_device, select_device
+
+    device = describe_device(select_device("auto"))  # what --device auto trained the networks on: the CPU here
+    assert {s: made["device"] for s, made in report["stack"].items()} == {
+        "demonstrator": device, "demos": "cpu", "unseen": "cpu", "bc": device, "rollouts": "cpu", "pairs": "cpu",
+        "reward": device, "rl": device, "eval": "cpu"}
     assert f"mujoco {mujoco.__version__}" in (out / "report.md").read_text()
     assert report["reward"]["reward_for_metrics"] == "rl" and "raw_corr_synthetic" in report["reward"]
     # evaluation episodes are capped like the demonstrations (100 steps at smoke scale), and said so
@@ -679,11 +688,9 @@ def test_test_pairs_can_have_their_own_gap_and_prior(smoke_run, tmp_path):
                    "pairs.test_min_eta_gap must lie in [0, 1], got 2.0")
 
 
-@pytest.mark.xfail(strict=True, reason="the parser reads the method plugins (lerp.methods.gail, .airl, .me_irl, "
-                   ".giril, .ssrr), lerp.pipeline.stages and lerp.pipeline.helpers, and config.validate reads "
-                   "lerp.rewards.normalizers, which import torch or Stable-Baselines3 at module top")
-@pytest.mark.parametrize("args", [["--help"], ["methods"], ["run", "--help"], ["gail", "--help"], ["ssrr", "--help"],
-                                  ["run", "--preset", "nope"], ["run", "--rl-steps", "many"], ["run", "--bogus"]])
+@pytest.mark.parametrize("args", [["--help"], ["methods"], ["run", "--help"], ["gail", "--help"],
+                                  ["ssrr_noise", "--help"], ["run", "--preset", "nope"], ["run", "--rl-steps", "many"],
+                                  ["run", "--bogus"]])
 def test_help_methods_and_a_refused_option_import_no_torch_ray_or_sb3(args):
     """The parser answers without the heavy libraries (the command line imports them once a command runs):
     what it printed, its exit code, and which of torch, ray and stable_baselines3 it imported."""
@@ -772,3 +779,92 @@ def test_figure1_shows_two_methods_with_one_curve_and_aggregates_hold_random_ins
     low, high = figures()[1].axes[0].get_ylim()
     assert low < -0.05 and high > 1.05
     assert (tmp_path / "figure1.png").stat().st_size > 1000 and (tmp_path / "aggregates.png").stat().st_size > 1000
+
+
+def test_device_auto_is_the_cpu_without_cuda_and_cuda_where_torch_sees_one(monkeypatch):
+    """``--device``: auto takes the first CUDA device where torch sees one and the CPU elsewhere; a CUDA device
+    this machine lacks and a name that is no device are one clear error each."""
+    import torch
+
+    from lerp import LerpError, resolve
+    from lerp.devices import describe_device, select_device
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    assert select_device("auto") == torch.device("cpu") == select_device("cpu")
+    assert describe_device(torch.device("cpu")) == "cpu"
+    for name in ("cuda", "cuda:1"):
+        with pytest.raises(LerpError, match=f"--device {name}: torch sees no CUDA device on this machine"):
+            select_device(name)
+    with pytest.raises(LerpError, match="unknown device 'gpu'; choose auto, cpu, cuda or cuda:N"):
+        resolve("Hopper-v5", "smoke", device="gpu")
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 2)
+    monkeypatch.setattr(torch.cuda, "get_device_name", lambda index=None: "NVIDIA H100 80GB HBM3")
+    assert select_device("auto") == torch.device("cuda", 0) == select_device("cuda")
+    assert select_device("cuda:1") == torch.device("cuda", 1) and select_device("cpu") == torch.device("cpu")
+    with pytest.raises(LerpError, match=r"--device cuda:2: this machine has 2 CUDA device\(s\), cuda:0 to cuda:1"):
+        select_device("cuda:2")
+    assert describe_device(torch.device("cuda", 1)) == "cuda:1 (NVIDIA H100 80GB HBM3)"
+
+
+@pytest.mark.parametrize("command", ["run", "bc"])
+def test_a_cuda_device_this_machine_lacks_is_refused_in_one_line_before_anything_runs(tmp_path, monkeypatch,
+                                                                                   command):
+    import torch
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    res = cli(command, "--preset", "smoke", "--device", "cuda", "--out", str(tmp_path / "x"))
+    one_line_error(res, "--device cuda: torch sees no CUDA device on this machine")
+    assert "give --device cpu or auto" in res.stderr and not (tmp_path / "x").exists()
+    one_line_error(cli(command, "--preset", "smoke", "--device", "gpu", "--out", str(tmp_path / "y")),
+                   "unknown device 'gpu'")
+    assert not (tmp_path / "y").exists()
+
+
+def test_the_device_enters_no_stage_fingerprint():
+    """Every stage of every method keeps the same config record whatever the device: a run folder made on a CPU is
+    skipped or gone on with on a GPU machine, and the other way round."""
+    from lerp.config import resolve
+    from lerp.methods import methods
+    from lerp.pipeline.stage import RunOptions
+    from lerp.pipeline.stages import get_stage
+
+    for name in methods():
+        cfgs = [resolve("Hopper-v5", "smoke", method=name, device=device) for device in ("auto", "cpu", "cuda:1")]
+        assert {c.device for c in cfgs} == {"auto", "cpu", "cuda:1"}
+        for stage in (get_stage(s) for s in methods()[name].stages):
+            records = [json.dumps(stage.record(c, RunOptions()), sort_keys=True, default=list) for c in cfgs]
+            assert records[0] == records[1] == records[2] and "cuda" not in records[0], (name, stage.name)
+
+
+def test_a_smoke_stage_records_its_device_and_is_skipped_under_another_device(tmp_path, monkeypatch):
+    """The bc stage of a smoke run keeps the device it trained on in its marker's stack record (the CPU here); the
+    same folder asked for again with a CUDA device (torch seeing one) or the CPU finds it finished, unchanged, and
+    a stage made on a GPU is said so in report.md."""
+    import torch
+
+    from lerp.devices import describe_device, select_device
+
+    write_demos(tmp_path / "demos.npz", obs_dim=11, act_dim=3)
+    out = tmp_path / "run"
+    res = lerp("bc", "--task", "Hopper-v5", "--preset", "smoke", "--demos", str(tmp_path / "demos.npz"),
+               "--out", str(out))
+    assert res.returncode == 0, res.stderr[-3000:]
+    marker = json.loads((out / "bc" / "DONE").read_text())
+    assert marker["stack"]["device"] == describe_device(select_device("auto")) and "torch" in marker["stack"]
+    assert json.loads((out / "demos" / "DONE").read_text())["stack"]["device"] == "cpu"  # asks for no device
+    assert json.loads((out / "config.json").read_text())["device"] == "auto"
+    done = (out / "bc" / "DONE").read_bytes()
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 1)
+    res = cli("bc", "--out", str(out), "--device", "cuda")
+    assert res.returncode == 0, res.stderr
+    assert (out / "bc" / "DONE").read_bytes() == done  # skipped: the same fingerprint
+    monkeypatch.undo()
+    marker["stack"]["device"] = "cuda:0 (NVIDIA H100 80GB HBM3)"  # as a GPU machine would have made it
+    (out / "bc" / "DONE").write_text(json.dumps(marker))
+    res = cli("bc", "--out", str(out), "--device", "cpu")
+    assert res.returncode == 0, res.stderr
+    assert json.loads((out / "bc" / "DONE").read_text())["stack"]["device"].startswith("cuda:0")  # still finished
+    report = (out / "report.md").read_text()
+    assert "On cuda:0 (NVIDIA H100 80GB HBM3): bc." in report and "device" not in report

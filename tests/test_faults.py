@@ -298,6 +298,15 @@ def _inject(monkeypatch, where):
     if where == "snapshot":  # the learner's snapshot: the last good one stays, no temp folder
         monkeypatch.setattr(snapshot, "save_file", _safetensors_full)
         return ["--redo", "rl"]
+    if where == "demonstrator-snapshot":  # its second snapshot: the first stays, whole, and no temp folder
+        real, calls = snapshot.save_file, []
+
+        def second_full(*args, **kwargs):
+            calls.append(args)
+            return real(*args, **kwargs) if len(calls) == 1 else _safetensors_full()
+
+        monkeypatch.setattr(snapshot, "save_file", second_full)
+        return ["--redo", "demonstrator"]
     if where == "npz":
         monkeypatch.setattr(np, "savez_compressed", _half_then_full(np.savez_compressed))
         return ["--redo", "rollouts"]
@@ -311,8 +320,8 @@ def _inject(monkeypatch, where):
     raise AssertionError(where)
 
 
-@pytest.mark.parametrize("where", ["safetensors-error", "safetensors-oserror", "snapshot", "npz", "json-marker",
-                                   "png"])
+@pytest.mark.parametrize("where", ["safetensors-error", "safetensors-oserror", "snapshot", "demonstrator-snapshot",
+                                   "npz", "json-marker", "png"])
 def test_a_failed_write_is_one_line_leaves_no_temp_file_and_loses_nothing_finished(clean, tmp_path, capsys,
                                                                                     monkeypatch, where):
     run = tmp_path / "run"
@@ -328,6 +337,13 @@ def test_a_failed_write_is_one_line_leaves_no_temp_file_and_loses_nothing_finish
     assert leftovers(run) == []
     assert intact(run) == sorted(before)  # every finished stage still there, untouched
     assert {s: (run / s / "DONE").stat().st_mtime_ns for s in before} == before
+    if where == "demonstrator-snapshot":  # the snapshot before the failed one, its checkpoints included
+        from lerp.algorithms import snapshot
+
+        snap = run / ".demonstrator.snapshot"
+        state = json.loads((snap / "state.json").read_text())
+        assert state["timesteps"] == 1024 and len(state["kept"]["checkpoints"]["saved"]) == 1
+        assert snapshot.find(snap, state["fingerprint"], state["inputs"], ["checkpoints"]) == snap
     for name in REPORT_FILES:  # and the report of before, whole (a plot that failed half-way replaced nothing)
         assert (run / name).read_bytes() == (clean / name).read_bytes(), name
     monkeypatch.undo()
@@ -406,9 +422,12 @@ def test_a_write_that_names_no_file_is_named_after_the_file_it_was_writing(tmp_p
     assert list(tmp_path.iterdir()) == []  # no temp file
 
 
-SIZES_KB = (64, 240, 400, 520)
-"""tmpfs sizes at which a Hopper-v5 smoke run fills the disk in the demonstrator, in the middle stages, while
-saving the learner's snapshot and at the learner's end (that run's folder holds about 600 kB)."""
+SIZES_KB = (64, 330, 450, 640, 720)
+"""tmpfs sizes at which a Hopper-v5 smoke run of 40 rollouts per noise level fills the disk in the demonstrator's
+first checkpoint and while it replaces its snapshot, in the rollouts, while saving the learner's snapshot and at
+the learner's end (that run's folder holds about 720 kB). The demonstrator needs about 400 kB at its peak (its
+snapshot replaced beside its checkpoints): with the smoke preset's 2 rollouts per level no middle stage needs
+more, and the disk could not fill in one."""
 
 
 @pytest.mark.slow
@@ -427,8 +446,8 @@ def test_a_real_full_disk_is_one_line_at_every_stage_and_a_rerun_goes_on(tmp_pat
             pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.strip()}")
         try:
             out = mnt / "run"
-            cmd = [sys.executable, "-m", "lerp.cli", "run", "--task", "Hopper-v5", "--preset", "smoke", "--out",
-                   str(out)]
+            cmd = [sys.executable, "-m", "lerp.cli", "run", "--task", "Hopper-v5", "--preset", "smoke",
+                   "--episodes-per-level", "40", "--out", str(out)]
             res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
             assert res.returncode == 2, (size, res.stderr[-3000:])
             lines = [ln for ln in res.stderr.splitlines() if ln.startswith("lerp: error:")]

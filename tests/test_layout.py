@@ -14,6 +14,8 @@ import pytest
 from lerp import preference_loss, resolve
 from lerp.envs import families, get_task, task_spaces
 from lerp.methods import methods
+from lerp.pipeline.registry import STAGES
+from lerp.pipeline.stage import RunOptions
 
 objectives_module = importlib.import_module("lerp.rewards.objectives")
 
@@ -52,6 +54,17 @@ def test_a_plugin_objective_is_a_method_that_runs_end_to_end(half_objective, tmp
     assert model["objective"] == "half"
     metrics_line = [ln for ln in capsys.readouterr().out.splitlines() if "reward: pref_acc_entire" in ln]
     assert len(metrics_line) == 1 and "nan" not in metrics_line[0]  # sets it cannot measure are left out
+
+
+def test_every_stage_names_code_that_is_there(tmp_path):
+    """A declared stage names its code as ``"module:function"`` (the registries import no torch): each resolves
+    to a function, and the demos stage's reading of a user's file too."""
+    assert {"demonstrator", "reward", "gail", "airl", "me-irl", "ssrr_noise", "ssrr_reward", "giril"} <= set(STAGES)
+    for stage in STAGES.values():
+        assert isinstance(stage.run, str) and callable(stage.code()), stage.name
+    (tmp_path / "demos.npz").write_bytes(b"demonstrations")
+    record, inputs = STAGES["demos"].record(resolve("CartPole-v1", "smoke"), RunOptions(str(tmp_path / "demos.npz")))
+    assert record["source"] == "file" and inputs == ()
 
 
 def test_every_task_comes_from_a_family_with_supported_spaces():

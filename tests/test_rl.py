@@ -2,6 +2,7 @@
 Also: the RL-time normalisers, the demonstrator's checkpoint freezing, PPO policies saved and loaded."""
 
 import contextlib
+import json
 
 import numpy as np
 import pytest
@@ -263,6 +264,39 @@ def test_actor_init_makes_the_learner_act_as_the_given_policy(tmp_path):
     assert mse < 0.01 and np.mean((after - actions) ** 2) < 0.01 < np.mean((before - actions) ** 2)
     np.testing.assert_allclose(policy.obs_mean, states.mean(0), rtol=1e-5)
     np.testing.assert_allclose(ppo.policy.log_std.detach().numpy(), -1.5)
+
+
+def test_critic_warmup_holds_the_cloned_actor_while_the_critic_learns(tmp_path):
+    """``--critic-warmup 2``: PPO's first two updates leave every actor parameter (hidden layers, mean head,
+    log std) exactly as BC's regression made it while the critic's move; the third update moves the actor."""
+    from lerp.algorithms.ppo import ActorInit, actor_parameters
+
+    rng = np.random.default_rng(0)
+    states = rng.normal(size=(300, 11)).astype(np.float32)
+    actions = np.tanh(states[:, :3]).astype(np.float32)
+    seen: list[tuple[list[torch.Tensor], list[torch.Tensor]]] = []
+
+    class Watch(BaseCallback):
+        def _on_rollout_start(self) -> None:  # after the previous rollout's update
+            policy = self.model.policy
+            actor = actor_parameters(policy)
+            critic = [p for p in policy.parameters() if all(p is not a for a in actor)]
+            seen.append(([p.detach().clone() for p in actor], [p.detach().clone() for p in critic]))
+
+        def _on_step(self) -> bool:
+            return True
+
+    steps = 4 * SMALL.n_envs * SMALL.n_steps
+    train_ppo("Hopper-v5", SMALL, steps, seed=0, out=tmp_path, extra_callbacks=[Watch()],
+              init=ActorInit(states, actions, updates=50, critic_warmup=2))
+
+    def moved(a: list[torch.Tensor], b: list[torch.Tensor]) -> bool:
+        return any(not torch.equal(x, y) for x, y in zip(a, b, strict=True))
+
+    (a0, c0), (a1, c1), (a2, c2), (a3, _) = seen[:4]  # before any update, after the first, second and third
+    assert not moved(a0, a1) and not moved(a1, a2) and moved(a2, a3)
+    assert moved(c0, c1) and moved(c1, c2)
+    assert json.loads((tmp_path / "init.json").read_text())["critic_warmup"] == 2
 
 
 def test_learner_starts_from_bc_end_to_end(tmp_path):

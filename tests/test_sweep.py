@@ -70,6 +70,22 @@ def test_table_on_known_reports():
     assert t["improvement"]["lerp>drex"]["p"] == 1.0
 
 
+def test_table_names_each_learner_and_the_cells_that_mix_two():
+    ppo = {"algorithm": "PPO", "n_envs": 8, "n_steps": 256, "batch_size": 256, "n_epochs": 10,
+           "learning_rate": 3e-4, "net_arch": [64, 64], "target_kl": None, "init": "bc", "init_log_std": -1.0}
+    reps = [report("A", "lerp", 0, 150), report("A", "lerp", 1, 250), report("A", "drex", 0, 90),
+            report("A", "drex", 1, 80), report("B", "lerp", 0, 300)]
+    for r in reps[:3]:
+        r["learner"] = ppo
+    reps[4]["learner"] = {**ppo, "n_envs": 16, "n_steps": 128, "init": "scratch", "init_log_std": None}
+    md = markdown(build(reps, reps=50))
+    assert "- PPO 8 envs x 256 steps, minibatch 256, 10 epochs, lr 0.0003, MLP 64 x 64, from BC (log std -1): " \
+           "A drex, A lerp" in md
+    assert "- PPO 16 envs x 128 steps, minibatch 256, 10 epochs, lr 0.0003, MLP 64 x 64, from scratch: B lerp" in md
+    assert "- not recorded: A drex" in md  # drex seed 1's report predates the key
+    assert "Mixed learner settings within a cell (its Avg. mixes them): A drex." in md
+
+
 def test_table_takes_one_mode_counts_each_seed_once_and_leaves_nothing_out_unsaid():
     """A run evaluated deterministically first gives its stochastic value (never an average of the two); a
     progress of 0 is a value; a run with no evaluation is listed as left out; demonstrations below random

@@ -4,8 +4,11 @@ Every config field is an option (``--noise-levels 0.0,0.05``, ``--objective drex
 names shared by several stages carry the stage as a prefix. A subcommand run on an existing run folder
 starts from the config saved there, so options given to ``lerp run`` need not be repeated.
 
-The options and their parser are :mod:`lerp.options`', which imports no torch, Ray or Stable-Baselines3 itself;
-this module imports what a command needs when it runs, not before it has parsed the command line.
+The options and their parser are :mod:`lerp.options`', which imports no torch, Ray or Stable-Baselines3 (nor do
+the registries it reads: declarations only). :func:`_dispatch` is where a command's code is imported, once the
+command line is parsed; a stage's own code is imported when the runner builds the stage
+(:meth:`lerp.pipeline.stage.Stage.code`). The console script is this module's :func:`main`, not :mod:`lerp`'s
+public names, so ``lerp --help``, ``lerp methods`` and a refused option answer without those libraries.
 """
 
 from __future__ import annotations
@@ -21,6 +24,8 @@ from pathlib import Path
 from typing import Any
 
 from lerp.errors import LerpError
+from lerp.io import as_os_error
+from lerp.methods import methods
 from lerp.options import build_parser, config_from_args
 
 
@@ -38,12 +43,10 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
     except KeyboardInterrupt:
-        print("lerp: interrupted; finished stages are kept, the interrupted one will be redone (the learner's from "
-              "its last snapshot)", file=sys.stderr)
+        print("lerp: interrupted; finished stages are kept, the interrupted one will be redone (a demonstrator's or "
+              "a learner's PPO goes on from its last snapshot)", file=sys.stderr)
         return 130
     except Exception as exc:  # an OSError, or a write failure reported as another type (safetensors')
-        from lerp.io import as_os_error
-
         failure = as_os_error(exc)
         if failure is None:
             raise
@@ -73,8 +76,6 @@ def _os_error_line(exc: OSError) -> str:
 
 def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "methods":
-        from lerp.methods import methods
-
         for m in methods().values():
             print(f"{m.name:<8} {m.summary}")
         return 0

@@ -13,11 +13,13 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from lerp.data.pairs import DEFAULT_ETA_FLOOR
+from lerp.devices import check_device
 from lerp.envs import families, get_task, task_spaces
 from lerp.envs.base import is_discrete
 from lerp.errors import LerpError
 from lerp.pipeline.method import get_method, methods
 from lerp.rewards.objectives import get_objective
+from lerp.rewards.reward_norms import REWARD_NORMS
 
 
 def setting(default: Any, help: str, added: bool = False) -> Any:  # noqa: A002 - 'help' mirrors argparse
@@ -209,6 +211,9 @@ class RLConfig:
     learner_log_std: float = _f(-1.0, "with learner_init bc: the log std the learner's Gaussian starts from (PPO's "
                                 "own initialisation is 0: a std of 1 on actions in [-1, 1] hides the BC policy)",
                                 added=True)
+    critic_warmup: int = _f(0, "with learner_init bc: PPO's first this many rollouts train the critic alone, the "
+                            "cloned actor held (its first advantages come from a random critic); 0: the actor "
+                            "moves from the first update", added=True)
     draw: int = _f(0, "which draw of the learner's random numbers (PPO's initialisation, actions, environment "
                    "resets) on the same reward: 0 is the run seed's own; another value trains the learner afresh, "
                    "for measuring how much of an outcome is PPO's chance", added=True)
@@ -236,6 +241,8 @@ class Config:
     seed: int = 0
     preset: str = "quick"
     threads: int = 1
+    device: str = "auto"
+    """Where the networks train (:mod:`lerp.devices`): how a run computes, like ``threads``, so in no fingerprint."""
     method: str = "lerp"
     ppo: PPOConfig = PPOConfig()
     demonstrator: DemonstratorConfig = DemonstratorConfig()
@@ -296,7 +303,7 @@ def _preset_overrides(preset: str, task: str) -> dict[str, dict[str, Any]]:
 
 def resolve(task: str = "HalfCheetah-v5", preset: str = "quick", seed: int = 0,
             overrides: dict[str, dict[str, Any]] | None = None, threads: int = 1,
-            method: str | None = None) -> Config:
+            method: str | None = None, device: str = "auto") -> Config:
     """Build a :class:`Config` from a task, a preset, a method and ``{section: {field: value}}`` overrides.
 
     For a preference method (``lerp``, ``drex``, ...) the method is its objective: ``method="drex"`` and
@@ -350,7 +357,7 @@ def resolve(task: str = "HalfCheetah-v5", preset: str = "quick", seed: int = 0,
         check = getattr(options, "check", None)
         if check is not None:
             check()
-    cfg = Config(task=spec.name, seed=seed, preset=preset, threads=threads, method=m.name, **parts,
+    cfg = Config(task=spec.name, seed=seed, preset=preset, threads=threads, device=device, method=m.name, **parts,
                  method_options=options)
     validate(cfg)
     return cfg
@@ -377,13 +384,12 @@ def _check_numbers(name: str, settings: Any) -> None:
 
 def validate(cfg: Config) -> None:
     """Reject values that would fail deep inside a library or give a meaningless run, naming the field."""
-    from lerp.rewards.normalizers import NORMALIZERS  # here: it imports stable_baselines3, which the parser does not
-
     for section in SECTIONS:
         _check_numbers(section, getattr(cfg, section))
     if cfg.method_options is not None:
         _check_numbers(cfg.method, cfg.method_options)
     get_objective(cfg.reward.objective)
+    check_device(cfg.device)  # the name only: whether this machine has it is asked when a stage is to run
     levels = cfg.rollouts.noise_levels
     for eta in levels:
         if not 0.0 <= eta <= 1.0:
@@ -393,10 +399,12 @@ def validate(cfg: Config) -> None:
         raise LerpError(f"noise level(s) {', '.join(map(str, dup))} given more than once")
     if len(set(levels)) < 2:
         raise LerpError("at least two distinct noise levels are needed to rank rollouts")
-    if cfg.rl.reward_norm not in NORMALIZERS:
-        raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose one of {', '.join(NORMALIZERS)}")
+    if cfg.rl.reward_norm not in REWARD_NORMS:
+        raise LerpError(f"unknown reward_norm {cfg.rl.reward_norm!r}; choose one of {', '.join(REWARD_NORMS)}")
     if cfg.rl.learner_init not in ("scratch", "bc"):
         raise LerpError(f"unknown rl.learner_init {cfg.rl.learner_init!r}; choose scratch or bc")
+    if cfg.rl.critic_warmup < 0:
+        raise LerpError(f"rl.critic_warmup counts PPO rollouts: 0 or more, not {cfg.rl.critic_warmup}")
     for name, draw in (("reward.draw", cfg.reward.draw), ("rl.draw", cfg.rl.draw)):
         if draw < 0:
             raise LerpError(f"{name} must be 0 (the run seed's own draw) or a positive draw number, not {draw}")
@@ -481,7 +489,7 @@ def from_dict(d: dict[str, Any]) -> Config:
             overrides[get_method(d["method"]).section] = {k: tuple(v) if isinstance(v, list) else v
                                                           for k, v in d["method_options"].items()}
         return resolve(d["task"], d.get("preset", "quick"), int(d.get("seed", 0)), overrides,
-                       int(d.get("threads", 1)), d.get("method"))
+                       int(d.get("threads", 1)), d.get("method"), str(d.get("device", "auto")))
     except (KeyError, TypeError, AttributeError) as exc:
         raise LerpError(f"not a lerp config ({type(exc).__name__}: {exc})") from None
 

@@ -5,10 +5,11 @@ names shared by several stages carry the stage as a prefix, a method's own setti
 (``--gail-disc-updates``). A command run on an existing run folder starts from the config saved there, so options
 given to ``lerp run`` need not be repeated.
 
-This module imports no torch, Ray or Stable-Baselines3 itself: what ``lerp --help``, ``lerp methods``,
-``lerp <command> --help`` and a refused option import is what the registries of tasks, methods, objectives and
-stages it reads import (:mod:`lerp.cli` imports the rest when a command runs; ``lerp sweep`` checks its grid with
-this parser).
+This module imports no torch, Ray or Stable-Baselines3, and neither do the registries of tasks, methods,
+objectives and stages it reads: they hold declarations (names, one-line help, settings, the stages of a method),
+each stage naming where its code is (:mod:`lerp.pipeline.registry`), so ``lerp --help``, ``lerp methods``,
+``lerp <command> --help`` and a refused option answer without them. :mod:`lerp.cli` imports the rest when a
+command runs (a stage's code when the stage is built); ``lerp sweep`` checks its grid with this parser.
 """
 
 from __future__ import annotations
@@ -25,8 +26,11 @@ from typing import Any
 from lerp.config import PRESETS, SECTIONS, Config, resolve
 from lerp.envs import tasks
 from lerp.errors import LerpError
+from lerp.io import read_json
 from lerp.methods import get_method, methods
+from lerp.pipeline.registry import STAGES
 from lerp.pipeline.runs import damaged_run_file, made_for
+from lerp.pipeline.stage import RunOptions
 from lerp.rewards.objectives import objectives
 
 
@@ -134,6 +138,13 @@ def _add_common(p: argparse.ArgumentParser, stage: str | None) -> None:
     g.add_argument("--seed", type=int, default=None, help="run seed (default: 0)")
     g.add_argument("--out", default=None, help="run folder (default: runs/<task>-<method>-<seed>)")
     g.add_argument("--threads", type=int, default=None, help="torch threads (default: 1)")
+    g.add_argument("--device", default=None, metavar="DEVICE",
+                   help="where PPO (demonstrator and learner), BC and the reward ensemble train: auto (the first CUDA "
+                   "device where torch sees one, else the CPU), cpu, cuda or cuda:N (refused where there is no such "
+                   "device). How a run computes, not what: it enters no stage's fingerprint, so a run folder made on "
+                   "a CPU goes on, or is skipped, on a GPU machine and the other way round (the same seed takes "
+                   "another course on another device); not read from the run folder's config.json, each command "
+                   "takes its own machine's; each stage's DONE marker keeps the device it ran on (default: auto)")
     g.add_argument("--overwrite", action="store_true",
                    help="redo a finished stage whose config changed or whose files are damaged, and what depends "
                    "on it (the old one is kept in .replaced/); rewrite a damaged config.json or run.json of the "
@@ -191,8 +202,6 @@ def build_parser() -> argparse.ArgumentParser:
         "train policies that beat the demonstrator. Defaults shown are those of HalfCheetah-v5 with the quick "
         "preset; --task and --preset change the budgets.")
     sub = parser.add_subparsers(dest="command")
-    from lerp.pipeline.stages import STAGES
-
     p = sub.add_parser("run", help="the whole pipeline of a method, demonstrator to report (the default command)",
                        description="Run every stage of the method, skipping finished ones, then write "
                        "report.json/md and plots.")
@@ -255,8 +264,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _json_problem(path: Path) -> tuple[Any, str | None]:
     """The JSON in ``path`` and ``None``, or ``None`` and what is wrong with it (unreadable, not JSON)."""
-    from lerp.io import read_json
-
     try:
         return read_json(path), None
     except LerpError as exc:
@@ -290,9 +297,6 @@ def _saved(out: Path | None, args: argparse.Namespace) -> tuple[dict[str, Any], 
 def _made_with(out: Path, task: str, seed: int, preset: str | None, method: str | None) -> dict[str, str]:
     """The preset and method (those not given) under which the most finished stages of ``out`` have the config
     they were made with (the first preset and method listed on a tie, quick and lerp with no finished stage)."""
-    from lerp.pipeline.stage import RunOptions
-    from lerp.pipeline.stages import STAGES
-
     made: dict[str, str] = {}
     for stage in STAGES:
         record, _ = _json_problem(out / stage / "config.json")
@@ -325,6 +329,11 @@ def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
     preset = args.preset or saved.get("preset") or "quick"
     seed = args.seed if args.seed is not None else int(saved.get("seed", 0))
     threads = args.threads if args.threads is not None else int(saved.get("threads", 1))
+    device = getattr(args, "device", None) or "auto"  # the machine's, not the folder's: never the saved one
+    if device.startswith("cuda"):  # a CUDA device this machine lacks: refused before a folder is made (imports torch)
+        from lerp.devices import select_device
+
+        select_device(device)
     overrides: dict[str, dict[str, Any]] = {}
     if saved and not mended and task == saved.get("task") and preset == saved.get("preset"):
         base = resolve(task, preset, seed, method=saved.get("method"))
@@ -348,7 +357,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
         method = saved.get("method")  # the folder's method, unless --objective names another
     if method is not None and explicit_objective is None:
         overrides.get("reward", {}).pop("objective", None)  # the method decides it
-    cfg = resolve(task, preset, seed, overrides, threads, method)
+    cfg = resolve(task, preset, seed, overrides, threads, method, device)
     if explicit_objective is not None and get_method(cfg.method).objective is None:
         raise LerpError(f"--objective is for the preference methods (`lerp methods`); method {cfg.method!r} does "
                         "not train a reward with one")

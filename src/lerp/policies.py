@@ -289,6 +289,7 @@ class PPOPolicy:
         self.clip_obs, self.epsilon, self.net_arch = clip_obs, epsilon, net_arch
         self.deterministic = deterministic
         self.act_space = policy.action_space
+        self.device = next(policy.parameters()).device  # a learner training on a GPU is evaluated there
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         if self.obs_mean is None or self.obs_var is None:
@@ -297,22 +298,22 @@ class PPOPolicy:
                        self.clip_obs)
 
     def act(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        x = torch.as_tensor(self.normalize(obs), dtype=torch.float32)
+        x = torch.as_tensor(self.normalize(obs), dtype=torch.float32, device=self.device)
         p = self.policy
         # the actor's head directly, without building a torch.distributions object (whose argument checks
         # cost more than the 64x64 network): the same mean/std or probabilities as get_distribution's
         with torch.no_grad():
             out = actor_head(p, x)
         if is_discrete(self.act_space):
-            probs = torch.softmax(out - out.logsumexp(-1, keepdim=True), dim=-1).numpy()  # as Categorical does
+            probs = torch.softmax(out - out.logsumexp(-1, keepdim=True), dim=-1).cpu().numpy()  # as Categorical does
             # deterministic: the most likely action; else inverse-CDF sampling with the caller's generator
             idx = probs.argmax(1) if self.deterministic else sample_categorical(probs, rng)
             return (idx + self.act_space.start).astype(np.int64)
-        mean = out.numpy()
+        mean = out.cpu().numpy()
         if self.deterministic:
             acts = mean
         else:
-            std = torch.ones_like(out).mul_(p.log_std.detach().exp()).numpy()
+            std = torch.ones_like(out).mul_(p.log_std.detach().exp()).cpu().numpy()
             acts = mean + std * rng.standard_normal(mean.shape)
         return np.clip(acts, self.act_space.low, self.act_space.high).astype(np.float32)
 

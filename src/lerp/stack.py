@@ -2,7 +2,8 @@
 
 Every finished stage's marker (:mod:`lerp.pipeline.runs`) and every learner snapshot
 (:mod:`lerp.algorithms.snapshot`) keeps :func:`stack_versions`: the same seed on another stack gives other
-numbers, and a result says which stack made it.
+numbers, and a result says which stack made it. A stage's marker adds ``device``, the device its networks
+trained on (``cpu``, or ``cuda:0 (NVIDIA H100 ...)``: :mod:`lerp.devices`).
 """
 
 from __future__ import annotations

@@ -16,8 +16,9 @@ before anything starts. A cell's runs wait for their (task, seed)'s shared stage
 
 A run whose worker or node is lost (a machine going down, its ``lerp run`` SIGKILLed) is run again by
 Ray on another worker (:data:`RETRIES` times at most), and goes on from its run folder's last finished stage
-(the learner from its snapshot): the folder's lock dies with the process that held it, and the new attempt
-waits for it (``--wait``) where a lost machine's lock outlives it on a shared file system for a while.
+(the demonstrator and the learner from their snapshot): the folder's lock dies with the process that held it, and
+the new attempt waits for it (``--wait``) where a lost machine's lock outlives it on a shared file system for a
+while.
 
 Rerunning the same command skips finished runs, resumes interrupted ones from their last finished stage
 (the run folders do that), and lists failed runs with their one-line error; ``--retry-failed`` runs them
@@ -528,12 +529,15 @@ def measured(root: Path, spec: SweepSpec) -> dict[tuple[str, str, str], list[flo
 
 
 def _learner_fraction(folder: Path, stage: str) -> float:
-    """How far an interrupted or running learner got (its snapshot's steps over its budget), else 0."""
+    """How far an interrupted or running learner (or demonstrator) got (its snapshot's steps over its budget), else
+    0."""
     from lerp.pipeline.runs import snapshot_dir
 
     try:
         steps = read_json(snapshot_dir(folder, stage) / "state.json").get("timesteps", 0)
-        budget = read_json(folder / "config.json")["rl"]["steps"]
+        config = read_json(folder / "config.json")
+        budget = (config["demonstrator"]["steps"] + config["demonstrator"]["unseen_steps"] if stage == "demonstrator"
+                  else config["rl"]["steps"])
         return min(max(float(steps) / float(budget), 0.0), 1.0)
     except (LerpError, KeyError, TypeError, ValueError, ZeroDivisionError, AttributeError):
         return 0.0
@@ -578,7 +582,7 @@ def plan(root: Path, spec: SweepSpec, cpus_per_run: int = 1) -> dict[str, Any]:
                 est, sources = statistics.median(seen[key]), sources | {"measured"}
             else:
                 est, sources = _table_estimate(cell.task, spec.preset, stage), sources | {"table"}
-            if stage in POLICY_STAGES:
+            if stage in POLICY_STAGES or stage == "demonstrator":
                 est *= 1.0 - _learner_fraction(folder, stage)
             seconds += est
         if left:

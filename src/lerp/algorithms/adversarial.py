@@ -48,7 +48,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from lerp.data.trajectories import Trajectory
-from lerp.data.transitions import Transitions, states
+from lerp.data.transitions import IndexedTransitions, Transitions, states
 from lerp.envs.base import action_dim, action_features, is_discrete, pays_control_cost
 from lerp.nets import body_for, is_image, mlp
 from lerp.rewards.model import RewardModel
@@ -222,10 +222,10 @@ class AdversarialReward:
 
 class DiscriminatorUpdates(BaseCallback):
     """After every PPO rollout: ``updates`` Adam steps of the discriminator on ``batch_size`` of the
-    rollout's transitions against as many demonstration transitions. Keeps a history of its loss and of
-    its accuracy on each side (``history``)."""
+    rollout's transitions against as many demonstration transitions (``demos``: each batch drawn with
+    ``take``). Keeps a history of its loss and of its accuracy on each side (``history``)."""
 
-    def __init__(self, disc: Discriminator, demos: Transitions, act_space: Any, updates: int = 4,
+    def __init__(self, disc: Discriminator, demos: Transitions | IndexedTransitions, act_space: Any, updates: int = 4,
                  batch_size: int = 1024, learning_rate: float = 1e-3, seed: int = 0,
                  reward: AdversarialReward | None = None) -> None:
         super().__init__()

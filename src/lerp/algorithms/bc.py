@@ -26,8 +26,10 @@ from lerp.policies import BCPolicy, bc_outputs
 
 
 def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, obs_space: Any, act_space: Any,
-             seed: int) -> tuple[BCPolicy, dict[str, Any]]:
-    """Fit BC to ``demos`` and return the policy with its training history."""
+             seed: int, device: str | torch.device = "cpu") -> tuple[BCPolicy, dict[str, Any]]:
+    """Fit BC to ``demos`` on ``device`` (:mod:`lerp.devices`; the network starts on the CPU, so from the same
+    weights on any device, the data stays there and goes over a minibatch at a time) and return the policy, on
+    the CPU, with its training history."""
     if not demos:
         raise LerpError("the demonstration set is empty")
     discrete = is_discrete(act_space)
@@ -63,9 +65,10 @@ def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, obs_space: Any, act_spa
         xv = torch.as_tensor((x_va - mean) / std, dtype=torch.float32)
 
     def prep(x: torch.Tensor) -> torch.Tensor:
+        x = x.to(device, non_blocking=True)
         return x.float() / 255.0 if image else x
 
-    net = body_for(obs_space, 0, cfg.hidden, bc_outputs(act_space))
+    net = body_for(obs_space, 0, cfg.hidden, bc_outputs(act_space)).to(device)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
     if discrete:
         yt = torch.as_tensor(y_tr - act_space.start, dtype=torch.long)
@@ -86,7 +89,7 @@ def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, obs_space: Any, act_spa
         perm_t = torch.as_tensor(rng.permutation(len(xt)))
         for i in range(0, len(xt), cfg.batch_size):
             idx = perm_t[i:i + cfg.batch_size]
-            loss = loss_fn(net(prep(xt[idx])), yt[idx])
+            loss = loss_fn(net(prep(xt[idx])), yt[idx].to(device, non_blocking=True))
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -94,10 +97,10 @@ def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, obs_space: Any, act_spa
         with torch.no_grad():
             if image:  # the mean over chunks of held-out frames, weighted by their size
                 chunks = range(0, len(xv), 1024)
-                val = sum(float(loss_fn(net(prep(xv[i:i + 1024])), yv[i:i + 1024])) * len(yv[i:i + 1024])
+                val = sum(float(loss_fn(net(prep(xv[i:i + 1024])), yv[i:i + 1024].to(device))) * len(yv[i:i + 1024])
                           for i in chunks) / len(yv)
             else:
-                val = float(loss_fn(net(xv), yv))
+                val = float(loss_fn(net(prep(xv)), yv.to(device)))
         history.append({"epoch": epoch, "val_loss": val})
         if val < best - 1e-6:
             best, bad = val, 0
@@ -107,6 +110,7 @@ def train_bc(demos: Sequence[Trajectory], cfg: BCConfig, obs_space: Any, act_spa
             if bad >= cfg.patience:
                 break
     net.load_state_dict(best_state)
+    net.cpu()  # the policy acts, and is saved, on the CPU
     info = {"loss": "cross-entropy" if discrete else "mse", "best_val_loss": best, "epochs": len(history),
             "train_steps": len(xt), "val_steps": len(xv), "history": history}
     return BCPolicy(net, mean, std, obs_space, act_space, tuple(cfg.hidden), sample=cfg.sample), info

@@ -27,6 +27,7 @@ from lerp.config import PPOConfig
 from lerp.data.rollouts import collect
 from lerp.envs import make_batch
 from lerp.envs.vecenv import BatchVecEnv
+from lerp.errors import LerpError
 from lerp.io import write_json
 from lerp.nets import resolve_precision, sb3_policy_for
 from lerp.policies import PPOPolicy, actor_head
@@ -70,12 +71,12 @@ def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = 
 
 
 class AutocastPPO(PPO):
-    """SB3's PPO with its gradient steps (``train``) under CPU bfloat16 autocast: convolutions and matmuls in
-    bfloat16, the losses, log-softmax and the optimiser's state in float32 (autocast's rules). Rollouts,
-    advantages and evaluation are untouched (float32)."""
+    """SB3's PPO with its gradient steps (``train``) under bfloat16 autocast (the CPU's, or the CUDA device's where
+    PPO runs on one): convolutions and matmuls in bfloat16, the losses, log-softmax and the optimiser's state in
+    float32 (autocast's rules). Rollouts, advantages and evaluation are untouched (float32)."""
 
     def train(self) -> None:
-        with torch.autocast("cpu", dtype=torch.bfloat16):
+        with torch.autocast(self.device.type, dtype=torch.bfloat16):
             super().train()
 
 
@@ -86,16 +87,16 @@ loop. The same weights bit for bit (``tests/test_env_batch.py``); results/benchm
 
 
 def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None,
-             target_kl: float | None = None) -> PPO:
-    """SB3's PPO with ``cfg``'s settings; ``target_kl``: a rollout's epochs stop once an update's approx_kl
-    passes 1.5 x it (none: every epoch)."""
+             target_kl: float | None = None, device: str | torch.device = "cpu") -> PPO:
+    """SB3's PPO with ``cfg``'s settings on ``device`` (:mod:`lerp.devices`); ``target_kl``: a rollout's epochs stop
+    once an update's approx_kl passes 1.5 x it (none: every epoch)."""
     lr = cfg.learning_rate
     arch = list(cfg.net_arch)
-    algo = AutocastPPO if resolve_precision(cfg.precision) == "bfloat16" else PPO
+    algo = AutocastPPO if resolve_precision(cfg.precision, device) == "bfloat16" else PPO
     return algo(sb3_policy_for(venv.observation_space), venv, learning_rate=lambda remaining: lr * remaining,
                n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma,
                gae_lambda=cfg.gae_lambda,
-               clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, target_kl=target_kl, seed=seed, device="cpu",
+               clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, target_kl=target_kl, seed=seed, device=device,
                verbose=0,
                policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "optimizer_kwargs": dict(ADAM)},
                tensorboard_log=str(tensorboard) if tensorboard else None)
@@ -204,7 +205,8 @@ class Checkpoints(BaseCallback):
     """The demonstrator's checkpoints: every ``every`` steps the policy is saved and evaluated on the
     ground truth (``episodes`` episodes of at most ``max_steps_per_episode`` steps). The demonstrator is
     frozen at the first checkpoint whose mean return reaches ``target`` (or at ``max_steps``); training then
-    goes on for ``unseen_steps`` to make the better 'unseen' agents."""
+    goes on for ``unseen_steps`` to make the better 'unseen' agents. A snapshot keeps its :meth:`state` and its
+    folder's files (:class:`lerp.algorithms.snapshot.Kept`); :meth:`restore` goes on from them."""
 
     def __init__(self, folder: Path, task: str, seed: int, every: int, max_steps: int, unseen_steps: int,
                  target: float | None, deterministic: bool, net_arch: tuple[int, ...], episodes: int = 3,
@@ -217,6 +219,30 @@ class Checkpoints(BaseCallback):
         self.saved: list[dict[str, Any]] = []
         self.frozen_at: int | None = None
         self._next = every
+
+    @property
+    def reached_target(self) -> bool:
+        """Whether the checkpoint it froze at reached the target return (not: frozen at ``max_steps``)."""
+        frozen = next((c for c in self.saved if c["timesteps"] == self.frozen_at), None)
+        return frozen is not None and self.target is not None and frozen["eval_return"] >= self.target
+
+    def state(self) -> dict[str, Any]:
+        """What a snapshot keeps of this callback (:mod:`lerp.algorithms.snapshot`; the files of :attr:`saved`
+        are kept with it): the checkpoints so far with their evaluations, where it froze, the next one's step."""
+        return {"saved": self.saved, "frozen_at": self.frozen_at, "reached_target": self.reached_target,
+                "next": self._next}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Go on from a snapshot's :meth:`state` (its files put back in :attr:`folder`): the checkpoints saved are
+        kept, not saved or evaluated again, and so is the one it froze at."""
+        saved = [dict(c) for c in state["saved"]]
+        missing = [c["checkpoint"] for c in saved if not (self.folder / Path(c["checkpoint"]).name).is_dir()]
+        if missing:
+            raise LerpError(f"the snapshot's checkpoints {', '.join(missing)} are not in it; delete the snapshot to "
+                            "start the stage afresh")
+        self.saved = saved
+        self.frozen_at = None if state["frozen_at"] is None else int(state["frozen_at"])
+        self._next = int(state["next"])
 
     def _on_step(self) -> bool:
         if self.num_timesteps < self._next and not (self.frozen_at is None and self.num_timesteps >= self.max_steps):
@@ -263,7 +289,8 @@ def no_distribution_checks() -> Iterator[None]:
 class ActorInit:
     """Start PPO's actor from a given policy: its mean action regressed (MSE) on ``actions`` at ``states``
     (raw observations; VecNormalize's observation statistics are started from them, as if PPO had seen
-    them), its log std set to ``log_std``. The critic keeps PPO's initialisation."""
+    them), its log std set to ``log_std``. The critic keeps PPO's initialisation; with ``critic_warmup`` the actor
+    is held for PPO's first that many rollouts while the critic learns its values (:class:`HoldActor`)."""
 
     states: np.ndarray
     actions: np.ndarray
@@ -271,6 +298,7 @@ class ActorInit:
     updates: int = 2000
     batch_size: int = 256
     learning_rate: float = 1e-3
+    critic_warmup: int = 0
 
     def apply(self, ppo: PPO, venv: VecNormalize, seed: int) -> float:
         """Fit the actor; returns the final mean squared error on all ``states``."""
@@ -281,13 +309,13 @@ class ActorInit:
             rms.mean, rms.var = self.states.mean(0).astype(np.float64), self.states.var(0).astype(np.float64)
             rms.count = float(len(self.states))
             x_np = np.asarray(venv.normalize_obs(self.states))
-        x = torch.as_tensor(x_np, dtype=torch.float32)
-        y = torch.as_tensor(self.actions, dtype=torch.float32)
+        x = torch.as_tensor(x_np, dtype=torch.float32, device=policy.device)
+        y = torch.as_tensor(self.actions, dtype=torch.float32, device=policy.device)
         params = [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters()]
         opt = torch.optim.Adam(params, lr=self.learning_rate)
         rng = np.random.default_rng(seed)
         for _ in range(self.updates):
-            idx = torch.as_tensor(rng.integers(0, len(x), size=self.batch_size))
+            idx = torch.as_tensor(rng.integers(0, len(x), size=self.batch_size), device=x.device)
             loss = torch.nn.functional.mse_loss(actor_head(policy, x[idx]), y[idx])
             opt.zero_grad()
             loss.backward()
@@ -297,41 +325,84 @@ class ActorInit:
             return float(torch.nn.functional.mse_loss(actor_head(policy, x), y))
 
 
+def actor_parameters(policy: Any) -> list[torch.nn.Parameter]:
+    """The actor's parameters of an SB3 ``ActorCriticPolicy`` with separate networks: its hidden layers, its mean
+    head and its log std (the critic's are the rest)."""
+    return [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters(), policy.log_std]
+
+
+class HoldActor(BaseCallback):
+    """A critic warm-up: the actor's parameters take no gradient in PPO's first ``rollouts`` updates, so that the
+    first advantages, read from a critic that starts random, cannot move a cloned actor; the critic learns from the
+    start. Decided from the step count alone, so a run resumed from a snapshot holds or frees the actor as an
+    uninterrupted one does. Adam skips a parameter without a gradient, so a held actor is exactly unchanged."""
+
+    def __init__(self, rollouts: int) -> None:
+        super().__init__()
+        self.rollouts = rollouts
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        model: Any = self.model
+        hold = self.num_timesteps <= self.rollouts * model.n_steps * model.n_envs
+        for p in actor_parameters(model.policy):
+            p.requires_grad_(not hold)
+
+
 def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, threads: int = 1,
               model: RewardModel | None = None, reward_norm: str = "scale", ctrl_cost: float = 0.0,
               ensemble_penalty: float = 0.0, eval_every: int = 0, eval_episodes: int = 3, desc: str = "ppo",
               deterministic_eval: bool = True, extra_callbacks: list[BaseCallback] | None = None,
               max_steps: int = 1000, reward_fn: Any = None, record: bool = False, init: ActorInit | None = None,
-              snapshots: Snapshotting | None = None, target_kl: float | None = None
-              ) -> tuple[PPO, VecNormalize, Progress]:
+              snapshots: Snapshotting | None = None, target_kl: float | None = None,
+              device: str | torch.device = "cpu") -> tuple[PPO, VecNormalize, Progress]:
     """Train PPO for ``steps`` steps on the true reward (``model=None``), on ``model``'s reward, or on
     ``reward_fn``'s (see :class:`~lerp.rewards.vecenv.RewardVecEnv`; ``record`` keeps the raw transitions),
     from PPO's own initialisation or from ``init``'s actor; with ``snapshots``, saving snapshots as it goes and
-    going on from a matching one (:mod:`lerp.algorithms.snapshot`; the resumes are in ``out/resumed.json``)."""
+    going on from a matching one (:mod:`lerp.algorithms.snapshot`; the resumes are in ``out/resumed.json``), the
+    state and files of a :class:`Checkpoints` among ``extra_callbacks`` kept in them and put back from them.
+    The policy trains on ``device`` (SB3's ``device``); the environments, a learned reward and the saved
+    policies (checkpoints, snapshots: moved to the CPU first) stay on the CPU."""
     torch.set_num_threads(threads)
     venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost, ensemble_penalty, reward_fn, record)
-    ppo = make_ppo(cfg, venv, seed, out / "tensorboard", target_kl)
+    ppo = make_ppo(cfg, venv, seed, out / "tensorboard", target_kl, device)
     cb = Progress(steps, task, desc, seed, eval_every, eval_episodes, out / "curve.json" if eval_every else None,
                   deterministic_eval, max_steps)
     callbacks: list[BaseCallback] = [cb, *(extra_callbacks or [])]
     if init is not None:  # what the learner starts from, beside its curve (and under a snapshot's weights)
         write_json(out / "init.json", {"from": "actor regressed on given actions", "states": len(init.states),
-                                       "mse": init.apply(ppo, venv, seed), "log_std": init.log_std})
-    found = snapshot.find(snapshots.folder, snapshots.fingerprint, snapshots.inputs) if snapshots is not None else None
+                                       "mse": init.apply(ppo, venv, seed), "log_std": init.log_std,
+                                       **({"critic_warmup": init.critic_warmup} if init.critic_warmup else {})})
+        if init.critic_warmup:
+            callbacks.append(HoldActor(init.critic_warmup))
+    checkpoints = next((c for c in extra_callbacks or [] if isinstance(c, Checkpoints)), None)
+    kept = {"checkpoints": checkpoints} if checkpoints is not None else {}
+    found = (snapshot.find(snapshots.folder, snapshots.fingerprint, snapshots.inputs, kept)
+             if snapshots is not None else None)
     if snapshots is not None and found is None:
         snapshot.discard(snapshots.folder)  # one of another stage, inputs or damaged: not left to look resumable
     resumes: list[dict[str, Any]] = []
+    digests: dict[str, str] = {}
     if found is not None:
         state = snapshot.load(found, ppo, venv)
         cb.restore(state["progress"])
+        for name, callback in kept.items():  # the checkpoints saved before it, as they were
+            snapshot.put_back(found / name, callback.folder)
+            callback.restore(state["kept"][name])
+        digests = snapshot.kept_digests(state)
         changed = snapshot.stack_change(state)
         resumes = [*state["resumed"], {"from_timesteps": int(state["timesteps"]),
                                        **({"stack_changed": changed} if changed else {})}]
         ppo.set_random_seed(seed + 7919 * len(resumes))  # fresh streams and new episodes from the snapshot on
         write_json(out / "resumed.json", resumes)
+        # SB3 logs a run that goes on (reset_num_timesteps=False) in the last ``ppo_N`` it finds, a fresh one in the
+        # next: with ``ppo_1`` there, the stage's log folder is named as an uninterrupted run's
+        (out / "tensorboard" / "ppo_1").mkdir(parents=True, exist_ok=True)
     if snapshots is not None:
         callbacks.append(snapshot.Snapshots(snapshots.folder, snapshots.every, snapshots.fingerprint, cb,
-                                            resumes, snapshots.inputs))
+                                            resumes, snapshots.inputs, kept, digests))
     with no_distribution_checks():
         ppo.learn(steps - ppo.num_timesteps, callback=CallbackList(callbacks), tb_log_name="ppo",
                   reset_num_timesteps=found is None)

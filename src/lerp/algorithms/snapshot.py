@@ -2,27 +2,31 @@
 
 A run folder resumes at stage granularity (a finished stage is kept, an unfinished one is redone); the
 learner's stage is the one that can run for hours (10M steps at the paper preset: about 75 minutes of
-MuJoCo on one core here, 11-13 hours of Atari). :class:`Snapshots` saves, between two rollouts (after an
-update, before the next collection), everything PPO needs to go on: the policy's and Adam's tensors
-(safetensors), the step and update counts, VecNormalize's statistics and a learned reward's running ones
-(``.npz``), the learning curve and the recent training episodes (JSON). The snapshot lives beside the stage
-(``RUN/.rl.snapshot``, outside the partial folder that an interrupted stage loses), is replaced atomically
-(fsynced first), carries its files' checksums, is used only by a stage with the same fingerprint on inputs that
-hold what they held when it was written (not rebuilt since) and whose files check out, and is deleted once the
-finished stage is on disk (or when a stage it was built on is rebuilt).
+MuJoCo on one core here, 11-13 hours of Atari), and the demonstrator's PPO as long at Atari's paper preset.
+:class:`Snapshots` saves, between two rollouts (after an update, before the next collection), everything PPO
+needs to go on: the policy's and Adam's tensors (safetensors), the step and update counts, VecNormalize's
+statistics and a learned reward's running ones (``.npz``), the learning curve and the recent training episodes
+(JSON), and the state of the callbacks it keeps (:class:`Kept`: the demonstrator's checkpoints, their list,
+evaluations and freeze, in ``state.json``, their files under the snapshot). The snapshot lives beside the stage
+(``RUN/.rl.snapshot``, ``RUN/.demonstrator.snapshot``: outside the partial folder that an interrupted stage
+loses), is replaced atomically (fsynced first), carries its files' checksums, is used only by a stage with the
+same fingerprint on inputs that hold what they held when it was written (not rebuilt since) and whose files check
+out, and is deleted once the finished stage is on disk (or when a stage it was built on is rebuilt).
 
-A resumed learner is not the run that was not interrupted, bit for bit: its environments start new episodes at
-the snapshot and its random streams are drawn afresh from there (seeded from the run's seed and the number of
-resumes, so a resumed run is still a function of its seed and of where it was interrupted). The stage records
-its resumes in ``resumed.json``.
+A resumed learner (or demonstrator) is not the run that was not interrupted, bit for bit: its environments start
+new episodes at the snapshot and its random streams are drawn afresh from there (seeded from the run's seed and the
+number of resumes, so a resumed run is still a function of its seed and of where it was interrupted); what it made
+before the snapshot (the curve's points, the demonstrator's checkpoints) is kept as it was. The stage records its
+resumes in ``resumed.json``.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import torch
@@ -37,6 +41,15 @@ from lerp.stack import stack_versions
 FORMAT = 1
 FILES = ("weights.safetensors", "stats.npz")
 _RMS = ("mean", "var", "count")
+
+
+class Kept(Protocol):
+    """A callback that a snapshot keeps beside PPO (:class:`lerp.algorithms.ppo.Checkpoints`): its :meth:`state`
+    (JSON) and the files in its :attr:`folder`, which it writes once and never changes."""
+
+    folder: Path
+
+    def state(self) -> dict[str, Any]: ...
 
 
 def _running(venv: VecNormalize) -> list[tuple[str, Any]]:
@@ -71,13 +84,37 @@ def discard(folder: Path) -> None:
         shutil.rmtree(path, ignore_errors=True)
 
 
+def _keep_files(src: Path, dst: Path) -> list[str]:
+    """Put the files below ``src`` under ``dst`` (hard links: they are written once and never changed; copies where
+    the file system has no links); their paths relative to ``dst.parent``."""
+    kept = []
+    dst.mkdir(parents=True)
+    for path in sorted(src.rglob("*")) if src.is_dir() else []:
+        target = dst / path.relative_to(src)
+        if path.is_dir():
+            target.mkdir(parents=True, exist_ok=True)
+        elif path.is_file():
+            try:
+                os.link(path, target)
+            except OSError:  # no hard links here; a full disk fails the copy too, and so the write
+                shutil.copy2(path, target)
+            kept.append(target.relative_to(dst.parent).as_posix())
+    return kept
+
+
 def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progress: dict[str, Any],
-         resumed: list[dict[str, Any]], inputs: dict[str, str] | None = None) -> None:
-    """Write a snapshot of ``model`` (an SB3 PPO) to ``folder``, replacing the one there atomically."""
+         resumed: list[dict[str, Any]], inputs: dict[str, str] | None = None,
+         kept: Mapping[str, Kept] | None = None, digests: dict[str, str] | None = None) -> None:
+    """Write a snapshot of ``model`` (an SB3 PPO) to ``folder``, replacing the one there atomically; with ``kept``,
+    each callback's state (``state.json``'s ``kept``) and its folder's files (under the snapshot, by name).
+    ``digests``: the checksums of kept files known already (by path in the snapshot; filled in here), so that
+    a file kept by every snapshot is read once, not at every one."""
     tmp, old = _beside(folder, ".tmp"), _beside(folder, ".old")
     shutil.rmtree(tmp, ignore_errors=True)
+    digests = digests if digests is not None else {}
     with writing(folder, tmp):  # a failed write (a full disk) leaves the last good snapshot and no temp folder
         tmp.mkdir(parents=True)
+        files = [f for name, callback in (kept or {}).items() for f in _keep_files(callback.folder, tmp / name)]
         tensors = {f"policy.{k}": v.detach().cpu().contiguous().clone() for k, v in model.policy.state_dict().items()}
         optim = model.policy.optimizer.state_dict()
         for index, state in optim["state"].items():
@@ -85,10 +122,16 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
                 tensors[f"optim.{index}.{name}"] = torch.as_tensor(value).detach().cpu().contiguous().clone()
         save_file(tensors, str(tmp / "weights.safetensors"))
         save_npz(tmp / "stats.npz", _stats(venv))
+        for f in files:
+            if f not in digests:
+                digests[f] = sha256_file(tmp / f)
         write_json(tmp / "state.json", {"format": FORMAT, "fingerprint": fingerprint, "inputs": dict(inputs or {}),
                                         "timesteps": int(model.num_timesteps), "n_updates": int(model._n_updates),
                                         "param_groups": optim["param_groups"], "progress": progress,
-                                        "resumed": resumed, "files": {f: sha256_file(tmp / f) for f in FILES},
+                                        "resumed": resumed,
+                                        **({"kept": {name: c.state() for name, c in kept.items()}} if kept else {}),
+                                        "files": {**{f: sha256_file(tmp / f) for f in FILES},
+                                                  **{f: digests[f] for f in files}},
                                         "stack": stack_versions()})
         sync_tree(tmp)  # on disk before it replaces the last good one
     if folder.exists():
@@ -106,17 +149,20 @@ def stack_change(state: dict[str, Any]) -> dict[str, list[str]]:
     return {k: [then.get(k, ""), now.get(k, "")] for k in sorted(set(then) | set(now)) if then.get(k) != now.get(k)}
 
 
-def find(folder: Path, fingerprint: str, inputs: dict[str, str] | None = None) -> Path | None:
+def find(folder: Path, fingerprint: str, inputs: dict[str, str] | None = None,
+         kept: Iterable[str] = ()) -> Path | None:
     """The snapshot to resume from: ``folder`` (or what a crash between two renames left as its ``.old``) if it
-    is complete and was made by a stage with this fingerprint on inputs holding ``inputs`` (a snapshot from
-    before inputs were kept, 2026-12-18, is matched on its fingerprint alone), else ``None``."""
+    is complete (with the state of the callbacks named in ``kept``) and was made by a stage with this fingerprint on
+    inputs holding ``inputs`` (a snapshot from before inputs were kept, 2026-12-18, is matched on its fingerprint
+    alone), else ``None``."""
     for candidate in (folder, _beside(folder, ".old")):
         try:
             state = read_json(candidate / "state.json")
         except Exception:  # absent, or half written: not a snapshot to trust
             continue
         if (isinstance(state, dict) and state.get("format") == FORMAT and state.get("fingerprint") == fingerprint
-                and all((candidate / f).exists() for f in FILES)):
+                and all((candidate / f).exists() for f in FILES)
+                and all(name in (state.get("kept") or {}) for name in kept)):
             if "inputs" in state and state["inputs"] != dict(inputs or {}):
                 print(f"[lerp] snapshot {candidate}: made on inputs rebuilt since; not used", flush=True)
                 continue
@@ -130,7 +176,23 @@ def _intact(folder: Path, state: dict[str, Any]) -> bool:
     """Whether the snapshot's files are those it was written with (a snapshot from before checksums, 2026-12-17,
     is trusted: its files load strictly or fail loudly; a zero-filled one would load, which checksums rule out)."""
     files = state.get("files")
-    return files is None or all(sha256_file(folder / f) == files.get(f) for f in FILES)
+    if files is None:
+        return True
+    try:  # the snapshot's own files and those it keeps for its callbacks
+        return all(f in files for f in FILES) and all(sha256_file(folder / f) == digest for f, digest in files.items())
+    except OSError:  # a kept file gone
+        return False
+
+
+def put_back(kept: Path, folder: Path) -> None:
+    """Copy the files a snapshot keeps for a callback (``kept``, checked by :func:`find`) into its ``folder``
+    (copies: the snapshot stays as it is until the next one replaces it)."""
+    shutil.copytree(kept, folder, dirs_exist_ok=True)
+
+
+def kept_digests(state: dict[str, Any]) -> dict[str, str]:
+    """The checksums of the files a snapshot (its ``state.json``) keeps for its callbacks, by path in it."""
+    return {f: digest for f, digest in (state.get("files") or {}).items() if f not in FILES}
 
 
 def load(folder: Path, model: Any, venv: VecNormalize) -> dict[str, Any]:
@@ -164,13 +226,17 @@ def load(folder: Path, model: Any, venv: VecNormalize) -> dict[str, Any]:
 
 class Snapshots(BaseCallback):
     """Every ``every`` steps, between two rollouts, :func:`save` of the run into ``folder``; ``progress``
-    gives the learning curve's state (:meth:`lerp.algorithms.ppo.Progress.state`)."""
+    gives the learning curve's state (:meth:`lerp.algorithms.ppo.Progress.state`), ``kept`` the callbacks whose
+    state and files the snapshot keeps too (by name); ``digests``, the checksums of their files in the snapshot it
+    goes on from."""
 
     def __init__(self, folder: Path, every: int, fingerprint: str, progress: Any,
-                 resumed: list[dict[str, Any]] | None = None, inputs: dict[str, str] | None = None) -> None:
+                 resumed: list[dict[str, Any]] | None = None, inputs: dict[str, str] | None = None,
+                 kept: Mapping[str, Kept] | None = None, digests: dict[str, str] | None = None) -> None:
         super().__init__()
         self.folder, self.every, self.fingerprint, self.inputs = folder, every, fingerprint, dict(inputs or {})
-        self.progress, self.resumed = progress, list(resumed or [])
+        self.progress, self.resumed, self.kept = progress, list(resumed or []), dict(kept or {})
+        self.digests = dict(digests or {})
         self._next = 0
 
     def _on_training_start(self) -> None:
@@ -181,7 +247,8 @@ class Snapshots(BaseCallback):
             self._next = self.num_timesteps + self.every
             venv = self.model.get_env()
             assert isinstance(venv, VecNormalize)
-            save(self.folder, self.model, venv, self.fingerprint, self.progress.state(), self.resumed, self.inputs)
+            save(self.folder, self.model, venv, self.fingerprint, self.progress.state(), self.resumed, self.inputs,
+                 self.kept, self.digests)
 
     def _on_step(self) -> bool:
         return True

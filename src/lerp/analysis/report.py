@@ -1,12 +1,14 @@
 """``report.json`` (a stable contract), ``report.md`` and PNG plots of one run.
 
-report.json keys (schema 2): ``task``, ``method``, ``objective``, ``seed``, ``preset``, ``progress_label``,
-``demos`` {returns, mean, best, ...}, ``bc`` {mean, std, ...}, ``random`` {mean, std, ...},
-``noise_curve`` [{eta, mean_return, mean_length}], ``reward`` {pref_acc_entire, pref_acc_similar,
+report.json keys (schema 3; schema 2 had no ``learner``): ``task``, ``method``, ``objective``, ``seed``,
+``preset``, ``progress_label``, ``demos`` {returns, mean, best, ...}, ``bc`` {mean, std, ...}, ``random``
+{mean, std, ...}, ``noise_curve`` [{eta, mean_return, mean_length}], ``reward`` {pref_acc_entire, pref_acc_similar,
 corr_synthetic, corr_initial, ... of the reward PPO optimises; raw_* of the raw ensemble mean},
 ``rl`` {mean, std, mean_length, mean_progress, episodes, timesteps, policy_mode, other_mode {...}},
-``curve`` [{timesteps, mean_return}], ``timing`` {stage: seconds}, ``notes`` [str]. A section whose
-stage has not run is ``null``.
+``curve`` [{timesteps, mean_return}], ``timing`` {stage: seconds}, ``notes`` [str], ``learner`` {algorithm,
+n_envs, n_steps, batch_size, n_epochs, learning_rate, net_arch, target_kl, init, init_log_std, critic_warmup}: the
+settings of the PPO that trained the evaluated policy (``null`` for methods without one, such as bc and random;
+absent in schema 2). A section whose stage has not run is ``null``.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from lerp.pipeline.helpers import rl_reward_settings, run_reward_metrics  # noqa
 from lerp.pipeline.runs import RunFolder  # noqa: E402
 from lerp.pipeline.stages import STAGES  # noqa: E402
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
 
 def _maybe(path: Path) -> Any:
@@ -77,12 +79,14 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
     if cfg.demos.max_steps != cfg.eval.max_steps:
         notes.append(f"Demonstrations are capped at {cfg.demos.max_steps} steps and evaluation episodes at "
                      f"{cfg.eval.max_steps}: their returns are not on the same footing.")
-    resumed = (_maybe(root / policy_stage / "resumed.json") if policy_stage and run.is_done(policy_stage)
-               else None)
-    if resumed:
-        notes.append("The learner's PPO was interrupted and went on from its snapshot at "
+    for whose, stage, kept in (("demonstrator's", "demonstrator", "; the checkpoints saved before it were kept"),
+                               ("learner's", policy_stage, "")):
+        resumed = _maybe(root / stage / "resumed.json") if stage and run.is_done(stage) else None
+        if not resumed:
+            continue
+        notes.append(f"The {whose} PPO was interrupted and went on from its snapshot at "
                      + ", ".join(f"{r['from_timesteps']}" for r in resumed)
-                     + f" steps (its environments started new episodes there; `{policy_stage}/resumed.json`).")
+                     + f" steps (its environments started new episodes there{kept}; `{stage}/resumed.json`).")
         moved = sorted({k for r in resumed for k in (r.get("stack_changed") or {})})
         if moved:
             notes.append("It went on on another stack than the one that wrote its snapshot (" + ", ".join(moved)
@@ -91,7 +95,7 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
         notes.append(spec.note)
     timing = {s: t for s in method.stages if (t := run.seconds(s)) is not None}
     stacks = {s: made for s in method.stages if (made := run.stack(s)) is not None}
-    if len({json.dumps(v, sort_keys=True) for v in stacks.values()}) > 1:
+    if len({json.dumps({k: x for k, x in v.items() if k != "device"}, sort_keys=True) for v in stacks.values()}) > 1:
         notes.append("The stages were made on different stacks (package versions or the CPU differ; `stack` in "
                      "report.json): its numbers are not those of one installation.")
     analysis = _maybe(root / "analysis.json")
@@ -105,8 +109,22 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
         "noise_curve": _maybe(root / "rollouts" / "noise_curve.json") if run.is_done("rollouts") else None,
         "reward": reward, "rl": rl,
         "curve": _maybe(root / policy_stage / "curve.json") if policy_stage and run.is_done(policy_stage) else None,
-        "timing": timing, "stack": stacks, "notes": notes,
+        "timing": timing, "stack": stacks, "notes": notes, "learner": learner_settings(cfg),
     }, metrics
+
+
+def learner_settings(cfg: Config) -> dict[str, Any] | None:
+    """The PPO settings of the learner that made the evaluated policy (``report.json``'s ``learner``), or None for
+    a method whose policy is not trained by PPO (bc, random). ``init`` is where the learner started (``rl.learner_init``
+    as the preset resolved it); a table made of reports whose learners differ says so."""
+    if get_method(cfg.method).policy_stage in (None, "bc"):
+        return None
+    p, rl = cfg.ppo, cfg.rl
+    return {"algorithm": "PPO", "n_envs": p.n_envs, "n_steps": p.n_steps, "batch_size": p.batch_size,
+            "n_epochs": p.n_epochs, "learning_rate": p.learning_rate, "net_arch": list(p.net_arch),
+            "target_kl": rl.target_kl, "init": rl.learner_init,
+            "init_log_std": rl.learner_log_std if rl.learner_init == "bc" else None,
+            "critic_warmup": rl.critic_warmup if rl.learner_init == "bc" else 0}
 
 
 def freeze_note(frozen: dict[str, Any], demos_mean: float, episodes: int) -> str | None:
@@ -175,7 +193,12 @@ def write_markdown(report: dict[str, Any], path: Path) -> None:
     lines += [f"| {k} | {v:.0f} |" for k, v in r["timing"].items()]
     stacks = list(r.get("stack", {}).values())
     if stacks:  # the learner's stack (the last stage's), as the reader most often needs it
-        lines += ["", "Made with " + ", ".join(f"{k} {v}" for k, v in stacks[-1].items()) + "."]
+        lines += ["", "Made with " + ", ".join(f"{k} {v}" for k, v in stacks[-1].items() if k != "device") + "."]
+        off_cpu: dict[str, list[str]] = {}  # the device of each stage is its own (the stages' networks: --device)
+        for stage, made in r.get("stack", {}).items():
+            if made.get("device", "cpu") != "cpu":
+                off_cpu.setdefault(made["device"], []).append(stage)
+        lines += [f"On {device}: {', '.join(names)}." for device, names in off_cpu.items()]
     lines += ["", "Plots: `learning_curve.png`, `noise_curve.png`, `reward_scatter.png`."]
     write_text(path, "\n".join(lines) + "\n")
 

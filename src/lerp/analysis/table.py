@@ -74,6 +74,20 @@ def beats_with_progress(r: dict[str, Any]) -> bool:
     return above and bool(prog >= dprog)
 
 
+def learner_label(learner: dict[str, Any] | None) -> str:
+    """One line for a report's ``learner`` (the PPO that trained the evaluated policy)."""
+    if not learner:
+        return "not recorded"
+    warm = f", critic warm-up {learner['critic_warmup']} rollouts" if learner.get("critic_warmup") else ""
+    start = (f"from BC (log std {learner['init_log_std']:g}{warm})" if learner.get("init") == "bc"
+             else f"from {learner.get('init', 'scratch')}")
+    arch = " x ".join(str(h) for h in learner.get("net_arch", []))
+    kl = f", target KL {learner['target_kl']:g}" if learner.get("target_kl") is not None else ""
+    return (f"{learner['algorithm']} {learner['n_envs']} envs x {learner['n_steps']} steps, minibatch "
+            f"{learner['batch_size']}, {learner['n_epochs']} epochs, lr {learner['learning_rate']:g}, MLP {arch}"
+            f"{kl}, {start}")
+
+
 def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
           unfinished: Sequence[str | Path] = ()) -> dict[str, Any]:
     """Table 1 and the aggregates of ``reports``. Every learned policy is taken in one mode
@@ -118,6 +132,8 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
                                  "beats_demos": sum(r["rl"]["mean"] > r["demos"]["mean"] for r in rs),
                                  "beats_with_progress": sum(beats_with_progress(r) for r in rs),
                                  "progress": _ms([r["rl"].get("mean_progress") for r in rs])[0],
+                                 "learners": sorted({learner_label(r.get("learner")) for r in rs
+                                                     if r.get("learner") or "learner" not in r}),
                                  "normalized": [stats.normalized(r["rl"]["mean"], r["random"]["mean"],
                                                                  r["demos"]["mean"]) for r in rs]}
         rows.append(row)
@@ -182,6 +198,7 @@ def markdown(t: dict[str, Any]) -> str:
                      for mode in c.get("policy_modes", []) if mode != t["policy_mode"]})
     if single:
         lines += ["", f"Policies with one mode (BC, random), shown as they are: {', '.join(single)}."]
+    lines += learner_lines(t)
     if t.get("left_out"):
         lines += ["", f"Left out (no evaluated policy yet, failed, or not in this mode): {', '.join(t['left_out'])}."]
     lines += ["", "## Aggregates over tasks", "",
@@ -203,6 +220,26 @@ def markdown(t: dict[str, Any]) -> str:
                   for k, v in t["improvement"].items()]
     lines += ["", "Figures: `figure1.png` (learning curves, mean +- std over trials), `aggregates.png` (IQM)."]
     return "\n".join(lines) + "\n"
+
+
+def learner_lines(t: dict[str, Any]) -> list[str]:
+    """The learners' PPO settings under the table, each with the cells it trained; a cell whose runs had more than
+    one is named (its Avg. mixes configurations)."""
+    used: dict[str, list[str]] = defaultdict(list)
+    mixed = []
+    for row in t["rows"]:
+        for m, c in row["methods"].items():
+            for label in c.get("learners", []):
+                used[label].append(f"{row['task']} {m}")
+            if len(c.get("learners", [])) > 1:
+                mixed.append(f"{row['task']} {m}")
+    if not used:
+        return []
+    out = ["", "Learners (the PPO that trained each evaluated policy):", ""]
+    out += [f"- {label}: {', '.join(cells)}" for label, cells in used.items()]
+    if mixed:
+        out += ["", f"Mixed learner settings within a cell (its Avg. mixes them): {', '.join(mixed)}."]
+    return out
 
 
 def figure1(reports: list[dict[str, Any]], t: dict[str, Any], path: Path) -> None:

@@ -5,11 +5,10 @@ learner is rewarded with f, as in the ``imitation`` library; the analysis reads 
 
 from __future__ import annotations
 
-from lerp.algorithms.adversarial import AIRLDiscriminator
 from lerp.methods.gail import AIRLOptions, adversarial_stage, smoke_options
 from lerp.pipeline.method import Method
 
-AIRL_STAGE = adversarial_stage(AIRLDiscriminator, AIRLOptions)
+AIRL_STAGE = adversarial_stage("airl", "a discriminator of the demonstrations", AIRLOptions)
 """The ``airl`` stage, also SSRR's first step (:mod:`lerp.methods.ssrr`)."""
 METHOD = Method("airl", "AIRL (Fu et al. 2018): adversarial IRL, the shaping-free reward g(s') recovered; its "
                 "policy trained with f", ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "airl", "eval"),

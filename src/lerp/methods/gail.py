@@ -8,6 +8,9 @@ compare like with like; with ``--reuse`` they are copied), then ``gail`` (the di
 is hidden from the learner. Settings follow the ``imitation`` library's defaults
 (``imitation/scripts/config/train_adversarial.py``: 4 discriminator steps per rollout, 1024 transitions a
 side, Adam at torch's default 1e-3).
+
+This module declares the method, its settings and its stage (shared with AIRL and ME-IRL:
+:func:`adversarial_stage`); the stage's code is :mod:`lerp.methods.adversarial_stages`, imported when it runs.
 """
 
 from __future__ import annotations
@@ -15,25 +18,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import torch
-
-from lerp.algorithms.adversarial import (
-    AdversarialReward,
-    Discriminator,
-    DiscriminatorUpdates,
-    GAILDiscriminator,
-    make_discriminator,
-)
 from lerp.config import require_at_least_one, setting
-from lerp.data.transitions import Transitions
-from lerp.envs import families, get_task, task_spaces
+from lerp.envs import families
 from lerp.errors import LerpError
-from lerp.io import write_json
-from lerp.nets import save_module
-from lerp.pipeline.helpers import ctrl_cost, load_demos, load_rollouts, run_reward_metrics, train_learner
 from lerp.pipeline.method import Method
-from lerp.pipeline.stage import Stage, StageContext
-from lerp.rewards.training import output_statistics
+from lerp.pipeline.stage import Stage
 
 
 @dataclass(frozen=True)
@@ -75,44 +64,14 @@ def smoke_options(preset: str, spec: Any) -> dict[str, Any]:
     return out
 
 
-def adversarial_stage(disc_type: type[Discriminator], options: type | None = None) -> Stage:
-    """The stage, named after its kind (``disc_type``: :class:`~lerp.algorithms.adversarial.GAILDiscriminator`,
-    ``AIRLDiscriminator`` or ``MaxEntDiscriminator``), that trains the discriminator and PPO together; it reads
-    the method options of ``options`` only (AIRL's stage is SSRR's first step too: an SSRR run reuses a finished
-    AIRL run's ``airl`` stage with ``--reuse``)."""
-    kind = disc_type.kind
-
-    def run(ctx: StageContext) -> None:
-        cfg, opt = ctx.cfg, ctx.cfg.method_options
-        obs_space, act_space = task_spaces(cfg.task)
-        demos = load_demos(ctx.run)
-        disc = make_discriminator(disc_type, demos, obs_space, act_space, cfg.reward.hidden, opt.use_actions,
-                                  cfg.ppo.gamma, frame_mask=get_task(cfg.task).frame_mask)
-        reward = AdversarialReward(disc, act_space, ctrl_cost(cfg), getattr(opt, "learner_reward", "softplus"))
-        updates = DiscriminatorUpdates(disc, Transitions.of(demos, act_space), act_space, opt.updates,
-                                       opt.batch_size, opt.learning_rate, seed=ctx.seed, reward=reward)
-        ctx.log(f"PPO for {cfg.rl.steps} steps against a {kind.upper()} discriminator ({cfg.reward.hidden}, "
-                f"{opt.updates} steps of {opt.batch_size} + {opt.batch_size} transitions per rollout)")
-        train_learner(ctx, kind, reward_fn=reward, record=True, extra_callbacks=[updates])
-        if not all(torch.isfinite(p).all() for p in disc.parameters()):
-            raise LerpError(f"{kind}: the discriminator diverged (non-finite weights); not storing it")
-        model = disc.reward.eval()
-        model.meta = {"method": kind, "output": disc_type.output}
-        output_statistics(model, load_rollouts(ctx.run), act_space=act_space)
-        model.save(ctx.out)
-        if disc.potential is not None:
-            network = {"network": "drex-cnn", "frame_mask": [list(r) for r in model.frame_mask]} if model.is_image \
-                else {"hidden": list(cfg.reward.hidden)}
-            save_module(ctx.out, "potential", disc.potential.state_dict(), {"kind": "airl-potential", **network})
-        write_json(ctx.out / "discriminator.json", {"history": updates.history})
-        metrics = run_reward_metrics(ctx.run, cfg, model)
-        write_json(ctx.out / "metrics.json", metrics)
-        if updates.history:
-            last = updates.history[-1]
-            ctx.log(f"discriminator accuracy at the end: demonstrations {last['acc_demos']:.2f}, "
-                    f"policy {last['acc_policy']:.2f}")
-
-    return Stage(kind, f"{kind.upper()}: PPO against {disc_type.against} (the ground truth hidden)", run,
+def adversarial_stage(kind: str, against: str, options: type | None = None) -> Stage:
+    """The stage named ``kind`` (``"gail"``, ``"airl"`` or ``"me-irl"``: the kind of
+    :class:`~lerp.algorithms.adversarial.GAILDiscriminator`, ``AIRLDiscriminator`` or ``MaxEntDiscriminator``)
+    that trains the discriminator and PPO together, "PPO against ``against``"; it reads the method options of
+    ``options`` only (AIRL's stage is SSRR's first step too: an SSRR run reuses a finished AIRL run's ``airl``
+    stage with ``--reuse``). Its code is :mod:`lerp.methods.adversarial_stages`' function of that kind."""
+    return Stage(kind, f"{kind.upper()}: PPO against {against} (the ground truth hidden)",
+                 f"lerp.methods.adversarial_stages:{kind.replace('-', '_')}",
                  reads=("ppo", "rl", "reward.hidden", "method_options", "eval.deterministic", "eval.max_steps"),
                  inputs=("demos", "pairs", "@init"), version=1, option_fields=options)
 
@@ -121,4 +80,4 @@ STAGES = ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "gail", 
 METHOD = Method("gail", "GAIL (Ho and Ermon 2016): PPO against a discriminator of demonstration transitions, "
                 "reward -log(1 - D)", STAGES, policy_stage="gail", reward_stage="gail", options=AdversarialOptions,
                 preset_options=smoke_options, defaults=(("rl", "reward_norm", "softplus"),),
-                own_stages=(adversarial_stage(GAILDiscriminator, AdversarialOptions),))
+                own_stages=(adversarial_stage("gail", "a discriminator of the demonstrations", AdversarialOptions),))

@@ -2,26 +2,21 @@
 (:mod:`lerp.rewards.giril`). Stages: demonstrator, demos, unseen, bc, then ``giril`` (the CVAE on the
 demonstrations' transitions, then PPO on its prediction error with the learner's budget and settings,
 the ground truth hidden), then eval. Its reward reads (s, a, s'), not the state alone, so it has no
-reward stage for ``lerp analyze`` (the paper's Table 2 has no GIRIL column either)."""
+reward stage for ``lerp analyze`` (the paper's Table 2 has no GIRIL column either).
+
+This module declares the method, its settings and its stage; the stage's code is :mod:`lerp.methods.giril_stages`,
+imported when it runs."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-import torch
-
 from lerp.config import require_at_least_one, setting
-from lerp.data.transitions import Transitions
-from lerp.envs import families, get_task, task_spaces
+from lerp.envs import families
 from lerp.errors import LerpError
-from lerp.io import write_json
-from lerp.nets import save_module
-from lerp.pipeline.helpers import ctrl_cost, load_demos, train_learner
 from lerp.pipeline.method import Method
-from lerp.pipeline.stage import Stage, StageContext
-from lerp.rewards.giril import FrameCVAE, IntrinsicReward, train_cvae
+from lerp.pipeline.stage import Stage
 
 
 @dataclass(frozen=True)
@@ -50,32 +45,9 @@ def preset_options(preset: str, spec: Any) -> dict[str, Any]:
     return out
 
 
-def _giril(ctx: StageContext) -> None:
-    cfg, opt = ctx.cfg, ctx.cfg.method_options
-    obs_space, act_space = task_spaces(cfg.task)
-    demos = load_demos(ctx.run)
-    tr = Transitions.of(demos, act_space)
-    acts = np.concatenate([t.acts for t in demos])
-    model, history = train_cvae(tr.obs, acts, tr.next_obs, act_space, cfg.reward.hidden, opt.updates,
-                                opt.batch_size, opt.learning_rate, opt.kl_weight, opt.action_weight, ctx.seed,
-                                frame_mask=get_task(cfg.task).frame_mask)
-    if not all(torch.isfinite(p).all() for p in model.parameters()):
-        raise LerpError("giril: the CVAE diverged (non-finite weights); not storing it")
-    if isinstance(model, FrameCVAE):
-        meta: dict[str, Any] = {"kind": "giril-cvae", "network": "frame-cvae", "latent": model.latent,
-                                "frame_mask": [list(r) for r in model.frame_mask]}
-    else:
-        meta = {"kind": "giril-cvae", "hidden": list(cfg.reward.hidden), "latent": model.latent,
-                "mean": model.mean.tolist(), "std": model.std.tolist()}
-    save_module(ctx.out, "cvae", model.state_dict(), meta)
-    write_json(ctx.out / "training.json", {"history": history})  # cvae.json is the network's description
-    ctx.log(f"CVAE: {history[-1]}; PPO for {cfg.rl.steps} steps on its prediction error")
-    train_learner(ctx, "giril", reward_fn=IntrinsicReward(model, act_space, ctrl_cost(cfg)))
-
-
 STAGE = Stage("giril", "GIRIL: a conditional VAE of the demonstrations, then PPO on its prediction error (the "
-              "ground truth hidden)", _giril, reads=("ppo", "rl", "reward.hidden", "method_options",
-                                                    "eval.deterministic", "eval.max_steps"),
+              "ground truth hidden)", "lerp.methods.giril_stages:train",
+              reads=("ppo", "rl", "reward.hidden", "method_options", "eval.deterministic", "eval.max_steps"),
               inputs=("demos", "@init"), version=2)
 METHOD = Method("giril", "GIRIL (Yu et al. 2020): PPO on the curiosity reward of a conditional VAE of the "
                 "demonstrations", ("demonstrator", "demos", "unseen", "bc", "giril", "eval"),

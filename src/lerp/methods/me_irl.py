@@ -7,7 +7,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lerp.algorithms.adversarial import MaxEntDiscriminator
 from lerp.config import setting
 from lerp.methods.gail import AdversarialOptions, adversarial_stage, smoke_options
 from lerp.pipeline.method import Method
@@ -30,4 +29,4 @@ METHOD = Method("me-irl", "ME-IRL (Ziebart et al. 2008), deep and sample-based: 
                                                                               "bc", "rollouts", "pairs", "me-irl",
                                                                               "eval"),
                 policy_stage="me-irl", reward_stage="me-irl", options=MaxEntOptions, preset_options=smoke_options,
-                own_stages=(adversarial_stage(MaxEntDiscriminator, MaxEntOptions),))
+                own_stages=(adversarial_stage("me-irl", "a reward trained by max-entropy IRL", MaxEntOptions),))

@@ -11,6 +11,9 @@ a uniform action with probability eta, else a sample of the stochastic policy, a
 Where this differs from the reference (``CORE-Robotics-Lab/SSRR``): the reference trains its final
 policy with SAC on the raw reward and ran Hopper without early termination; here PPO with the same
 budget, settings and reward normalisation as every other method, on the tasks as they are.
+
+This module declares the method, its settings and its stages; their code is :mod:`lerp.methods.ssrr_stages`
+(and AIRL's, :mod:`lerp.methods.adversarial_stages`), imported when a stage runs.
 """
 
 from __future__ import annotations
@@ -18,25 +21,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-import torch
-
 from lerp.config import require_at_least_one, setting
-from lerp.data import trajectories as tj
-from lerp.data.rollouts import noise_curve, noise_rollouts
-from lerp.envs import task_spaces
-from lerp.envs.base import action_dim, is_discrete
 from lerp.errors import LerpError
-from lerp.io import read_json, write_json
 from lerp.methods.airl import AIRL_STAGE
 from lerp.methods.gail import AIRLOptions
-from lerp.pipeline.helpers import load_rollouts, run_reward_metrics
 from lerp.pipeline.method import Method
-from lerp.pipeline.stage import Stage, StageContext
-from lerp.policies import PPOPolicy
-from lerp.rewards.model import RewardModel
-from lerp.rewards.ssrr import fit_sigmoid, level_scores, sigmoid_curve, train_regression
-from lerp.rewards.training import output_statistics
+from lerp.pipeline.stage import Stage
 
 
 @dataclass(frozen=True)
@@ -69,52 +59,11 @@ def preset_options(preset: str, spec: Any) -> dict[str, Any]:
     return {"reg_updates": 1000} if preset == "quick" else {}
 
 
-def _noise(ctx: StageContext) -> None:
-    cfg, r = ctx.cfg, ctx.cfg.rollouts
-    policy = PPOPolicy.load(ctx.input("airl"), deterministic=False)
-    airl = RewardModel.load(ctx.input("airl"))
-    trajs = noise_rollouts(cfg.task, policy, r.noise_levels, r.episodes_per_level, ctx.seed, r.max_steps,
-                           desc="ssrr noise", hold=r.noise_hold)
-    scores = np.array([airl.predict_return(t) for t in trajs])
-    levels, rescaled = level_scores(trajs, scores)
-    params = fit_sigmoid(levels, rescaled)
-    tj.save(ctx.out / "rollouts.npz", trajs, {"task": cfg.task, "source": "AIRL policy with noise"})
-    fit = {"params": {"x0": params[0], "y0": params[1], "c": params[2], "k": params[3]},
-           "levels": levels.tolist(), "airl_score_rescaled": rescaled.tolist(),
-           "fitted": sigmoid_curve(list(params), levels).tolist(), "airl_scores": scores.tolist()}
-    write_json(ctx.out / "sigmoid.json", fit)
-    write_json(ctx.out / "noise_curve.json", noise_curve(trajs))
-    ctx.log(f"{len(trajs)} rollouts; sigmoid x0 {params[0]:.2f}, y0 {params[1]:.2f}, c {params[2]:.2f}, "
-            f"k {params[3]:.2f}")
-
-
-def _reward(ctx: StageContext) -> None:
-    cfg, opt = ctx.cfg, ctx.cfg.method_options
-    obs_space, act_space = task_spaces(cfg.task)
-    trajs = tj.load(ctx.input("ssrr_noise") / "rollouts.npz", obs_space, act_space)
-    p = read_json(ctx.input("ssrr_noise") / "sigmoid.json")["params"]
-    fit = [float(p["x0"]), float(p["y0"]), float(p["c"]), float(p["k"])]
-    states = np.concatenate([t.obs[1:].reshape(len(t), -1) for t in trajs]).astype(np.float32)
-    model = RewardModel(states.shape[1], action_dim(act_space), cfg.reward.hidden, cfg.reward.ensemble,
-                        False, states.mean(0), states.std(0) + 1e-6, discrete_actions=is_discrete(act_space))
-    history = train_regression(model, trajs, fit, snippets=opt.snippets, min_len=opt.min_len, max_len=opt.max_len,
-                               scale=opt.scale, l2=opt.l2, learning_rate=opt.reg_learning_rate,
-                               batch_size=opt.reg_batch_size, updates=opt.reg_updates, seed=ctx.seed)
-    if not all(torch.isfinite(p).all() for p in model.parameters()):
-        raise LerpError("ssrr_reward: the regression diverged (non-finite weights); not storing it")
-    output_statistics(model.eval(), load_rollouts(ctx.run))
-    model.meta = {"method": "ssrr"}
-    model.save(ctx.out)
-    write_json(ctx.out / "training.json", {"history": history})
-    metrics = run_reward_metrics(ctx.run, cfg, model)
-    write_json(ctx.out / "metrics.json", metrics)
-    ctx.log(", ".join(f"{k} {v:.3f}" for k, v in metrics.items() if isinstance(v, float)))
-
-
 NOISE_STAGE = Stage("ssrr_noise", "SSRR: noise-injected rollouts of the AIRL policy, scored by AIRL's reward, and "
-                    "the sigmoid fitted to score against noise", _noise, reads=("rollouts",), inputs=("airl",),
-                    version=1)
-REWARD_STAGE = Stage("ssrr_reward", "SSRR: the reward ensemble regressed on the fitted sigmoid", _reward,
+                    "the sigmoid fitted to score against noise", "lerp.methods.ssrr_stages:noise", reads=("rollouts",),
+                    inputs=("airl",), version=1)
+REWARD_STAGE = Stage("ssrr_reward", "SSRR: the reward ensemble regressed on the fitted sigmoid",
+                     "lerp.methods.ssrr_stages:reward",
                      reads=("reward.hidden", "reward.ensemble", "method_options"), inputs=("ssrr_noise", "pairs"),
                      version=1)
 METHOD = Method("ssrr", "SSRR (Chen et al. 2020): AIRL, noise into its policy, a sigmoid of AIRL's score against "

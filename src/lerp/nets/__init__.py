@@ -98,10 +98,13 @@ def load_module(folder: Path, name: str, kind: str) -> tuple[dict[str, torch.Ten
     return state, meta
 
 
-def resolve_precision(precision: str) -> str:
-    """``auto`` -> bfloat16 where this CPU does bfloat16 matmuls natively (oneDNN's check), else float32."""
+def resolve_precision(precision: str, device: str | torch.device = "cpu") -> str:
+    """``auto`` -> bfloat16 where ``device`` does bfloat16 matmuls natively (a CPU: oneDNN's check; a CUDA device:
+    torch's), else float32."""
     if precision != "auto":
         return precision
+    if torch.device(device).type == "cuda":
+        return "bfloat16" if torch.cuda.is_bf16_supported() else "float32"
     try:
         native = bool(torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported())
     except (AttributeError, RuntimeError):

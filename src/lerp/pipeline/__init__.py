@@ -5,10 +5,12 @@ ones before touching anything) and writes the report; ``run_stage(name, run, cfg
 
 The package's modules, bottom to top: :mod:`~lerp.pipeline.runs` (run folders), :mod:`~lerp.pipeline.method`
 (the Method type and the registry of methods), :mod:`~lerp.pipeline.stage` (the Stage type and its runner),
-:mod:`~lerp.pipeline.helpers` (what stages share), :mod:`~lerp.pipeline.stages` (the core stages and the stage
-registry), :mod:`~lerp.pipeline.report` (a run's report) and :mod:`~lerp.pipeline.runner` (the names here).
-The names here are the runner's, imported on first use: the method registry (:mod:`lerp.pipeline.method`),
-which the command line reads before it knows what to run, is imported without torch or the stages.
+:mod:`~lerp.pipeline.registry` (the core stages declared and the registry of every stage),
+:mod:`~lerp.pipeline.helpers` (what stages share), :mod:`~lerp.pipeline.stages` (the core stages' code),
+:mod:`~lerp.pipeline.report` (a run's report) and :mod:`~lerp.pipeline.runner` (the names here).
+The names here are the runner's, imported on first use. The registries of methods and stages, which the command
+line reads before it knows what to run, hold declarations that name their stages' code (``"module:function"``)
+and are imported without torch, Stable-Baselines3 or the stages' code, which a stage imports when it is built.
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ from lerp.config import Config
 from lerp.data import trajectories as tj
 from lerp.data.pairs import PairSet
 from lerp.envs import get_task, task_spaces
-from lerp.io import read_json, write_json
+from lerp.io import write_json
 from lerp.pipeline.method import get_method
 from lerp.pipeline.runs import RunFolder
 from lerp.pipeline.stage import StageContext
@@ -86,7 +86,7 @@ def learner_init(ctx: StageContext) -> ActorInit | None:
     actions = BCPolicy.load(ctx.input("bc")).act(states, np.random.default_rng(0))
     ctx.log(f"the learner's actor starts from BC ({len(states)} demonstration states, log std "
             f"{cfg.rl.learner_log_std})")
-    return ActorInit(states, actions, cfg.rl.learner_log_std)
+    return ActorInit(states, actions, cfg.rl.learner_log_std, critic_warmup=cfg.rl.critic_warmup)
 
 
 def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any, Any]:
@@ -94,7 +94,9 @@ def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any
     of ``rl.draw``) on the reward ``reward`` describes (:func:`~lerp.algorithms.ppo.train_ppo`'s model / reward_fn
     arguments), the ground truth hidden; saves the policy and the last training episodes into the stage folder.
     On a fixed reward (``model``, not a ``reward_fn`` that learns beside PPO) it keeps snapshots at every point
-    of the learning curve and goes on from the last one after an interruption (:mod:`lerp.algorithms.snapshot`)."""
+    of the learning curve and goes on from the last one after an interruption (:mod:`lerp.algorithms.snapshot`).
+    PPO trains on the run's device (``--device``) on a fixed reward; beside a ``reward_fn`` that learns from PPO's
+    policy (the adversarial methods' discriminators, GIRIL) on the CPU, where that reward's networks are."""
     cfg = ctx.cfg
     snapshots = (Snapshotting(ctx.snapshot, cfg.rl.curve_every or max(cfg.rl.steps // 10, 1), ctx.fingerprint,
                               ctx.input_contents)
@@ -103,12 +105,9 @@ def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any
                               threads=cfg.threads, eval_every=cfg.rl.curve_every,
                               eval_episodes=cfg.rl.curve_episodes, desc=desc,
                               deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps,
-                              init=learner_init(ctx), snapshots=snapshots, target_kl=cfg.rl.target_kl, **reward)
-    if (ctx.out / "resumed.json").exists():
-        steps = [int(r["from_timesteps"]) for r in read_json(ctx.out / "resumed.json")]
-        ctx.log(f"went on from its snapshot at step {steps[-1]}" + (
-            f" (interrupted {len(steps)} times, gone on from steps {', '.join(map(str, steps))})" if len(steps) > 1
-            else ""))
+                              init=learner_init(ctx), snapshots=snapshots, target_kl=cfg.rl.target_kl,
+                              device=ctx.device if reward.get("reward_fn") is None else "cpu", **reward)
+    ctx.log_resumes()
     PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
     write_json(ctx.out / "train_episodes.json", {"true_return_last20": list(cb.true_returns),
                                                  "learned_return_last20": list(cb.learned_returns)})

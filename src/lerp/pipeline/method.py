@@ -5,7 +5,9 @@ of the same stage list, :data:`PREFERENCE_STAGES`, differing only in the reward 
 of another shape (GAIL trains its reward with the policy, SSRR fits a curve to noise levels) is a plugin: one
 module of :mod:`lerp.methods` defining ``METHOD`` (or ``METHODS``) with the stages it brings
 (``Method.own_stages``), listed in ``_PLUGINS``. The plugins import this module; it imports them by name only,
-when the registry is first read.
+when the registry is first read. A plugin declares its stages, each naming its code (``Stage.run`` as
+``"module:function"``), and imports no torch or Stable-Baselines3: the command line's parser reads this
+registry.
 
 A method may bring its own settings: a frozen dataclass (``Method.options``, fields made with
 ``lerp.config.setting``, documented like the core sections') that becomes the config section named after

@@ -13,13 +13,14 @@ from typing import Any
 
 from lerp.analysis.report import write_report
 from lerp.config import Config, to_dict
+from lerp.devices import select_device
 from lerp.errors import LerpError
 from lerp.io import write_json
 from lerp.pipeline import stage as _stage
 from lerp.pipeline.method import get_method
+from lerp.pipeline.registry import STAGES, get_stage
 from lerp.pipeline.runs import RunFolder, partial_dir
 from lerp.pipeline.stage import RunOptions, Stage, check_stages
-from lerp.pipeline.stages import STAGES, get_stage
 
 
 def method_stages(cfg: Config, options: RunOptions | None = None) -> list[Stage]:
@@ -41,6 +42,7 @@ def run_stage(name: str, run: RunFolder, cfg: Config, options: RunOptions | None
     """Run one stage by name (its inputs must have finished) and return its folder."""
     options = options or RunOptions()
     stage = get_stage(name)
+    select_device(cfg.device)  # a device this machine lacks is refused before anything runs
     with run.lock(wait):
         check_stages([stage], run, cfg, options)
         write_json(run.root / "config.json", to_dict(cfg))
@@ -66,6 +68,7 @@ def run_all(out: str | Path, cfg: Config, overwrite: bool = False, reuse: str | 
             raise LerpError(f"unknown stage {name!r}; the stages of {cfg.method} are: {', '.join(names)}")
     if reuse is not None and not (Path(reuse) / "config.json").is_file():  # else no stage would be found there
         raise LerpError(f"--reuse {reuse} is not a lerp run folder (no config.json)")
+    select_device(cfg.device)  # a device this machine lacks is refused before the folder is touched
     run = open_run(out, cfg, mend=overwrite)
     with run.lock(wait):
         check_stages(stages, run, cfg, options)

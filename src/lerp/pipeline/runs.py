@@ -6,7 +6,7 @@ Layout::
     RUN/<stage>/config.json       the stage's resolved config and fingerprint
     RUN/<stage>/...               artifacts (npz, safetensors + json, png)
     RUN/<stage>/DONE              written last: the stage finished, with the sha256 of every file it wrote and
-                                  the versions of the stack that made it
+                                  the versions of the stack that made it (and the device it ran on)
     RUN/.lock, RUN/.lock.json     the lock of the process working on the folder, and who holds it
 
 A stage is built in ``RUN/.<stage>.partial`` and renamed into place only once ``DONE`` is written,
@@ -265,12 +265,15 @@ class RunFolder:
 
     @contextmanager
     def stage(self, name: str, config: dict[str, Any], inputs: list[str],
-              overwrite: bool = False, redo: bool = False) -> Iterator[Path | None]:
+              overwrite: bool = False, redo: bool = False,
+              stack: dict[str, str] | None = None) -> Iterator[Path | None]:
         """Run a stage: yields a fresh partial folder to fill, or ``None`` if the stage is already done.
 
         ``inputs`` names the stages read; their fingerprints enter this stage's fingerprint, so a stage
         built on changed inputs counts as changed too. A finished stage whose files are damaged is an
         error unless ``redo`` or ``overwrite``; ``redo`` rebuilds a finished stage whatever its state.
+        ``stack``: what the marker's stack record holds beside :func:`~lerp.stack.stack_versions` (the device the
+        stage ran on), read once the stage has filled its folder.
         """
         record = self.record(name, config, inputs)  # requires the inputs finished and intact
         final = self.root / name
@@ -298,7 +301,8 @@ class RunFolder:
             sync_tree(partial)  # the files on disk before the marker that vouches for them
             write_json(partial / MARKER, {"format": 2, "seconds": round(time.time() - start, 2),
                                           "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
-                                          "stack": stack_versions(), "files": file_checksums(partial)}, durable=True)
+                                          "stack": {**stack_versions(), **(stack or {})},
+                                          "files": file_checksums(partial)}, durable=True)
         except BaseException:  # the stage failed, or its files or marker could not be written (a full disk)
             shutil.rmtree(partial, ignore_errors=True)  # nothing half-made is left behind (or counted on)
             raise

@@ -1,22 +1,25 @@
 """The Stage type and the one runner that every stage goes through.
 
 A :class:`Stage` names the config it reads, the stages whose outputs it reads and a code version; its
-``run`` function only fills a fresh folder. :func:`run_stage` does the rest for every stage alike: the
-fingerprint (the stage's code version, the settings it reads and its inputs' fingerprints), skipping a
-finished stage, refusing a changed one (or replacing it with ``--overwrite``), copying a matching stage
-from another run (``--reuse``), the ``DONE`` marker and the timing (:class:`~lerp.pipeline.runs.RunFolder`).
+``run`` function (or ``"module:function"``, where the function is: imported only when the stage is built, so
+that a stage is declared without its libraries) only fills a fresh folder. :func:`run_stage` does the rest
+for every stage alike: the fingerprint (the stage's code version, the settings it reads and its inputs'
+fingerprints), skipping a finished stage, refusing a changed one (or replacing it with ``--overwrite``),
+copying a matching stage from another run (``--reuse``), the ``DONE`` marker and the timing
+(:class:`~lerp.pipeline.runs.RunFolder`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import time
 import zlib
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from threadpoolctl import threadpool_limits
 
@@ -24,6 +27,21 @@ from lerp.config import Config, fingerprint_view, to_dict
 from lerp.io import read_json
 from lerp.pipeline.method import get_method
 from lerp.pipeline.runs import RunFolder, copy_finished_stage
+
+if TYPE_CHECKING:
+    import torch
+
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _resolved(ref: _F | str) -> _F:
+    """``ref``, or the function it names, ``"module:function"``, from its module (imported now)."""
+    if not isinstance(ref, str):
+        return ref
+    module, _, name = ref.partition(":")
+    function: _F = getattr(importlib.import_module(module), name)
+    return function
 
 
 def stage_seed(seed: int, stage: str) -> int:
@@ -57,6 +75,18 @@ class StageContext:
     out: Path
     options: RunOptions
     stage: Stage
+    stack: dict[str, str] = field(default_factory=dict)
+    """What the stage adds to the stack record of its ``DONE`` marker (:func:`run_stage`: ``device``)."""
+
+    @property
+    def device(self) -> torch.device:
+        """The device this stage's networks train on (``cfg.device``, :func:`lerp.devices.select_device`), noted
+        as the stage's ``device`` in its marker's stack record; a stage that never asks computes on the CPU."""
+        from lerp.devices import describe_device, select_device  # here: the parser imports this module, not torch
+
+        device = select_device(self.cfg.device)
+        self.stack["device"] = describe_device(device)
+        return device
 
     @property
     def seed(self) -> int:
@@ -89,6 +119,15 @@ class StageContext:
     def log(self, msg: str) -> None:
         log(f"{self.stage.name}: {msg}")
 
+    def log_resumes(self) -> None:
+        """Say where the stage's PPO went on from its snapshot, if it did (``resumed.json``, written by
+        :func:`~lerp.algorithms.ppo.train_ppo`): the last step, and every one after more than one interruption."""
+        if (self.out / "resumed.json").exists():
+            steps = [int(r["from_timesteps"]) for r in read_json(self.out / "resumed.json")]
+            self.log(f"went on from its snapshot at step {steps[-1]}" + (
+                f" (interrupted {len(steps)} times, gone on from steps {', '.join(map(str, steps))})"
+                if len(steps) > 1 else ""))
+
 
 @dataclass(frozen=True)
 class Stage:
@@ -97,17 +136,23 @@ class Stage:
     name: str
     help: str
     """One line for ``lerp --help`` and the stage's subcommand."""
-    run: Callable[[StageContext], None]
+    run: Callable[[StageContext], None] | str
+    """What fills the stage's folder: a function, or where one is, ``"module:function"`` (as an entry point names
+    it), imported when the stage runs (:meth:`code`). A declared stage names its code so, and the registries are
+    read (by the command line's parser too) without the implementation and the libraries it imports."""
     reads: tuple[str, ...] = ()
-    """Config it depends on: sections (``"bc"``) or single fields (``"demos.deterministic"``)."""
+    """Config it depends on: sections (``"bc"``) or single fields (``"demos.deterministic"``). ``threads`` and
+    ``device`` are never among them: how a stage computes, not what, so that a stage finished on one machine is
+    skipped, or gone on with, on another."""
     inputs: tuple[str, ...] = ()
     """Stages whose outputs it reads (their fingerprints enter this one's); ``"@reward"`` and ``"@policy"``
     stand for the run's method's reward and policy stages (``Method.reward_stage``, ``.policy_stage``),
     ``"@init"`` for BC's stage where the learner starts from BC (``rl.learner_init``) and for nothing otherwise."""
     version: int = 1
     """Code version: bump it when a change of the stage's code changes what it writes."""
-    from_file: Callable[[Config, str], tuple[dict[str, Any], tuple[str, ...]]] | None = None
-    """For a stage that can import a user's file (``--demos``): its config record and inputs then."""
+    from_file: Callable[[Config, str], tuple[dict[str, Any], tuple[str, ...]]] | str | None = None
+    """For a stage that can import a user's file (``--demos``): its config record and inputs then (a function, or
+    ``"module:function"`` as :attr:`run`)."""
     needs_demonstrator: bool = False
     """Skipped when the demonstrations come from a file (there is no demonstrator)."""
     option_fields: type | None = None
@@ -115,10 +160,15 @@ class Stage:
     options (``None``: all of them); e.g. AIRL's stage reads AIRL's options only, so that SSRR, whose first
     step it is, reuses a finished AIRL run's stage."""
 
+    def code(self) -> Callable[[StageContext], None]:
+        """The function that fills the stage's folder (:attr:`run`), its module imported now where ``run`` names
+        one: the runner asks for it when the stage is to be built (:func:`run_stage`)."""
+        return _resolved(self.run)
+
     def record(self, cfg: Config, options: RunOptions) -> tuple[dict[str, Any], tuple[str, ...]]:
         """The config record that enters the fingerprint, and the input stages."""
         if options.demos_file is not None and self.from_file is not None:
-            from_file, inputs = self.from_file(cfg, options.demos_file)
+            from_file, inputs = _resolved(self.from_file)(cfg, options.demos_file)
             return {"version": self.version, **from_file}, inputs
         conf: dict[str, Any] = {"version": self.version}
         for key in self.reads:
@@ -169,10 +219,11 @@ def run_stage(stage: Stage, run: RunFolder, cfg: Config, options: RunOptions) ->
             log(f"{stage.name}: reused from {options.reuse}")
     built = False
     was_done = run.is_done(stage.name)
-    with run.stage(stage.name, conf, list(inputs), options.overwrite, stage.name in options.redo) as out:
+    stack = {"device": "cpu"}  # until the stage asks for its device (StageContext.device)
+    with run.stage(stage.name, conf, list(inputs), options.overwrite, stage.name in options.redo, stack) as out:
         if out is not None:
             with limited_threads(cfg.threads):
-                stage.run(StageContext(run, cfg, out, options, stage))
+                stage.code()(StageContext(run, cfg, out, options, stage, stack))
             built = True
     return built or (not was_done and run.is_done(stage.name))  # put in place from its finished partial folder
 

@@ -1,20 +1,20 @@
-"""The core stages, those of the preference pipeline, each a :class:`~lerp.pipeline.stage.Stage` filling its
-folder, and the registry of every stage by name (:data:`STAGES`).
+"""The code of the core stages, those of the preference pipeline: the functions that fill their folders.
 
 demonstrator -> demos -> (unseen) -> bc -> rollouts -> pairs -> reward -> rl -> eval
 
-Each ``run`` function reads its inputs from the run folder and writes its artifacts into ``ctx.out``;
-fingerprints, skipping, reuse, markers and timing are the runner's (:func:`~lerp.pipeline.stage.run_stage`).
-What stages share (loading a run's inputs, the learner's PPO, the reward metrics) is
-:mod:`lerp.pipeline.helpers`, importable from here too. A method with other stages defines them in its own
-module and lists them in its ``Method.own_stages``; the registry reads :data:`CORE_STAGES` and those lists.
+The stages are declared in :mod:`lerp.pipeline.registry` (:data:`CORE_STAGES`, each naming its function here),
+which the runner imports this module from when a core stage is built; the registry's names (:data:`STAGES`,
+:func:`get_stage`, :func:`register`) are importable from here too. Each function reads its inputs from the run
+folder and writes its artifacts into ``ctx.out``; fingerprints, skipping, reuse, markers and timing are the
+runner's (:func:`~lerp.pipeline.stage.run_stage`). What stages share (loading a run's inputs, the learner's PPO,
+the reward metrics) is :mod:`lerp.pipeline.helpers`, importable from here too. A method with other stages
+declares them in its own module and lists them in its ``Method.own_stages``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
-from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from lerp.algorithms.bc import DemonstrationMMD, train_bc
-from lerp.algorithms.ppo import Checkpoints, train_ppo
+from lerp.algorithms.ppo import Checkpoints, Snapshotting, train_ppo
 from lerp.config import Config, PairsConfig
 from lerp.data import minari_io
 from lerp.data import trajectories as tj
@@ -43,15 +43,18 @@ from lerp.pipeline.helpers import (
     run_reward_metrics,
     train_learner,
 )
-from lerp.pipeline.method import Method, get_method, methods
+from lerp.pipeline.method import get_method
+from lerp.pipeline.registry import CORE_STAGES, STAGES, StageRegistry, get_stage, register
 from lerp.pipeline.runs import inside
-from lerp.pipeline.stage import Stage, StageContext, stage_seed
+from lerp.pipeline.stage import StageContext, stage_seed
 from lerp.policies import BCPolicy, PPOPolicy, RandomPolicy
 from lerp.rewards.model import RewardModel
 from lerp.rewards.training import train_reward
 
 
 def _demonstrator(ctx: StageContext) -> None:
+    """PPO on the true reward with :class:`~lerp.algorithms.ppo.Checkpoints`; a snapshot after every checkpoint
+    (the checkpoints so far, their evaluations and the freeze kept in it), gone on from after an interruption."""
     cfg, d = ctx.cfg, ctx.cfg.demonstrator
     target = d.target_return
     when = f"a checkpoint reaches {target} or at {d.steps} steps" if target is not None else f"{d.steps} steps"
@@ -60,7 +63,9 @@ def _demonstrator(ctx: StageContext) -> None:
                        target, cfg.demos.deterministic, tuple(cfg.ppo.net_arch), episodes=d.checkpoint_episodes,
                        max_steps_per_episode=d.checkpoint_max_steps)
     train_ppo(cfg.task, cfg.ppo, d.steps + d.unseen_steps, ctx.seed, ctx.out, threads=cfg.threads,
-              desc="demonstrator", extra_callbacks=[ckpt])
+              desc="demonstrator", extra_callbacks=[ckpt], device=ctx.device,
+              snapshots=Snapshotting(ctx.snapshot, d.checkpoint_every, ctx.fingerprint, ctx.input_contents))
+    ctx.log_resumes()
     frozen = next(c for c in ckpt.saved if c["timesteps"] == ckpt.frozen_at)
     write_json(ctx.out / "demonstrator.json", {
         "demonstrator": frozen["checkpoint"], "timesteps": frozen["timesteps"],
@@ -118,7 +123,7 @@ def _bc(ctx: StageContext) -> None:
     cfg, b = ctx.cfg, ctx.cfg.bc
     demos = load_demos(ctx.run)
     seeds = [ctx.seed] + [stage_seed(cfg.seed, f"bc#candidate{k}") for k in range(1, b.candidates)]
-    candidates = [train_bc(demos, b, *task_spaces(cfg.task), seed) for seed in seeds]
+    candidates = [train_bc(demos, b, *task_spaces(cfg.task), seed, ctx.device) for seed in seeds]
     for policy, info in candidates:
         if not np.isfinite(info["best_val_loss"]) or not all(torch.isfinite(p).all() for p in policy.net.parameters()):
             raise LerpError(f"bc: training diverged (best validation loss {info['best_val_loss']}); not storing it "
@@ -211,7 +216,8 @@ def _reward(ctx: StageContext) -> None:
     ctx.log(f"{cfg.reward.ensemble} x {cfg.reward.hidden} networks, objective {cfg.reward.objective}, "
             f"{len(pairs['train'])} training pairs")
     model, info = train_reward(trajs, pairs["train"], pairs["val"], cfg.reward, *task_spaces(cfg.task),
-                               ctx.drawn_seed(cfg.reward.draw), frame_mask=get_task(cfg.task).frame_mask)
+                               ctx.drawn_seed(cfg.reward.draw), frame_mask=get_task(cfg.task).frame_mask,
+                               device=ctx.device)
     if not all(torch.isfinite(p).all() for p in model.parameters()):
         raise LerpError("reward: training diverged (non-finite weights); not storing it (try a lower "
                         "--reward-learning-rate)")
@@ -252,88 +258,6 @@ def _eval(ctx: StageContext) -> None:
         ctx.log(f"{name} {result[name]['mean']:.1f} +- {result[name]['std']:.1f} "
                 f"(length {result[name]['mean_length']:.0f}, progress {result[name]['mean_progress']:.1f})")
     write_json(ctx.out / "eval.json", result)
-
-
-CORE_STAGES: tuple[Stage, ...] = (
-    Stage("demonstrator", "train the partially trained PPO demonstrator on the true reward (keeps checkpoints)",
-          _demonstrator, reads=("ppo", "demonstrator", "demos.deterministic"), version=2,
-          needs_demonstrator=True),
-    Stage("demos", "record demonstrations with the demonstrator, or import them with --demos FILE.npz", _demos,
-          reads=("demos",), inputs=("demonstrator",), version=2, from_file=_demos_from_file),
-    Stage("unseen", "roll out the demonstrator's later checkpoints (better 'unseen' agents for lerp analyze)",
-          _unseen, reads=("unseen", "eval.max_steps"), inputs=("demonstrator",), version=2, needs_demonstrator=True),
-    Stage("bc", "behavioural cloning with early stopping (--demos FILE.npz to bring your own)", _bc,
-          reads=("bc",), inputs=("demos",), version=2),
-    Stage("rollouts", "noise-injected rollouts of BC, eq. (10), at every --noise-levels", _rollouts,
-          reads=("rollouts",), inputs=("bc",), version=2),
-    Stage("pairs", "ranked snippet pairs with their noise labels", _pairs,
-          reads=("pairs", "reward.ensemble"), inputs=("rollouts",), version=2),
-    Stage("reward", "train the reward ensemble with --objective (`lerp methods` lists them)", _reward,
-          reads=("reward",), inputs=("pairs",), version=3),
-    Stage("rl", "PPO on the learned reward (the ground truth is hidden from the learner)", _rl,
-          reads=("ppo", "rl", "eval.deterministic", "eval.max_steps"), inputs=("@reward", "@init"), version=2),
-    Stage("eval", "ground-truth evaluation of the learned policy, BC and a random policy", _eval,
-          reads=("eval", "method"), inputs=("@policy", "bc"), version=2),
-)
-"""The preference pipeline's stages, in order (:data:`~lerp.pipeline.method.PREFERENCE_STAGES`); every method
-runs some of them."""
-
-
-def _listed(core: Sequence[Stage], known: Mapping[str, Method]) -> dict[str, Stage]:
-    """The core stages, then every method's own stages (one object per name), by name."""
-    out: dict[str, Stage] = {}
-    for stage in (*core, *(s for m in known.values() for s in m.own_stages)):
-        if out.get(stage.name, stage) is not stage:
-            raise ValueError(f"stage {stage.name!r} is registered twice")
-        out[stage.name] = stage
-    return out
-
-
-class StageRegistry(Mapping[str, Stage]):
-    """Every stage by name: the core stages, then those of every method (``Method.own_stages``) in the order of
-    :func:`~lerp.pipeline.method.methods`, read when first looked up (and again when the methods are). A stage
-    set here (:func:`register`, or one put in place of another under its name) comes before the listed one."""
-
-    def __init__(self, core: Sequence[Stage]) -> None:
-        self._core = tuple(core)
-        self._listed: dict[str, Stage] = {}
-        self._listed_from: dict[str, Method] | None = None
-        self._set: dict[str, Stage] = {}
-
-    def _stages(self) -> dict[str, Stage]:
-        known = methods()
-        if known is not self._listed_from:
-            self._listed, self._listed_from = _listed(self._core, known), known
-        return {**self._listed, **self._set}
-
-    def __getitem__(self, name: str) -> Stage:
-        return self._stages()[name]
-
-    def __setitem__(self, name: str, stage: Stage) -> None:
-        self._set[name] = stage
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._stages())
-
-    def __len__(self) -> int:
-        return len(self._stages())
-
-
-STAGES = StageRegistry(CORE_STAGES)
-
-
-def register(stage: Stage) -> Stage:
-    """Add a stage no method lists (a method's own stages are in its ``Method.own_stages``)."""
-    if stage.name in STAGES and STAGES[stage.name] is not stage:
-        raise ValueError(f"stage {stage.name!r} is registered twice")
-    STAGES[stage.name] = stage
-    return stage
-
-
-def get_stage(name: str) -> Stage:
-    if name not in STAGES:
-        raise LerpError(f"unknown stage {name!r}; stages: {', '.join(STAGES)}")
-    return STAGES[name]
 
 
 __all__ = ["CORE_STAGES", "STAGES", "StageRegistry", "ctrl_cost", "get_stage", "learned_reward", "learner_init",

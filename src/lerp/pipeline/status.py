@@ -1,11 +1,11 @@
 """``lerp status RUN...``: where runs stand, read from their folders (no lock taken, nothing written).
 
 One row per run: its task, method and seed; the stages finished of those its method runs; the one under way
-(a partial folder) and, for a learner with a snapshot (under way or interrupted), the step it would go on
-from, the last point of its learning curve and how long ago that snapshot was saved (while it runs, its speed in
-this attempt and the time left at that speed); the process working on it (the lock's owner note, if that
-process holds the lock now); and, once evaluated, the final return against the demonstrations'. A long run
-is looked at, not waited for or disturbed.
+(a partial folder) and, for a learner or a demonstrator with a snapshot (under way or interrupted), the step it
+would go on from, the last point of its learning curve (the demonstrator's: its last checkpoint's evaluation) and
+how long ago that snapshot was saved (while it runs, its speed in this attempt and the time left at that speed);
+the process working on it (the lock's owner note, if that process holds the lock now); and, once evaluated, the
+final return against the demonstrations'. A long run is looked at, not waited for or disturbed.
 
 A sweep folder (``lerp sweep``'s ``--out``), or any of its entries (``SWEEP/*``), stands for the run folders in
 it: its shared folders (``SWEEP/shared/``) and its runs (``SWEEP/runs/``).
@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from lerp.config import from_dict
+from lerp.config import Config, from_dict
 from lerp.errors import LerpError
 from lerp.io import read_json
 from lerp.pipeline.runs import LOCK, LOCK_OWNER, MARKER, partial_dir, snapshot_dir
@@ -108,6 +108,19 @@ def _duration(seconds: float) -> str:
         else f"{seconds:.0f} s"
 
 
+def _budget(cfg: Config, stage: str, state: dict[str, Any]) -> tuple[int, list[dict[str, Any]]]:
+    """The steps the PPO of a stage with a snapshot (its ``state.json``) trains for, and its curve so far: the
+    learner's budget and learning curve; the demonstrator's (to its freeze and the unseen steps after it, once it
+    froze) and its checkpoints' evaluations."""
+    if stage != "demonstrator":
+        return cfg.rl.steps, (state.get("progress") or {}).get("curve", [])
+    d = cfg.demonstrator
+    kept = (state.get("kept") or {}).get("checkpoints") or {}
+    frozen, most = kept.get("frozen_at"), d.steps + d.unseen_steps
+    steps = most if frozen is None else min(int(frozen) + d.unseen_steps, most)
+    return steps, [{"timesteps": c["timesteps"], "mean_return": c["eval_return"]} for c in kept.get("saved", [])]
+
+
 def run_status(root: str | Path) -> dict[str, Any]:
     """Where the run in ``root`` stands (see the module docstring), as a dict."""
     from lerp.pipeline import method_stages
@@ -133,10 +146,10 @@ def run_status(root: str | Path) -> dict[str, Any]:
         except (OSError, LerpError):
             continue
         timesteps = int(state.get("timesteps", 0))
-        out["learner"] = {"stage": n, "snapshot_timesteps": timesteps, "steps": cfg.rl.steps,
-                          "curve": (state.get("progress") or {}).get("curve", []),
+        steps, curve = _budget(cfg, n, state)
+        out["learner"] = {"stage": n, "snapshot_timesteps": timesteps, "steps": steps, "curve": curve,
                           "snapshot_age_s": round(max(time.time() - saved, 0.0)),
-                          **(_pace(partial_dir(root, n), timesteps, saved, cfg.rl.steps, root / LOCK_OWNER)
+                          **(_pace(partial_dir(root, n), timesteps, saved, steps, root / LOCK_OWNER)
                              if out["held_by"] else {})}
     if (root / "report.json").is_file():
         report = read_json(root / "report.json")

@@ -30,7 +30,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from lerp.data.transitions import states
+from lerp.data.transitions import IndexedTransitions, Transitions, states
 from lerp.envs.base import action_features, is_discrete, pays_control_cost
 from lerp.nets import mlp
 from lerp.nets.cnn import kept_rows
@@ -103,20 +103,33 @@ def train_cvae(s: np.ndarray, acts: np.ndarray, s_next: np.ndarray, act_space: A
                ) -> tuple[CVAE | FrameCVAE, list[dict[str, float]]]:
     """Train the CVAE on transitions (s, a, s'); actions as the env gives them. Frame stacks (uint8
     [N, C, H, W]) get :class:`FrameCVAE` (``hidden`` does not apply; ``frame_mask`` rows are zeroed)."""
+    feats = action_features(act_space, acts).astype(np.float32)
+    tr = Transitions(s, feats, s_next, np.zeros(len(s), dtype=bool))
+    return train_cvae_on(tr, act_space, hidden, updates, batch_size, learning_rate, kl_weight, action_weight, seed,
+                         show_progress, frame_mask)
+
+
+def train_cvae_on(tr: Transitions | IndexedTransitions, act_space: Any, hidden: Sequence[int], updates: int,
+                  batch_size: int, learning_rate: float, kl_weight: float, action_weight: float, seed: int,
+                  show_progress: bool = True, frame_mask: Sequence[Sequence[int]] = ()
+                  ) -> tuple[CVAE | FrameCVAE, list[dict[str, float]]]:
+    """:func:`train_cvae` on transitions ``tr`` (``acts`` their action features), each batch drawn with
+    ``take``: on :meth:`Transitions.of`'s indexed states no array of the s' is ever built."""
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    feats = action_features(act_space, acts).astype(np.float32)
+    shape = tr.states.shape if isinstance(tr, IndexedTransitions) else tr.obs.shape
     model: CVAE | FrameCVAE
-    if s.ndim == 4:
-        model = FrameCVAE(s.shape[1], feats.shape[1], is_discrete(act_space), frame_mask)
+    if len(shape) == 4:
+        model = FrameCVAE(shape[1], tr.acts.shape[1], is_discrete(act_space), frame_mask)
     else:
-        model = CVAE(s.shape[1], feats.shape[1], hidden, s.mean(0), s.std(0) + 1e-6, is_discrete(act_space))
+        s = tr.obs  # the s_t of the transitions, for the standardisation (vectors: small)
+        model = CVAE(shape[1], tr.acts.shape[1], hidden, s.mean(0), s.std(0) + 1e-6, is_discrete(act_space))
     opt = torch.optim.Adam(model.parameters(), lr=learning_rate)
     history = []
     with progress(updates, "giril cvae", "update", disable=not show_progress) as bar:
         for u in range(1, updates + 1):
-            rows = rng.integers(len(s), size=min(batch_size, len(s)))
-            loss, parts = model.loss(s[rows], feats[rows], s_next[rows], kl_weight, action_weight)
+            b = tr.take(rng.integers(len(tr), size=min(batch_size, len(tr))))
+            loss, parts = model.loss(b.obs, b.acts, b.next_obs, kl_weight, action_weight)
             opt.zero_grad()
             loss.backward()
             opt.step()

@@ -6,7 +6,8 @@ with N_m one of the normalisers below (``--reward-norm``), p the ensemble penalt
 the task's control penalty (Box actions only). :class:`LearnedReward` computes it for the RL wrapper
 and for the reward analysis, so the correlations reported are those of the reward the learner saw.
 
-A new normaliser is a function ``(model, clip) -> Normalizer`` and an entry in ``NORMALIZERS``.
+A new normaliser is a name and its line in :data:`lerp.rewards.reward_norms.REWARD_NORMS` (what config
+validation reads) and a function ``(model, clip) -> Normalizer`` under that name in ``_FACTORIES``.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from lerp.data.trajectories import Trajectory
 from lerp.envs.base import action_features, pays_control_cost
 from lerp.errors import LerpError
 from lerp.rewards.model import RewardModel, fast_ensemble
+from lerp.rewards.reward_norms import REWARD_NORMS
 
 
 class Normalizer(Protocol):
@@ -91,18 +93,20 @@ def _softplus(members: np.ndarray, learning: bool) -> np.ndarray:
     return np.logaddexp(0.0, members)
 
 
-NORMALIZERS: dict[str, tuple[str, Callable[[RewardModel, float], Normalizer]]] = {
-    "scale": ("divided by its std on the training data", lambda m, c: Affine(0.0, _stats(m)[1], c)),
-    "fixed": ("minus its training mean, then divided by its std", lambda m, c: Affine(*_stats(m)[:2], c)),
-    "floor": ("minus its mean on the noisiest rollouts, then divided by its std",
-              lambda m, c: Affine(_stats(m)[2], _stats(m)[1], c)),
-    "running": ("running mean/std of the learner's states, clip 100 (D-REX)", Running),
-    "sigmoid": ("sigmoid of the raw output (D-REX on Atari)", lambda m, c: _sigmoid),
-    "sigmoid-fixed": ("sigmoid of the output minus its training mean, divided by its std",
-                      lambda m, c: Squashed(Affine(*_stats(m)[:2], c))),
-    "none": ("the raw output", lambda m, c: _identity),
-    "softplus": ("-log(1 - sigmoid(r)) of a discriminator's logit r (GAIL)", lambda m, c: _softplus),
+_FACTORIES: dict[str, Callable[[RewardModel, float], Normalizer]] = {
+    "scale": lambda m, c: Affine(0.0, _stats(m)[1], c),
+    "fixed": lambda m, c: Affine(*_stats(m)[:2], c),
+    "floor": lambda m, c: Affine(_stats(m)[2], _stats(m)[1], c),
+    "running": Running,
+    "sigmoid": lambda m, c: _sigmoid,
+    "sigmoid-fixed": lambda m, c: Squashed(Affine(*_stats(m)[:2], c)),
+    "none": lambda m, c: _identity,
+    "softplus": lambda m, c: _softplus,
 }
+NORMALIZERS: dict[str, tuple[str, Callable[[RewardModel, float], Normalizer]]] = {
+    name: (summary, _FACTORIES[name]) for name, summary in REWARD_NORMS.items()}
+"""Name -> (what it does, :data:`~lerp.rewards.reward_norms.REWARD_NORMS`' line; its factory ``(model, clip)``), in
+``REWARD_NORMS``' order (a name without a factory fails here, at import)."""
 
 
 def get_normalizer(name: str, model: RewardModel, clip: float = 100.0) -> Normalizer:

@@ -75,12 +75,14 @@ class SnippetIndex:
         return self.frames[torch.as_tensor(self.frame_start[idx][..., None] + np.arange(self.stack))]
 
     def outputs(self, model: RewardModel) -> torch.Tensor:
-        """Every member's raw output on every transition, [M, n] (image stacks a chunk at a time)."""
+        """Every member's raw output on every transition, [M, n] (image stacks a chunk at a time), on the model's
+        device."""
+        device = model.in_mean.device
         if self.frames is None:
-            return model(self.x)
+            return model(self.x.to(device))
         chunk = IMAGE_CHUNK
-        return torch.cat([model(self.rows(np.arange(i, min(i + chunk, self.n)))) for i in range(0, self.n, chunk)],
-                         dim=1)
+        return torch.cat([model(self.rows(np.arange(i, min(i + chunk, self.n))).to(device))
+                          for i in range(0, self.n, chunk)], dim=1)
 
     def gather(self, pairs: PairSet, rows: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         """Inputs [B, 2, L, n_in] and mask [B, 2, L] of the better (0) and worse (1) snippets."""
@@ -103,8 +105,9 @@ def snippet_returns(model: RewardModel, m: int, index: SnippetIndex, pairs: Pair
     if model.is_image and not torch.is_grad_enabled() and len(rows) > IMAGE_PAIRS:
         return torch.cat([snippet_returns(model, m, index, pairs, rows[i:i + IMAGE_PAIRS], precision)
                           for i in range(0, len(rows), IMAGE_PAIRS)])
-    x, mask = index.gather(pairs, rows)
-    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bfloat16"):
+    device = model.in_mean.device  # the inputs stay on the CPU and go over a batch of pairs at a time
+    x, mask = (t.to(device, non_blocking=True) for t in index.gather(pairs, rows))
+    with torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bfloat16"):
         r = model.member_forward(x, m)
     return (r.float() * mask).sum(-1)
 
@@ -118,7 +121,7 @@ def pair_accuracy(model: RewardModel, index: SnippetIndex, pairs: PairSet, membe
         for i in range(0, len(pairs), batch):
             rows = np.arange(i, min(i + batch, len(pairs)))
             ret = torch.stack([snippet_returns(model, m, index, pairs, rows) for m in members]).mean(0)
-            out.append((ret[:, 0] > ret[:, 1]).numpy())
+            out.append((ret[:, 0] > ret[:, 1]).cpu().numpy())
     return np.concatenate(out) if out else np.zeros(0, dtype=bool)
 
 
@@ -133,30 +136,36 @@ def output_statistics(model: RewardModel, trajs: Sequence[Trajectory], index: Sn
         model.out_std.copy_(outs.std(1) + 1e-8)
         etas = np.array([t.eta for t in trajs])
         noisiest = np.repeat(etas == np.nanmax(etas), [len(t) for t in trajs])
-        model.out_floor.copy_(outs[:, torch.as_tensor(noisiest)].mean(1))
+        model.out_floor.copy_(outs[:, torch.as_tensor(noisiest, device=outs.device)].mean(1))
 
 
 def _loss(ret: torch.Tensor, pairs: PairSet, rows: np.ndarray, cfg: RewardConfig,
           distance: np.ndarray | None) -> torch.Tensor:
-    """Mean preference loss of the objective on the returns [B, 2] of pairs ``rows``."""
-    loss = preference_loss(ret[:, 0], ret[:, 1], torch.as_tensor(pairs.eta_better[rows]).float(),
-                           torch.as_tensor(pairs.eta_worse[rows]).float(), cfg.objective, cfg.eta_floor,
-                           None if distance is None else torch.as_tensor(distance[rows]).float())
+    """Mean preference loss of the objective on the returns [B, 2] of pairs ``rows`` (on the returns' device)."""
+
+    def on(values: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(values, device=ret.device).float()
+
+    loss = preference_loss(ret[:, 0], ret[:, 1], on(pairs.eta_better[rows]), on(pairs.eta_worse[rows]), cfg.objective,
+                           cfg.eta_floor, None if distance is None else on(distance[rows]))
     assert isinstance(loss, torch.Tensor)
     return loss.mean()
 
 
 def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg: RewardConfig,
                  obs_space: Any, act_space: Any, seed: int, show_progress: bool = True,
-                 frame_mask: Sequence[tuple[int, int]] = ()) -> tuple[RewardModel, dict[str, Any]]:
+                 frame_mask: Sequence[tuple[int, int]] = (),
+                 device: str | torch.device = "cpu") -> tuple[RewardModel, dict[str, Any]]:
     """Train each ensemble member on its pairs (``train.member == m``) with ``cfg.objective``.
 
     Image observations get the CNN reward (inputs scaled to [0, 1], ``frame_mask`` rows zeroed;
-    ``standardize_obs``, ``clip_inputs`` and ``hidden`` do not apply to it)."""
+    ``standardize_obs``, ``clip_inputs`` and ``hidden`` do not apply to it). The members train on ``device``
+    (:mod:`lerp.devices`; built on the CPU, so from the same weights on any device, the rollouts kept there);
+    the model returned is on the CPU."""
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     objective = get_objective(cfg.objective)
-    precision = resolve_precision(cfg.precision)
+    precision = resolve_precision(cfg.precision, device)
     distances: dict[str, np.ndarray | None] = {"train": None, "val": None}
     if objective.pair_distances is not None:
         distances.update(objective.pair_distances(trajs, {"train": train, "val": val}, act_space))
@@ -173,6 +182,7 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
         z = (index.x - model.in_mean) / model.in_std
         model.in_lo.copy_(z.min(0).values)
         model.in_hi.copy_(z.max(0).values)
+    model.to(device)
     history: list[dict[str, Any]] = []
     summary: list[dict[str, Any]] = []
     total = cfg.ensemble * cfg.max_updates
@@ -216,5 +226,6 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
                         "updates": update, "pairs": int(len(rows_m))})
     bar.close()
     output_statistics(model, trajs, index)
+    model.cpu()  # saved, and read by RL and the metrics, on the CPU
     model.meta = {"objective": cfg.objective, "eta_floor": cfg.eta_floor, "precision": precision}
     return model.eval(), {"members": summary, "history": history, "precision": precision}
