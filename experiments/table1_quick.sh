@@ -33,7 +33,7 @@ collect() {
     [ -e "$report" ] || continue
     run=$(basename "$(dirname "$report")")
     # a report of an older schema is made again from its run folder, so that every report says its learner
-    if grep -q '"schema_version": 2' "$report"; then lerp report "$(dirname "$report")" > /dev/null; fi
+    if grep -q '"schema_version": 2' "$report"; then lerp report --out "$(dirname "$report")" > /dev/null; fi
     mkdir -p "$OUT/runs/$run"
     cp "$report" "$OUT/runs/$run/report.json"
   done

@@ -27,6 +27,7 @@ from lerp.analysis.summary import verdict  # noqa: E402
 from lerp.analysis.table import padded_limits  # noqa: E402
 from lerp.config import Config  # noqa: E402
 from lerp.data import trajectories as tj  # noqa: E402
+from lerp.data.quality import data_notes  # noqa: E402
 from lerp.envs import family_of, get_task  # noqa: E402
 from lerp.io import read_json, save_figure, write_json, write_text  # noqa: E402
 from lerp.methods import get_method  # noqa: E402
@@ -73,6 +74,9 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
         v = verdict({"task": cfg.task, "demos": demos, "rl": rl})
         if v.startswith("does not beat") or "only by surviving" in v:
             notes.append(f"The learned policy {v}.")
+    curve = _maybe(root / "rollouts" / "noise_curve.json") if run.is_done("rollouts") else None
+    if demos and curve:  # is there something to rank? (said by the pairs stage as it draws them)
+        notes += data_notes(demos["mean"], curve)
     frozen = _maybe(root / "demonstrator" / "demonstrator.json") if run.is_done("demonstrator") else None
     if demos and frozen and (note := freeze_note(frozen, demos["mean"], cfg.demonstrator.checkpoint_episodes)):
         notes.append(note)
@@ -106,7 +110,7 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
         "objective": cfg.reward.objective if method.objective is not None else None,
         "seed": cfg.seed, "preset": cfg.preset, "progress_label": family.progress_label, "demos": demos,
         "bc": ev["bc"] if ev else None, "random": ev["random"] if ev else None,
-        "noise_curve": _maybe(root / "rollouts" / "noise_curve.json") if run.is_done("rollouts") else None,
+        "noise_curve": curve,
         "reward": reward, "rl": rl,
         "curve": _maybe(root / policy_stage / "curve.json") if policy_stage and run.is_done(policy_stage) else None,
         "timing": timing, "stack": stacks, "notes": notes, "learner": learner_settings(cfg),

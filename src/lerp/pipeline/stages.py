@@ -27,6 +27,7 @@ from lerp.config import Config, PairsConfig
 from lerp.data import minari_io
 from lerp.data import trajectories as tj
 from lerp.data.pairs import PairSet, make_pairs
+from lerp.data.quality import data_notes
 from lerp.data.rollouts import collect, noise_curve, noise_rollouts
 from lerp.envs import get_task, task_spaces
 from lerp.errors import LerpError
@@ -194,6 +195,8 @@ def _pairs(ctx: StageContext) -> None:
     cfg, p = ctx.cfg, ctx.cfg.pairs
     rng = np.random.default_rng(ctx.seed)
     train_trajs, held = load_rollouts(ctx.run), load_rollouts(ctx.run, "heldout")
+    for note in data_notes(tj.summary(load_demos(ctx.run))["mean"], noise_curve(train_trajs)):
+        ctx.log(note)  # is there something to rank? (lerp.data.quality; the report says it too)
     kw = pair_settings(p)
     members = [make_pairs(train_trajs, p.pairs_per_member, rng=rng, member=m, **kw)
                for m in range(cfg.reward.ensemble)]
