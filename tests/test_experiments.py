@@ -19,8 +19,8 @@ if str(ROOT) not in sys.path:  # experiments/ is a top-level package beside src/
 from experiments import common, regenerate  # noqa: E402
 
 MODULES = ["atari", "baselines", "bc_selection", "curve_budget", "diagnose", "draws", "exploit", "extrapolation",
-           "freeze_check", "lever", "pair_cues", "paper_preset", "perf_check", "posture", "ppo_stability", "quick",
-           "regenerate", "reliability", "reward_tables"]
+           "freeze_check", "gpu_atari_paper_stage", "lever", "pair_cues", "paper_preset", "perf_check", "posture",
+           "ppo_stability", "quick", "regenerate", "reliability", "reward_tables"]
 
 
 def report(task: str, method: str, seed: int, ret: float, demos: float = 500.0, progress: float = 40.0,
@@ -227,3 +227,21 @@ def test_regenerate_rebuilds_committed_tables_byte_for_byte() -> None:
                "results/levers/epl10-hc/compare.md"]
     assert len(regenerate.selected(folders)) == 3
     assert regenerate.main(["--check", *folders]) == 0
+
+
+def test_every_committed_table_has_its_run_reports_committed_beside_it():
+    """A ``table1.json`` under results/ counts only runs whose ``report.json`` is tracked in its ``runs/``
+    (an ignore rule that swallowed them would leave a table without a source)."""
+    import subprocess
+
+    tracked = set(subprocess.run(["git", "ls-files", "results"], cwd=ROOT, capture_output=True, text=True,
+                                 check=True).stdout.split())
+    tables = sorted(ROOT.glob("results/**/table1.json"))
+    for table in tables:
+        folder = table.parent.relative_to(ROOT)
+        reports = [json.loads((ROOT / p).read_text()) for p in tracked
+                   if p.startswith(f"{folder}/runs/") and p.endswith("/report.json")]
+        have = {(r["task"], r.get("method") or r.get("objective"), r["seed"]) for r in reports}
+        counted = {(row["task"], m, seed) for row in json.loads(table.read_text())["rows"]
+                   for m, cell in row["methods"].items() for seed in cell["seeds"]}
+        assert counted <= have, (str(folder), sorted(counted - have)[:5])
