@@ -18,7 +18,8 @@ if str(ROOT) not in sys.path:  # experiments/ is a top-level package beside src/
 
 from experiments import common, regenerate  # noqa: E402
 
-MODULES = ["atari", "baselines", "bc_selection", "curve_budget", "diagnose", "draws", "exploit", "extrapolation",
+MODULES = ["atari", "baselines", "bc_selection", "curve_budget", "diagnose", "draws", "early_collapse", "exploit",
+           "extrapolation",
            "freeze_check", "gpu_atari_paper_stage", "lever", "pair_cues", "paper_preset", "perf_check", "posture",
            "ppo_stability", "quick", "regenerate", "reliability", "reward_tables"]
 
@@ -129,6 +130,13 @@ def test_curve_budget_quick_and_diagnose_read_reports_only(lab: Path) -> None:
     run("diagnose", lab / "base", "--out", lab / "d.md")
     assert "beats the demonstrations on 2 of 3 seeds" in (lab / "d.md").read_text()
     assert json.loads((lab / "d.json").read_text())[1]["suspect"]
+
+
+def test_early_collapse_names_the_learner_that_falls_in_its_first_updates(lab: Path) -> None:
+    run("early_collapse", lab / "draw2", "--out", lab / "e.md")
+    text = (lab / "e.md").read_text()
+    assert "| HalfCheetah-v5-lerp-1 | 500 (1000) | 0 (1000) | -50 (1000) at 100k | -302 | yes | no |" in text
+    assert "Collapsed early: 1 runs, 0 beat" in text and "Did not collapse: 2 runs, 2 beat" in text
 
 
 def test_bc_selection_reads_the_bc_stage_beside_the_report(lab: Path) -> None:
