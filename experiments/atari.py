@@ -77,7 +77,7 @@ def tables(runs: list[Path], out: Path, collect: bool = False) -> str:
                      f"{stages} | {sum(t.values()) / 60:.0f} |")
     lines += ["", "Returns are full games (10 evaluation games a policy, stochastic; the deterministic mode in "
               "brackets, +- the std over the games); the score is also the progress measure, so "
-              "`lerp.analysis.table.beats_with_progress` is the score above the demonstrations' mean. Demonstrator "
+              "`lerp.outcome.beats_with_progress` is the score above the demonstrations' mean. Demonstrator "
               "frozen at: from the run folder's `demonstrator/demonstrator.json` (n/a where only the report is kept)."]
     return "\n".join(lines) + "\n"
 

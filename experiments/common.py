@@ -11,8 +11,9 @@ import numpy as np
 
 from lerp.analysis import stats
 from lerp.analysis.summary import choose_mode, in_mode, load_reports
-from lerp.analysis.table import beats_with_progress, find_runs
+from lerp.analysis.table import find_runs
 from lerp.errors import LerpError
+from lerp.outcome import beats_with_progress
 
 PAIRED_REPS = 10_000
 """Resamples of the paired bootstrap (seed 0): the interval of every lever table."""

@@ -41,7 +41,7 @@ def table(runs: list[dict[str, Any]], title: str = "") -> str:
             f"{ms([o['rl']['mean_progress'] if o else None for o in others], 1)} | "
             f"{sum(beats(o) for o in others if o)} of {len(rs)} |")
     lines += ["", "Mean +- sample std over seeds (n - 1). beats+: seeds whose learned policy is above the "
-              "demonstrations' mean return with at least their progress (`lerp.analysis.table.beats_with_progress`). "
+              "demonstrations' mean return with at least their progress (`lerp.outcome.beats_with_progress`). "
               "Other mode: the same policy evaluated with its mean action (deterministic).", "", "Per run:", "",
               "| run | demos (return, m) | learned policy (return +- std over episodes, length, m) | beats+ | "
               "other mode (return, m) | beats+ |", "|---|---|---|---|---|---|"]

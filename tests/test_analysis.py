@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from lerp.analysis.metrics import correlation, preference_accuracy
-from lerp.analysis.summary import summarize, verdict
+from lerp.analysis.summary import summarize
+from lerp.outcome import verdict
 
 
 def test_correlation_hand_computed():
@@ -130,7 +131,7 @@ def test_freeze_note_flags_a_lucky_freeze_test_only():
     """HalfCheetah-v5 seed 5 (quick): the test read 515 over 3 episodes against a target of 500, and the
     demonstrations averaged -317; a demonstrator that reached its target, or one frozen at its step budget
     without a target, gets no note."""
-    from lerp.analysis.report import freeze_note
+    from lerp.pipeline.report import freeze_note
 
     lucky = {"eval_return": 515.3, "target_return": 500, "reached_target": True}
     note = freeze_note(lucky, -316.8, 3)

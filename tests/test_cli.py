@@ -750,7 +750,7 @@ def _report(returns, demos_mean, demos_best, method="lerp"):
 
 
 def test_a_runs_learning_curve_holds_the_demonstrations_best_inside_its_frame(tmp_path, figures):
-    import lerp.analysis.report as report
+    import lerp.pipeline.report as report
 
     report.write_plots(_report([8.0, 15.0, 11.0], 75.8, 78.6), tmp_path)
     (ax,) = figures()[0].axes

@@ -179,3 +179,29 @@ def test_no_module_imports_one_that_imports_it_back():
     assert not circles, "import circles: " + "; ".join(
         " <-> ".join(c) + " (" + ", ".join(f"{a} imports {b}" for a in c for b in sorted(graph[a]) if b in c) + ")"
         for c in circles)
+
+
+
+def test_no_module_of_the_pipeline_imports_the_analysis():
+    """The analysis reads run folders through the pipeline, so no module of ``lerp.pipeline`` (which writes
+    each run's report) imports one of ``lerp.analysis``: at the top, inside a function or for type checking."""
+    import lerp
+
+    root = Path(lerp.__file__).parent
+    files = sorted((root / "pipeline").rglob("*.py"))
+    assert {"runner.py", "report.py"} <= {f.name for f in files}
+    upward = []
+    for path in files:
+        package = ["lerp", *path.relative_to(root).parent.parts]
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = package[: len(package) - node.level + 1] if node.level else []
+                names = [".".join([*base, *([node.module] if node.module else [])])]
+                names += [f"{names[0]}.{alias.name}" for alias in node.names]
+            else:
+                continue
+            upward += [f"{path.relative_to(root.parent)}:{node.lineno} imports {n}" for n in names
+                       if n == "lerp.analysis" or n.startswith("lerp.analysis.")]
+    assert not upward, "the pipeline imports the analysis: " + "; ".join(sorted(set(upward)))

@@ -141,7 +141,7 @@ def _dispatch(args: argparse.Namespace) -> int:
             print(f"{dataset_id}: {folder}")
         return 0
     from lerp import pipeline
-    from lerp.analysis.report import write_report
+    from lerp.pipeline.report import write_report
     from lerp.pipeline.runs import RunFolder
     from lerp.pipeline.stage import RunOptions
 

@@ -27,7 +27,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lerp.analysis import stats  # noqa: E402
-from lerp.analysis.report import plot_reward_scatter  # noqa: E402
 from lerp.config import from_dict  # noqa: E402
 from lerp.data import trajectories as tj  # noqa: E402
 from lerp.envs import get_task, task_spaces  # noqa: E402
@@ -35,6 +34,7 @@ from lerp.errors import LerpError  # noqa: E402
 from lerp.io import read_json, write_json  # noqa: E402
 from lerp.pipeline.helpers import run_reward_metrics  # noqa: E402
 from lerp.pipeline.method import get_method  # noqa: E402
+from lerp.pipeline.report import plot_reward_scatter  # noqa: E402
 from lerp.pipeline.runs import RunFolder  # noqa: E402
 
 SETS = ("synthetic", "initial", "unseen", "better")

@@ -11,9 +11,9 @@ from typing import Any
 import numpy as np
 
 from lerp.analysis import stats
-from lerp.envs import family_of, get_task
 from lerp.errors import LerpError
 from lerp.io import read_json
+from lerp.outcome import verdict
 from lerp.pipeline.method import methods
 
 
@@ -64,41 +64,6 @@ def in_mode(r: dict[str, Any], mode: str) -> dict[str, Any] | None:
         return dict(rl)
     return {**{k: v for k, v in rl.items() if k != "other_mode"}, **other,
             "other_mode": {k: v for k, v in rl.items() if k in other}}
-
-
-def _num(x: float) -> str:
-    """A return for a sentence: no decimals from 10 on, one below; never '-0'."""
-    text = f"{x:.0f}" if abs(x) >= 10 else f"{x:.1f}"
-    return text.lstrip("-") if float(text) == 0 else text
-
-
-def _can_win_by_surviving(task: str | None) -> bool:
-    """Whether standing still until the time limit can pass for progress: on tasks that end at a fall and
-    whose progress measure is neither survival itself (CartPole) nor the return (Atari's score);
-    HalfCheetah cannot fall."""
-    try:
-        family = family_of(task or "")
-        return get_task(task or "").terminates and not (family.survival_counts_as_progress
-                                                         or family.progress_is_return)
-    except LerpError:  # a report of a task this version does not know: keep the check
-        return True
-
-
-def verdict(r: dict[str, Any]) -> str:
-    """One honest sentence on whether a run beat its demonstrator, and how."""
-    d, rl = r.get("demos"), r.get("rl")
-    if not d or not rl:
-        return "incomplete run"
-    vs = f"({_num(rl['mean'])} vs {_num(d['mean'])})"
-    if rl["mean"] <= d["mean"]:
-        return f"does not beat the demonstrations {vs}"
-    prog, dprog = rl.get("mean_progress") or 0.0, d.get("mean_progress") or 0.0
-    unit = r.get("progress_label", "forward progress (m)")
-    if _can_win_by_surviving(r.get("task")) and prog < max(1.0, 0.5 * dprog):
-        return (f"beats the demonstrations' mean {vs} only by surviving: {unit} {prog:.1f} against the "
-                f"demonstrations' {dprog:.1f}")
-    best = " and their best" if rl["mean"] > d["best"] else ""
-    return f"beats the demonstrations' mean{best} {vs}, {unit} {prog:.1f} (demonstrations {dprog:.1f})"
 
 
 def summarize(reports: list[dict[str, Any]]) -> tuple[str, dict[str, Any]]:

@@ -14,7 +14,6 @@ Reads every run's ``report.json`` (a sweep folder's ``runs/``, or run folders na
 
 from __future__ import annotations
 
-import math
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
@@ -30,6 +29,8 @@ from lerp.analysis import stats  # noqa: E402
 from lerp.analysis.summary import choose_mode, in_mode, load_reports  # noqa: E402
 from lerp.errors import LerpError  # noqa: E402
 from lerp.io import save_figure, write_json  # noqa: E402
+from lerp.outcome import beats_with_progress  # noqa: E402
+from lerp.plotting import curve_style, padded_limits  # noqa: E402
 
 
 def find_runs(paths: Sequence[str | Path]) -> tuple[list[Path], list[Path]]:
@@ -61,17 +62,6 @@ def _ms(v: list[float | None]) -> tuple[float, float]:
 
 def _num(x: float, digits: int = 1) -> str:
     return "n/a" if not np.isfinite(x) else f"{x:.{digits}f}"
-
-
-def beats_with_progress(r: dict[str, Any]) -> bool:
-    """Above the demonstrations' mean return *and* at least their forward progress (the project's criterion: a
-    higher return earned by standing until the time limit does not count). Where a run has no progress
-    measure, the return alone."""
-    prog, dprog = r["rl"].get("mean_progress"), r["demos"].get("mean_progress")
-    above = bool(r["rl"]["mean"] > r["demos"]["mean"])
-    if prog is None or dprog is None or not (np.isfinite(prog) and np.isfinite(dprog)):
-        return above
-    return above and bool(prog >= dprog)
 
 
 def learner_label(learner: dict[str, Any] | None) -> str:
@@ -274,28 +264,6 @@ def figure1(reports: list[dict[str, Any]], t: dict[str, Any], path: Path) -> Non
     fig.tight_layout()
     save_figure(fig, path)
     plt.close(fig)
-
-
-_STYLES = ("-", "--", "-.", ":")
-_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
-
-
-def curve_style(k: int) -> dict[str, Any]:
-    """The line of the ``k``-th method of a panel: its own line style and marker, each later one thinner and with
-    smaller markers and drawn above the earlier ones, so that two methods with the same curve both show."""
-    return {"ls": _STYLES[k % len(_STYLES)], "marker": _MARKERS[k % len(_MARKERS)], "lw": max(2.6 - 0.4 * k, 0.8),
-            "ms": max(7.0 - 0.8 * k, 2.5), "markevery": 1, "mfc": "none" if k % 2 else None}
-
-
-def padded_limits(values: list[float], pad: float = 0.08) -> tuple[float, float]:
-    """Axis limits holding every finite value with ``pad`` of their span free on either side (a horizontal line
-    at the extreme value then lies inside the frame, not on its border); one value: +- 1, or +- 5% of it."""
-    finite = [float(v) for v in values if v is not None and math.isfinite(v)]
-    if not finite:
-        return 0.0, 1.0
-    lo, hi = min(finite), max(finite)
-    span = hi - lo if hi > lo else max(abs(hi) * 0.05, 1.0)
-    return lo - pad * span, hi + pad * span
 
 
 def aggregates_plot(t: dict[str, Any], path: Path) -> None:

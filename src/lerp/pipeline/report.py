@@ -1,4 +1,5 @@
-"""``report.json`` (a stable contract), ``report.md`` and PNG plots of one run.
+"""``report.json`` (a stable contract), ``report.md`` and PNG plots of one run: what the runner writes at the end
+of every run, and ``lerp report`` on a run folder.
 
 report.json keys (schema 3; schema 2 had no ``learner``): ``task``, ``method``, ``objective``, ``seed``,
 ``preset``, ``progress_label``, ``demos`` {returns, mean, best, ...}, ``bc`` {mean, std, ...}, ``random``
@@ -23,17 +24,17 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from lerp.analysis.summary import verdict  # noqa: E402
-from lerp.analysis.table import padded_limits  # noqa: E402
 from lerp.config import Config  # noqa: E402
 from lerp.data import trajectories as tj  # noqa: E402
 from lerp.data.quality import data_notes  # noqa: E402
 from lerp.envs import family_of, get_task  # noqa: E402
 from lerp.io import read_json, save_figure, write_json, write_text  # noqa: E402
 from lerp.methods import get_method  # noqa: E402
+from lerp.outcome import verdict  # noqa: E402
 from lerp.pipeline.helpers import rl_reward_settings, run_reward_metrics  # noqa: E402
 from lerp.pipeline.runs import RunFolder  # noqa: E402
 from lerp.pipeline.stages import STAGES  # noqa: E402
+from lerp.plotting import padded_limits  # noqa: E402
 
 SCHEMA_VERSION = 3
 

@@ -11,7 +11,6 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from lerp.analysis.report import write_report
 from lerp.config import Config, to_dict
 from lerp.devices import select_device
 from lerp.errors import LerpError
@@ -19,6 +18,7 @@ from lerp.io import write_json
 from lerp.pipeline import stage as _stage
 from lerp.pipeline.method import get_method
 from lerp.pipeline.registry import STAGES, get_stage
+from lerp.pipeline.report import write_report
 from lerp.pipeline.runs import RunFolder, partial_dir
 from lerp.pipeline.stage import RunOptions, Stage, check_stages
 
