@@ -48,8 +48,10 @@ def noise_curve_falls(curve: Sequence[dict[str, Any]]) -> dict[str, Any]:
     rows = sorted(curve, key=lambda c: c["eta"])
     etas = np.array([c["eta"] for c in rows], float)
     means = np.array([c["mean_return"] for c in rows], float)
-    rho = float(stats.spearmanr(etas, means)[0]) if len(rows) > 2 else float(np.sign(means[-1] - means[0]))
-    rho = rho if np.isfinite(rho) else 0.0  # every level the same return: no fall
+    if np.ptp(means) == 0:  # every level the same return: no fall
+        rho = 0.0
+    else:
+        rho = float(stats.spearmanr(etas, means)[0]) if len(rows) > 2 else float(np.sign(means[-1] - means[0]))
     _, random_mean, margin = random_margin(rows)
     low = means[: max(1, len(rows) // 3)]
     drop = float(low.mean() - random_mean)
