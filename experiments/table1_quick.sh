@@ -1,18 +1,26 @@
 #!/usr/bin/env bash
 # Table 1 at the quick preset with the landed defaults: every run made by `lerp sweep` into one sweep folder,
-# their reports collected under results/table1-quick/runs/, and the table made from those reports alone.
+# their reports collected under OUT/runs/, and the table made from those reports alone.
 #
-#   bash experiments/table1_quick.sh            # run (or resume) every phase, then collect and tabulate
-#   bash experiments/table1_quick.sh collect    # only collect the finished runs' reports and remake the table
+#   bash experiments/table1_quick.sh                    # MuJoCo: run (or resume) every phase, collect, tabulate
+#   bash experiments/table1_quick.sh collect            # only collect the finished runs' reports and remake the table
+#   TABLE=atari bash experiments/table1_quick.sh        # the seven Atari games (sweeps/table1-atari-quick,
+#                                                       # results/table1-atari-quick); `collect` as above
 #
-# Rerunning resumes: finished runs are skipped, interrupted ones go on from their last stage (the learner
-# from its snapshot). Phases run in order of what the defaults rest on; all share SWEEP's shared stages.
+# Rerunning resumes: finished runs are skipped, interrupted ones go on from their last stage (the demonstrator
+# and the learner from their snapshots). Phases run in order of what the table rests on; all share SWEEP's
+# shared stages. An Atari run at the quick preset takes 40-90 minutes on one core here.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-SWEEP=${SWEEP:-sweeps/table1-quick}
-OUT=${OUT:-results/table1-quick}
+TABLE=${TABLE:-mujoco}
+case $TABLE in
+  mujoco) SWEEP=${SWEEP:-sweeps/table1-quick}; OUT=${OUT:-results/table1-quick} ;;
+  atari) SWEEP=${SWEEP:-sweeps/table1-atari-quick}; OUT=${OUT:-results/table1-atari-quick} ;;
+  *) echo "TABLE is mujoco or atari, not $TABLE" >&2; exit 2 ;;
+esac
+GAMES=ALE/Enduro-v5,ALE/KungFuMaster-v5,ALE/Pong-v5,ALE/Qbert-v5,ALE/Seaquest-v5,ALE/SpaceInvaders-v5,ALE/MsPacman-v5
 
-phases=(
+mujoco_phases=(
   # the tasks that end at a fall, where the learner starts from BC: LERP, D-REX and GAIL on nine seeds,
   # three seeds at a time so that a partial sweep covers both tasks
   "--tasks Hopper-v5,Walker2d-v5 --methods lerp,drex,gail --seeds 0-2"
@@ -26,6 +34,15 @@ phases=(
   "--tasks HalfCheetah-v5,Hopper-v5,Walker2d-v5 --methods less,ssrr,lerp-l --seeds 0-2"
   "--tasks HalfCheetah-v5 --methods gail --seeds 0-2"
 )
+
+atari_phases=(
+  # every game of Table 1 with a value first (LERP and D-REX on the same data), then three seeds
+  "--tasks $GAMES --methods lerp,drex --seeds 0"
+  "--tasks $GAMES --methods lerp,drex --seeds 1-2"
+  # Table 1's Atari baselines on two games
+  "--tasks ALE/KungFuMaster-v5,ALE/MsPacman-v5 --methods gail,giril --seeds 0-2"
+)
+if [ "$TABLE" = atari ]; then phases=("${atari_phases[@]}"); else phases=("${mujoco_phases[@]}"); fi
 
 collect() {
   # each finished run's report (its learning curve inside) beside the table; nothing else of the run folder
