@@ -195,7 +195,8 @@ def _pairs(ctx: StageContext) -> None:
     cfg, p = ctx.cfg, ctx.cfg.pairs
     rng = np.random.default_rng(ctx.seed)
     train_trajs, held = load_rollouts(ctx.run), load_rollouts(ctx.run, "heldout")
-    for note in data_notes(tj.summary(load_demos(ctx.run))["mean"], noise_curve(train_trajs)):
+    curve = read_json(ctx.input("rollouts") / "noise_curve.json")  # the one the report reads too
+    for note in data_notes(tj.summary(load_demos(ctx.run))["mean"], curve):
         ctx.log(note)  # is there something to rank? (lerp.data.quality; the report says it too)
     kw = pair_settings(p)
     members = [make_pairs(train_trajs, p.pairs_per_member, rng=rng, member=m, **kw)
