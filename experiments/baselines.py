@@ -1,7 +1,7 @@
 """The condensed tables of results/baselines-quick.md, beside the paper's: returns in Table 1's layout and reward
 correlations in Table 2's, from the JSON that ``lerp summarize`` (``returns.json``) and ``lerp analyze``
 (``analysis/report.json``) wrote for the folder (experiments/make_baselines_quick.sh). Nothing is typed in by hand
-but the paper's numbers below (its Table 1 and Table 2).
+but the paper's Table 2 below (its Table 1 is in ``experiments.paper_numbers``).
 
     python -m experiments.baselines results/baselines-quick [--out results/baselines-quick/tables.md]
 """
@@ -12,14 +12,10 @@ import argparse
 from pathlib import Path
 
 from experiments.common import beats, emit, ms
+from experiments.paper_numbers import TABLE1
 from lerp.io import read_json
 
-PAPER_T1 = {  # Avg., Stdev. over nine trials (MuJoCo v2/v3, about 10M PPO steps)
-    "HalfCheetah-v5": {"bc": (393.4, 48.8), "random": (-291.6, 82.7), "drex": (908.0, 461.5), "gail": (-11.8, 22.5),
-                       "less": (356.3, 482.5), "lerp": (1106.8, 26.3)},
-    "Hopper-v5": {"bc": (973.2, 11.6), "random": (15.9, 8.9), "drex": (1541.1, 716.9), "gail": (1086.2, 569.0),
-                  "less": (2347.0, 930.5), "lerp": (2808.6, 471.4)},
-}
+PAPER_T1 = TABLE1  # Avg., Stdev. over nine trials (MuJoCo v2/v3, about 10M PPO steps)
 PAPER_T2 = {  # Pearson: synthetic, initial, unseen for drex, me-irl, lerp-l, lerp
     "HalfCheetah-v5": {"drex": (0.900, 0.748, 0.791), "me-irl": (0.820, 0.728, -0.372), "lerp-l": (0.908, 0.946, 0.830),
                        "lerp": (0.907, 0.778, 0.899)},

@@ -25,13 +25,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from experiments.common import beats, ms  # noqa: E402
+from experiments.paper_numbers import TABLE1  # noqa: E402
 from lerp.analysis import stats  # noqa: E402
 from lerp.analysis.summary import load_reports  # noqa: E402
 from lerp.errors import LerpError  # noqa: E402
 from lerp.io import read_json  # noqa: E402
 
 # the paper's Table 1, LERP, mean +- std over nine trials (v2/v3 tasks, about 10M PPO steps)
-PAPER = {"HalfCheetah-v5": (1106.8, 26.3), "Hopper-v5": (2808.6, 471.4), "Walker2d-v5": (1825.7, None)}
+PAPER = {task: row["lerp"] for task, row in TABLE1.items()}  # the paper's LERP (Avg., Stdev.)
 _RESUMED = re.compile(r"went on from its snapshot at ([0-9, ]+) steps")
 
 

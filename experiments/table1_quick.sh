@@ -55,6 +55,10 @@ collect() {
     cp "$report" "$OUT/runs/$run/report.json"
   done
   lerp table "$OUT/runs" --out "$OUT"
+  # the README's table of what the defaults reach is made from the MuJoCo table's runs
+  if [ "$OUT" = results/table1-quick ]; then
+    python -m experiments.reaches "$OUT/runs" --out "$OUT/reaches.md" --readme README.md
+  fi
 }
 
 if [ "${1:-}" != collect ]; then

@@ -21,7 +21,7 @@ from experiments import common, regenerate  # noqa: E402
 MODULES = ["atari", "baselines", "bc_selection", "curve_budget", "diagnose", "draws", "early_collapse", "exploit",
            "extrapolation",
            "freeze_check", "gpu_atari_paper_stage", "lever", "pair_cues", "paper_preset", "perf_check", "posture",
-           "ppo_stability", "quick", "regenerate", "reliability", "reward_tables"]
+           "ppo_stability", "quick", "reaches", "regenerate", "reliability", "reward_tables"]
 
 
 def report(task: str, method: str, seed: int, ret: float, demos: float = 500.0, progress: float = 40.0,
@@ -192,6 +192,30 @@ def test_baselines_and_reward_tables_from_the_summary_and_analysis_json(lab: Pat
     groups = json.loads((folder / "analysis" / "report.json").read_text())["groups"]
     assert groups[0]["corr_synthetic"]["std"] == pytest.approx(0.1)  # the sample std of 0.5, 0.6, 0.7
     assert "No figures are kept here." in (folder / "analysis" / "report.md").read_text()
+
+
+def test_reaches_counts_lerp_beside_drex_paired_by_seed_and_the_paper(lab: Path) -> None:
+    run("reaches", lab / "base", lab / "drex", "--out", lab / "reaches.md")
+    row = next(ln for ln in (lab / "reaches.md").read_text().splitlines() if ln.startswith("| HalfCheetah-v5"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    # LERP 600, 300, 900 against demonstrations of 500 with progress 40 >= 35: seeds 0 and 2 beat
+    assert cells[2:5] == ["2 of 3", "600 +- 300 (40.0 m)", "500 (35.0 m)"]
+    assert cells[5] == "433 +- 351 (40.0 m)"  # D-REX 400, 100, 800
+    # paired by seed: 200, 200, 100 -> +167, an interval inside [100, 200]
+    assert cells[6].startswith("+167 [+") and cells[6].endswith("(3 seeds)")
+    assert cells[7:] == ["1106.8", "908.0"]  # the paper's LERP and D-REX on HalfCheetah
+    readme = lab / "README.md"
+    readme.write_text(f"# x\n<!-- reaches: {lab / 'reaches.md'} -->\nold\n<!-- /reaches -->\nafter\n")
+    run("reaches", lab / "base", lab / "drex", "--out", lab / "reaches.md", "--readme", readme)
+    assert readme.read_text() == (f"# x\n<!-- reaches: {lab / 'reaches.md'} -->\n{(lab / 'reaches.md').read_text()}"
+                                  "<!-- /reaches -->\nafter\n")
+
+
+def test_the_readme_shows_the_committed_reaches_table() -> None:
+    """The README's table of what the defaults reach is the file `experiments.reaches` made from Table 1's runs."""
+    readme = (ROOT / "README.md").read_text()
+    block = readme.split("<!-- reaches: results/table1-quick/reaches.md -->\n")[1].split("<!-- /reaches -->")[0]
+    assert block == (ROOT / "results/table1-quick/reaches.md").read_text()
 
 
 def test_perf_check_arms_and_bf16(lab: Path) -> None:

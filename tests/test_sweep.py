@@ -68,6 +68,14 @@ def test_table_on_known_reports():
     # average increase over the demos' mean: A (200 - 100) / 100 = 1.0, B (300 - 200) / 200 = 0.5
     assert t["aggregates"]["lerp"]["increase_over_demos_mean"] == pytest.approx(0.75)
     assert t["improvement"]["lerp>drex"]["p"] == 1.0
+    # paired by seed on A (lerp - drex: 100 and 160); B has one common seed, too few for an interval
+    [d] = t["paired"]
+    assert (d["task"], d["a"], d["b"], d["seeds"], d["a_ahead"]) == ("A", "lerp", "drex", [0, 1], 2)
+    assert d["mean"] == 130 and 100 <= d["ci"][0] <= d["ci"][1] <= 160
+    assert "| A | lerp - drex | 2 | 130.0 | [" in markdown(t)
+    swapped = build([report("A", "lerp", 0, 10), report("A", "lerp", 1, 20), report("A", "drex", 0, 50),
+                     report("A", "drex", 1, 40)], reps=50)["paired"][0]
+    assert (swapped["a"], swapped["mean"], swapped["a_ahead"]) == ("drex", 30, 2)  # the method ahead is named first
 
 
 def test_table_names_each_learner_and_the_cells_that_mix_two():

@@ -9,7 +9,11 @@ Reads every run's ``report.json`` (a sweep folder's ``runs/``, or run folders na
   trials per method, one panel per task, the demonstrations' mean and best as lines;
 * aggregates over tasks (in ``table1.md``, ``aggregates.png``): IQM of demonstration-normalised scores
   with 95% stratified-bootstrap intervals, the probability that one method beats another, and the paper's
-  "average increase" over the demonstrations' mean and best (mean over tasks of (R - D) / |D|).
+  "average increase" over the demonstrations' mean and best (mean over tasks of (R - D) / |D|);
+* paired differences per task (in ``table1.md`` and ``table1.json``): for two methods run on the same seeds'
+  data, the mean over those seeds of the difference of their returns, with a 95% percentile bootstrap
+  interval over seeds (the fair comparison of two methods: each seed's demonstrations, BC and noise
+  rollouts are the same for both).
 """
 
 from __future__ import annotations
@@ -161,7 +165,32 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
             pairs[f"{a}>{b}"] = {"p": stats.probability_of_improvement(xs, ys),
                                  "ci": list(stats.improvement_interval(xs, ys, rng, reps)), "tasks": len(common)}
     return {"tasks": tasks, "methods": methods, "rows": rows, "aggregates": agg, "improvement": pairs,
-            "policy_mode": mode, "left_out": left_out}
+            "paired": paired_differences(rows, methods, rng, reps), "policy_mode": mode, "left_out": left_out}
+
+
+def paired_differences(rows: list[dict[str, Any]], methods: list[str], rng: np.random.Generator,
+                       reps: int = 2000) -> list[dict[str, Any]]:
+    """Per task and pair of methods with at least two seeds in common, ``a - b`` of their returns on each common
+    seed (the same data for both), its mean and 95% percentile bootstrap interval over seeds. ``a`` is the method
+    with the higher mean difference, so every ``mean`` is >= 0 and the interval says whether it could be 0."""
+    out = []
+    for row in rows:
+        for i, a in enumerate(methods):
+            for b in methods[i + 1:]:
+                ca, cb = row["methods"][a], row["methods"][b]
+                ra, rb = dict(zip(ca["seeds"], ca["returns"], strict=True)), dict(zip(cb["seeds"], cb["returns"],
+                                                                                     strict=True))
+                common = sorted(set(ra) & set(rb))
+                if len(common) < 2:
+                    continue
+                diff = np.array([ra[s] - rb[s] for s in common], float)
+                first, second = (a, b) if diff.mean() >= 0 else (b, a)
+                diff = diff if first == a else -diff
+                lo, hi = stats.stratified_bootstrap([diff], np.mean, rng, reps)
+                out.append({"task": row["task"], "a": first, "b": second, "seeds": common,
+                            "mean": float(diff.mean()), "ci": [lo, hi],
+                            "a_ahead": int((diff > 0).sum())})
+    return out
 
 
 def markdown(t: dict[str, Any]) -> str:
@@ -208,6 +237,15 @@ def markdown(t: dict[str, Any]) -> str:
                   "95% stratified bootstrap interval):", "", "| X > Y | P | 95% CI | tasks |", "|---|---|---|---|"]
         lines += [f"| {k.replace('>', ' > ')} | {v['p']:.2f} | [{v['ci'][0]:.2f}, {v['ci'][1]:.2f}] | {v['tasks']} |"
                   for k, v in t["improvement"].items()]
+    if t.get("paired"):
+        lines += ["", "## Paired differences", "",
+                  "Per task, two methods on the same seeds (the same demonstrations, BC and noise rollouts): the mean "
+                  "over those seeds of A's return minus B's, with a 95% percentile bootstrap interval over seeds; an "
+                  "interval that holds 0 does not order the two.", "",
+                  "| task | A - B | seeds | mean | 95% CI | seeds with A ahead |", "|---|---|---|---|---|---|"]
+        lines += [f"| {d['task']} | {d['a']} - {d['b']} | {len(d['seeds'])} | {_num(d['mean'])} | "
+                  f"[{_num(d['ci'][0])}, {_num(d['ci'][1])}] | {d['a_ahead']} of {len(d['seeds'])} |"
+                  for d in t["paired"]]
     lines += ["", "Figures: `figure1.png` (learning curves, mean +- std over trials), `aggregates.png` (IQM)."]
     return "\n".join(lines) + "\n"
 
