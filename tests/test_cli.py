@@ -319,6 +319,9 @@ def test_bad_options_and_paths(tmp_path):
     (("--method", "gail", "--objective", "drex"), "--objective is for the preference methods"),
     (("--reuse", "nowhere"), "--reuse nowhere is not a lerp run folder"),
     (("--target-kl", "0"), "rl.target_kl must be positive, got 0.0"),
+    (("--learner-anchor", "1"), "rl.learner_anchor pulls the learner toward the actor it was cloned from: it needs "
+                                "learner_init bc (this run's is scratch; --learner-init bc)"),
+    (("--learner-init", "bc", "--learner-anchor", "-1"), "rl.learner_anchor is a weight (0 or more)"),
 ])
 def test_a_bad_value_is_refused_in_one_line_before_anything_runs(tmp_path, args, pattern):
     """Values argparse refuses (a parse error, an integer option given inf) come out as lerp's own one-line error,

@@ -299,6 +299,69 @@ def test_critic_warmup_holds_the_cloned_actor_while_the_critic_learns(tmp_path):
     assert json.loads((tmp_path / "init.json").read_text())["critic_warmup"] == 2
 
 
+def test_bc_anchor_pulls_the_actor_back_toward_the_cloned_one_with_a_decaying_weight(tmp_path):
+    """``--learner-anchor``: the KL is torch's Gaussian KL(teacher || actor) and 0 at the teacher itself; its weight
+    falls linearly to 0 at the horizon; it joins every PPO gradient step of every update while the weight is above
+    0; on the same seed, PPO with the anchor ends nearer the cloned actor than PPO without it."""
+    import gymnasium as gym
+    from torch.distributions import Normal, kl_divergence
+
+    from lerp.algorithms.bc_anchor import BCAnchor
+    from lerp.algorithms.ppo import ActorInit
+    from lerp.policies import actor_head
+
+    env = gym.make("Hopper-v5")  # Hopper's own states to clone on, the kind the rollouts visit
+    obs, _ = env.reset(seed=0)
+    states_list = []
+    for _ in range(300):
+        states_list.append(obs)
+        obs, _, done, trunc, _ = env.step(0.3 * np.tanh(obs[:3] - obs[5:8]))
+        if done or trunc:
+            obs, _ = env.reset()
+    states = np.array(states_list, np.float32)
+    actions = np.tanh(states[:, 5:8]).astype(np.float32)
+    cfg = PPOConfig(n_envs=2, n_steps=64, batch_size=32, n_epochs=4)
+    updates = 6
+    steps = updates * cfg.n_envs * cfg.n_steps
+    kl_after: dict[float, float] = {}
+    for weight in (0.0, 20.0):
+        out = tmp_path / str(weight)
+        out.mkdir()
+        ppo, venv, _ = train_ppo("Hopper-v5", cfg, steps, seed=0, out=out,
+                                 init=ActorInit(states, actions, updates=50, anchor=weight, anchor_steps=2 * steps))
+        anchor = getattr(ppo, "bc_anchor", None)
+        seen = ppo.rollout_buffer.observations.reshape(-1, 11)  # the last rollout's states, as PPO saw them
+        x = torch.as_tensor(seen, dtype=torch.float32)
+        if weight:
+            assert anchor is not None and json.loads((out / "init.json").read_text())["anchor"] == weight
+            assert anchor.weight_at(0) == weight and anchor.weight_at(steps) == pytest.approx(weight / 2)
+            assert anchor.weight_at(2 * steps) == 0 and anchor.weight_at(3 * steps) == 0
+            # every update's every gradient step: 4 epochs x 128 / 32 minibatches
+            assert [h["steps"] for h in anchor.history] == [16] * updates
+            assert [h["weight"] for h in anchor.history] == [anchor.weight_at(128 * (i + 1)) for i in range(updates)]
+            with torch.no_grad():
+                mean = anchor.teacher_mean(seen)
+                ours = anchor.kl(ppo.policy, x, mean)
+                theirs = kl_divergence(Normal(mean, anchor.log_std.exp()),
+                                       Normal(actor_head(ppo.policy, x), ppo.policy.log_std.exp())).sum(-1).mean()
+            assert float(ours) == pytest.approx(float(theirs), rel=1e-4)
+            kl_after[weight] = float(ours)
+        else:
+            assert anchor is None
+            itself = BCAnchor(ppo, venv, 1.0, 1, seed=0)  # the trained actor as its own teacher: KL 0
+            with torch.no_grad():
+                assert float(itself.kl(ppo.policy, x, itself.teacher_mean(seen))) == pytest.approx(0.0, abs=1e-5)
+            # the cloned actor (the same regression) as the teacher of the run without the anchor
+            (tmp_path / "clone").mkdir()
+            clone, clone_venv, _ = train_ppo("Hopper-v5", cfg, 0, seed=0, out=tmp_path / "clone",
+                                             init=ActorInit(states, actions, updates=50))
+            teacher = BCAnchor(clone, clone_venv, 1.0, 1, seed=0)
+            with torch.no_grad():
+                mean = teacher.teacher_mean(np.asarray(clone_venv.normalize_obs(venv.unnormalize_obs(seen))))
+                kl_after[weight] = float(teacher.kl(ppo.policy, x, mean))
+    assert kl_after[20.0] < 0.6 * kl_after[0.0], kl_after  # measured: 0.65 against 1.45
+
+
 def test_learner_starts_from_bc_end_to_end(tmp_path):
     """``--learner-init bc`` in a run: BC's stage enters the learner's inputs (so its fingerprint), the fit is
     written beside the curve; ``scratch`` leaves the learner's inputs as they were; discrete actions refused."""
@@ -315,6 +378,16 @@ def test_learner_starts_from_bc_end_to_end(tmp_path):
                  "--until", "rl", "--learner-init", "scratch"]) == 0
     assert set(json.loads((scratch / "rl" / "config.json").read_text())["inputs"]) == {"reward"}
     assert not (scratch / "rl" / "init.json").exists()
+    # the anchor toward BC: a new learner (its fingerprint), recorded beside the fit and in the report's learner
+    anchored = tmp_path / "anchored"
+    assert main(["run", "--task", "Hopper-v5", "--preset", "smoke", "--out", str(anchored), "--reuse", str(out),
+                 "--learner-init", "bc", "--learner-anchor", "2", "--learner-anchor-steps", "1000"]) == 0
+    assert json.loads((anchored / "rl" / "init.json").read_text())["anchor"] == 2
+    rl_fp = lambda run: json.loads((run / "rl" / "config.json").read_text())["fingerprint"]  # noqa: E731
+    assert rl_fp(anchored) != rl_fp(out)
+    learner = json.loads((anchored / "report.json").read_text())["learner"]
+    assert (learner["anchor"], learner["anchor_steps"]) == (2, 1000)
+    assert json.loads((out / "report.json").read_text())["learner"]["anchor"] == 0
     assert main(["run", "--task", "CartPole-v1", "--preset", "smoke", "--out", str(tmp_path / "cp"),
                  "--learner-init", "bc"]) == 2
 

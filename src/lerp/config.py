@@ -214,6 +214,11 @@ class RLConfig:
     critic_warmup: int = _f(0, "with learner_init bc: PPO's first this many rollouts train the critic alone, the "
                             "cloned actor held (its first advantages come from a random critic); 0: the actor "
                             "moves from the first update", added=True)
+    learner_anchor: float = _f(0.0, "with learner_init bc: PPO's loss gains this weight times KL(cloned actor || "
+                               "actor) on the rollout's states, the weight decaying linearly to 0 over "
+                               "learner_anchor_steps steps (kickstarting); 0: none", added=True)
+    learner_anchor_steps: int = _f(200_000, "with learner_anchor: the steps over which its weight decays to 0",
+                                   added=True)
     draw: int = _f(0, "which draw of the learner's random numbers (PPO's initialisation, actions, environment "
                    "resets) on the same reward: 0 is the run seed's own; another value trains the learner afresh, "
                    "for measuring how much of an outcome is PPO's chance", added=True)
@@ -405,6 +410,12 @@ def validate(cfg: Config) -> None:
         raise LerpError(f"unknown rl.learner_init {cfg.rl.learner_init!r}; choose scratch or bc")
     if cfg.rl.critic_warmup < 0:
         raise LerpError(f"rl.critic_warmup counts PPO rollouts: 0 or more, not {cfg.rl.critic_warmup}")
+    if cfg.rl.learner_anchor < 0 or cfg.rl.learner_anchor_steps <= 0:
+        raise LerpError("rl.learner_anchor is a weight (0 or more) and rl.learner_anchor_steps a number of steps "
+                        f"(1 or more), not {cfg.rl.learner_anchor} and {cfg.rl.learner_anchor_steps}")
+    if cfg.rl.learner_anchor and cfg.rl.learner_init != "bc":
+        raise LerpError("rl.learner_anchor pulls the learner toward the actor it was cloned from: it needs "
+                        f"learner_init bc (this run's is {cfg.rl.learner_init}; --learner-init bc)")
     for name, draw in (("reward.draw", cfg.reward.draw), ("rl.draw", cfg.rl.draw)):
         if draw < 0:
             raise LerpError(f"{name} must be 0 (the run seed's own draw) or a positive draw number, not {draw}")

@@ -23,6 +23,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from torch.distributions import Distribution
 
 from lerp.algorithms import snapshot
+from lerp.algorithms.bc_anchor import BCAnchor
 from lerp.config import PPOConfig
 from lerp.data.rollouts import collect
 from lerp.envs import make_batch
@@ -290,7 +291,9 @@ class ActorInit:
     """Start PPO's actor from a given policy: its mean action regressed (MSE) on ``actions`` at ``states``
     (raw observations; VecNormalize's observation statistics are started from them, as if PPO had seen
     them), its log std set to ``log_std``. The critic keeps PPO's initialisation; with ``critic_warmup`` the actor
-    is held for PPO's first that many rollouts while the critic learns its values (:class:`HoldActor`)."""
+    is held for PPO's first that many rollouts while the critic learns its values (:class:`HoldActor`); with
+    ``anchor`` > 0 every PPO gradient step also pulls the actor toward the cloned one, with a weight that decays to
+    zero over ``anchor_steps`` steps (:class:`~lerp.algorithms.bc_anchor.BCAnchor`)."""
 
     states: np.ndarray
     actions: np.ndarray
@@ -299,6 +302,8 @@ class ActorInit:
     batch_size: int = 256
     learning_rate: float = 1e-3
     critic_warmup: int = 0
+    anchor: float = 0.0
+    anchor_steps: int = 0
 
     def apply(self, ppo: PPO, venv: VecNormalize, seed: int) -> float:
         """Fit the actor; returns the final mean squared error on all ``states``."""
@@ -374,9 +379,13 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, th
     if init is not None:  # what the learner starts from, beside its curve (and under a snapshot's weights)
         write_json(out / "init.json", {"from": "actor regressed on given actions", "states": len(init.states),
                                        "mse": init.apply(ppo, venv, seed), "log_std": init.log_std,
-                                       **({"critic_warmup": init.critic_warmup} if init.critic_warmup else {})})
+                                       **({"critic_warmup": init.critic_warmup} if init.critic_warmup else {}),
+                                       **({"anchor": init.anchor, "anchor_steps": init.anchor_steps}
+                                          if init.anchor else {})})
         if init.critic_warmup:
             callbacks.append(HoldActor(init.critic_warmup))
+        if init.anchor:
+            BCAnchor(ppo, venv, init.anchor, init.anchor_steps, seed).attach()
     checkpoints = next((c for c in extra_callbacks or [] if isinstance(c, Checkpoints)), None)
     kept = {"checkpoints": checkpoints} if checkpoints is not None else {}
     found = (snapshot.find(snapshots.folder, snapshots.fingerprint, snapshots.inputs, kept)

@@ -73,6 +73,8 @@ def learner_label(learner: dict[str, Any] | None) -> str:
     if not learner:
         return "not recorded"
     warm = f", critic warm-up {learner['critic_warmup']} rollouts" if learner.get("critic_warmup") else ""
+    if learner.get("anchor"):
+        warm += f", KL to BC {learner['anchor']:g} over {learner['anchor_steps']} steps"
     start = (f"from BC (log std {learner['init_log_std']:g}{warm})" if learner.get("init") == "bc"
              else f"from {learner.get('init', 'scratch')}")
     arch = " x ".join(str(h) for h in learner.get("net_arch", []))

@@ -85,9 +85,12 @@ def learner_init(ctx: StageContext) -> ActorInit | None:
     states = np.concatenate([t.obs[:-1] for t in load_demos(ctx.run)]).astype(np.float32)
     actions = BCPolicy.load(ctx.input("bc")).act(states, np.random.default_rng(0))
     warm = f", the critic alone for the first {cfg.rl.critic_warmup} rollouts" if cfg.rl.critic_warmup else ""
+    anchor = (f", pulled toward it with weight {cfg.rl.learner_anchor:g} decaying over "
+              f"{cfg.rl.learner_anchor_steps} steps" if cfg.rl.learner_anchor else "")
     ctx.log(f"the learner's actor starts from BC ({len(states)} demonstration states, log std "
-            f"{cfg.rl.learner_log_std}{warm})")
-    return ActorInit(states, actions, cfg.rl.learner_log_std, critic_warmup=cfg.rl.critic_warmup)
+            f"{cfg.rl.learner_log_std}{warm}{anchor})")
+    return ActorInit(states, actions, cfg.rl.learner_log_std, critic_warmup=cfg.rl.critic_warmup,
+                     anchor=cfg.rl.learner_anchor, anchor_steps=cfg.rl.learner_anchor_steps)
 
 
 def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any, Any]:

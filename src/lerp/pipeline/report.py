@@ -7,9 +7,10 @@ report.json keys (schema 3; schema 2 had no ``learner``): ``task``, ``method``, 
 corr_synthetic, corr_initial, ... of the reward PPO optimises; raw_* of the raw ensemble mean},
 ``rl`` {mean, std, mean_length, mean_progress, episodes, timesteps, policy_mode, other_mode {...}},
 ``curve`` [{timesteps, mean_return}], ``timing`` {stage: seconds}, ``notes`` [str], ``learner`` {algorithm,
-n_envs, n_steps, batch_size, n_epochs, learning_rate, net_arch, target_kl, init, init_log_std, critic_warmup}: the
-settings of the PPO that trained the evaluated policy (``null`` for methods without one, such as bc and random;
-absent in schema 2). A section whose stage has not run is ``null``.
+n_envs, n_steps, batch_size, n_epochs, learning_rate, net_arch, target_kl, init, init_log_std, critic_warmup,
+anchor, anchor_steps}: the settings of the PPO that trained the evaluated policy (``null`` for methods without one,
+such as bc and random; absent in schema 2; ``anchor`` and ``anchor_steps`` absent in reports made before them).
+A section whose stage has not run is ``null``.
 """
 
 from __future__ import annotations
@@ -129,7 +130,9 @@ def learner_settings(cfg: Config) -> dict[str, Any] | None:
             "n_epochs": p.n_epochs, "learning_rate": p.learning_rate, "net_arch": list(p.net_arch),
             "target_kl": rl.target_kl, "init": rl.learner_init,
             "init_log_std": rl.learner_log_std if rl.learner_init == "bc" else None,
-            "critic_warmup": rl.critic_warmup if rl.learner_init == "bc" else 0}
+            "critic_warmup": rl.critic_warmup if rl.learner_init == "bc" else 0,
+            "anchor": rl.learner_anchor if rl.learner_init == "bc" else 0.0,
+            "anchor_steps": rl.learner_anchor_steps if rl.learner_init == "bc" and rl.learner_anchor else None}
 
 
 def freeze_note(frozen: dict[str, Any], demos_mean: float, episodes: int) -> str | None:
