@@ -26,10 +26,10 @@ mujoco_phases=(
   "--tasks Hopper-v5,Walker2d-v5 --methods lerp,drex,gail --seeds 0-2"
   "--tasks Hopper-v5,Walker2d-v5 --methods lerp,drex,gail --seeds 3-5"
   "--tasks Hopper-v5,Walker2d-v5 --methods lerp,drex,gail --seeds 6-8"
+  # Ant-v5 and Humanoid-v5 (learner from BC): LERP and D-REX on three seeds
+  "--tasks Ant-v5,Humanoid-v5 --methods lerp,drex --seeds 0-2"
   # HalfCheetah-v5 (learner from scratch): LERP and D-REX on nine seeds
   "--tasks HalfCheetah-v5 --methods lerp,drex --seeds 0-8"
-  # Ant-v5 and Humanoid-v5: LERP and D-REX on three seeds
-  "--tasks Ant-v5,Humanoid-v5 --methods lerp,drex --seeds 0-2"
   # the paper's other columns on three seeds
   "--tasks HalfCheetah-v5,Hopper-v5,Walker2d-v5 --methods less,ssrr,lerp-l --seeds 0-2"
   "--tasks HalfCheetah-v5 --methods gail --seeds 0-2"
