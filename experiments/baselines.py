@@ -1,7 +1,7 @@
 """The condensed tables of results/baselines-quick.md, beside the paper's: returns in Table 1's layout and reward
 correlations in Table 2's, from the JSON that ``lerp summarize`` (``returns.json``) and ``lerp analyze``
 (``analysis/report.json``) wrote for the folder (experiments/make_baselines_quick.sh). Nothing is typed in by hand
-but the paper's Table 2 below (its Table 1 is in ``experiments.paper_numbers``).
+but the paper's Table 2 below (its Table 1 is in ``lerp.analysis.paper``).
 
     python -m experiments.baselines results/baselines-quick [--out results/baselines-quick/tables.md]
 """
@@ -12,7 +12,7 @@ import argparse
 from pathlib import Path
 
 from experiments.common import beats, emit, ms
-from experiments.paper_numbers import TABLE1
+from lerp.analysis.paper import TABLE1
 from lerp.io import read_json
 
 PAPER_T1 = TABLE1  # Avg., Stdev. over nine trials (MuJoCo v2/v3, about 10M PPO steps)

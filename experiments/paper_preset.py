@@ -25,8 +25,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from experiments.common import beats, ms  # noqa: E402
-from experiments.paper_numbers import TABLE1  # noqa: E402
 from lerp.analysis import stats  # noqa: E402
+from lerp.analysis.paper import TABLE1  # noqa: E402
 from lerp.analysis.summary import load_reports  # noqa: E402
 from lerp.errors import LerpError  # noqa: E402
 from lerp.io import read_json  # noqa: E402

@@ -5,7 +5,7 @@
 Per task: where the learner started, how many LERP seeds beat the demonstrations with their progress, LERP's and
 D-REX's return (mean +- sample std over seeds, mean progress beside it), the demonstrations', LERP minus D-REX
 paired by seed (the same data for both) with its 95% percentile bootstrap interval, and the paper's LERP and D-REX
-(:mod:`experiments.paper_numbers`). Nothing in it is typed in but the paper's numbers. With ``--readme`` the
+(:mod:`lerp.analysis.paper`). Nothing in it is typed in but the paper's numbers. With ``--readme`` the
 table also replaces the README's block that names the ``--out`` file (``<!-- reaches: FILE -->`` ... ``<!-- /reaches
 -->``), so that the README shows what the file holds.
 """
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from experiments.common import beats, by_seed, emit, method_of, ms, paired_interval, reports
-from experiments.paper_numbers import TABLE1
+from lerp.analysis.paper import TABLE1
 
 
 def _start(runs: list[dict[str, Any]]) -> str:

@@ -54,7 +54,7 @@ collect() {
     mkdir -p "$OUT/runs/$run"
     cp "$report" "$OUT/runs/$run/report.json"
   done
-  lerp table "$OUT/runs" --out "$OUT"
+  lerp table "$OUT/runs" --out "$OUT" --paper
   # the README's table of what the defaults reach is made from the MuJoCo table's runs
   if [ "$OUT" = results/table1-quick ]; then
     python -m experiments.reaches "$OUT/runs" --out "$OUT/reaches.md" --readme README.md

@@ -78,6 +78,22 @@ def test_table_on_known_reports():
     assert (swapped["a"], swapped["mean"], swapped["a_ahead"]) == ("drex", 30, 2)  # the method ahead is named first
 
 
+def test_table_puts_the_papers_table_1_beside_the_cells_it_has(tmp_path):
+    from lerp.analysis.table import paper_rows
+
+    reps = [report("Hopper-v5", "lerp", 0, 150), report("Hopper-v5", "lerp", 1, 250),
+            report("Hopper-v5", "ssrr", 0, 90), report("A", "lerp", 0, 10)]
+    t = build(reps, reps=50)
+    t["paper"] = paper_rows(t)
+    got = {(r["task"], r["method"]): r for r in t["paper"]}
+    assert set(got) == {("Hopper-v5", "bc"), ("Hopper-v5", "random"), ("Hopper-v5", "lerp")}  # no ssrr, no task A
+    assert (got[("Hopper-v5", "lerp")]["paper_avg"], got[("Hopper-v5", "lerp")]["paper_stdev"]) == (2808.6, 471.4)
+    md = markdown(t)
+    assert "| Hopper-v5 | lerp | 200.0 +- 70.7 (2) | 2808.6 +- 471.4 |" in md
+    assert "| Hopper-v5 | random | 0.0 | 15.9 +- 8.9 |" in md
+    assert "Beside the paper" not in markdown(build(reps, reps=50))  # only when asked
+
+
 def test_table_names_each_learner_and_the_cells_that_mix_two():
     ppo = {"algorithm": "PPO", "n_envs": 8, "n_steps": 256, "batch_size": 256, "n_epochs": 10,
            "learning_rate": 3e-4, "net_arch": [64, 64], "target_kl": None, "init": "bc", "init_log_std": -1.0}

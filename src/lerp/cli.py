@@ -116,7 +116,7 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "table":
         from lerp.analysis.table import write_table
 
-        write_table(args.runs, Path(args.out), args.seed)
+        write_table(args.runs, Path(args.out), args.seed, paper=args.paper)
         print((Path(args.out) / "table1.md").read_text())
         return 0
     if args.command == "status":

@@ -242,6 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("runs", nargs="+", help="sweep folders or run folders")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default: 0)")
+    p.add_argument("--paper", action="store_true",
+                   help="add the paper's Table 1 (Avg., Stdev.) beside each task and method it has")
     p = sub.add_parser("status", help="where runs stand: stages finished, the learner's step, the process on it")
     p.add_argument("runs", nargs="+", help="run folders, or sweep folders (their runs)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")

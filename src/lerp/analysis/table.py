@@ -248,6 +248,7 @@ def markdown(t: dict[str, Any]) -> str:
         lines += [f"| {d['task']} | {d['a']} - {d['b']} | {len(d['seeds'])} | {_num(d['mean'])} | "
                   f"[{_num(d['ci'][0])}, {_num(d['ci'][1])}] | {d['a_ahead']} of {len(d['seeds'])} |"
                   for d in t["paired"]]
+    lines += paper_lines(t)
     lines += ["", "Figures: `figure1.png` (learning curves, mean +- std over trials), `aggregates.png` (IQM)."]
     return "\n".join(lines) + "\n"
 
@@ -324,10 +325,46 @@ def aggregates_plot(t: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
-def write_table(paths: Sequence[str | Path], out: Path, seed: int = 0, reps: int = 2000) -> dict[str, Any]:
+def paper_rows(t: dict[str, Any]) -> list[dict[str, Any]]:
+    """The paper's Table 1 (:data:`lerp.analysis.paper.TABLE1`) beside each of ``t``'s cells it has: per task,
+    BC, random and each method, this table's Avg., Stdev. and trials, and the paper's Avg. and Stdev."""
+    from lerp.analysis.paper import TABLE1
+
+    out = []
+    for row in t["rows"]:
+        theirs = TABLE1.get(row["task"], {})
+        ours = {"bc": (row["bc"][0], row["bc"][1], None), "random": (row["random"], None, None),
+                **{m: (c["avg"], c["stdev"], c["trials"]) for m, c in row["methods"].items() if c["trials"]}}
+        for m, (avg, std, trials) in ours.items():
+            if m in theirs:
+                out.append({"task": row["task"], "method": m, "avg": avg, "stdev": std, "trials": trials,
+                            "paper_avg": theirs[m][0], "paper_stdev": theirs[m][1]})
+    return out
+
+
+def paper_lines(t: dict[str, Any]) -> list[str]:
+    if not t.get("paper"):
+        return []
+    lines = ["", "## Beside the paper's Table 1", "",
+             "This table's Avg. +- Stdev. (trials) and the paper's (nine trials, about 10M PPO steps; its MuJoCo tasks "
+             "are v2/v3, whose returns are not directly comparable with v5's). BC and random: the mean over seeds' "
+             "data.", "", "| task | method | here | paper |", "|---|---|---|---|"]
+    for r in t["paper"]:
+        here = _num(r["avg"]) + (f" +- {_num(r['stdev'])}" if r["stdev"] is not None else "") + \
+            (f" ({r['trials']})" if r["trials"] is not None else "")
+        lines.append(f"| {r['task']} | {r['method']} | {here} | {r['paper_avg']:.1f} +- {r['paper_stdev']:.1f} |")
+    return lines
+
+
+def write_table(paths: Sequence[str | Path], out: Path, seed: int = 0, reps: int = 2000,
+                paper: bool = False) -> dict[str, Any]:
+    """Table 1, Figure 1 and the aggregates of the runs under ``paths`` into ``out``; with ``paper``, the paper's
+    Table 1 beside each cell it has (``paper`` in ``table1.json``, a section of ``table1.md``)."""
     found, unfinished = find_runs(paths)
     reports = load_reports(found)
     t = build(reports, seed, reps, unfinished)
+    if paper:
+        t["paper"] = paper_rows(t)
     out.mkdir(parents=True, exist_ok=True)
     (out / "table1.md").write_text(markdown(t))
     write_json(out / "table1.json", t)

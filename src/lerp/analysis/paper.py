@@ -1,6 +1,7 @@
 """The paper's Table 1 (Avg., Stdev. over nine trials; MuJoCo v2/v3 tasks and Atari, about 10M PPO steps), keyed by
-this project's task ids and method names: the one place the experiments read the paper's returns from. Typed in from
-``shared/paper/lerp-paper.md``; a method the paper did not run on a task is absent."""
+this project's task ids and method names: what ``lerp table --paper`` puts beside a table, and the one place the
+studies read the paper's returns from. Typed in from the paper's Table 1; a method the paper did not run on a task
+is absent. The MuJoCo rows are of v2/v3 tasks, whose returns are not directly comparable with v5's."""
 
 from __future__ import annotations
 
