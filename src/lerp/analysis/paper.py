@@ -6,7 +6,7 @@ is absent. The MuJoCo rows are of v2/v3 tasks, whose returns are not directly co
 from __future__ import annotations
 
 _COLUMNS = ("bc", "random", "drex", "giril", "gail", "less", "lerp")
-_ROWS = {  # the paper's row, in its column order; None: not run
+_ROWS: dict[str, tuple[float | None, ...]] = {  # the paper's row, in its column order; None: not run
     "HalfCheetah-v5": (393.4, 48.8, -291.6, 82.7, 908.0, 461.5, None, None, -11.8, 22.5, 356.3, 482.5, 1106.8, 26.3),
     "Hopper-v5": (973.2, 11.6, 15.9, 8.9, 1541.1, 716.9, None, None, 1086.2, 569.0, 2347.0, 930.5, 2808.6, 471.4),
     "Ant-v5": (697.4, 24.6, -57.3, 98.7, 394.8, 173.6, None, None, 738.9, 65.0, 684.1, 25.6, 612.7, 26.2),
@@ -24,7 +24,12 @@ _ROWS = {  # the paper's row, in its column order; None: not run
     "ALE/MsPacman-v5": (300.0, 154.0, 150.0, 209.5, 690.0, 122.1, 552.0, 215.7, 172.4, 9.6, None, None, 758.0, 259.8),
 }
 
-TABLE1: dict[str, dict[str, tuple[float, float]]] = {
-    task: {m: (row[2 * i], row[2 * i + 1]) for i, m in enumerate(_COLUMNS) if row[2 * i] is not None}
-    for task, row in _ROWS.items()}
+
+
+def _cells(row: tuple[float | None, ...]) -> dict[str, tuple[float, float]]:
+    pairs = zip(_COLUMNS, row[0::2], row[1::2], strict=True)
+    return {m: (avg, std) for m, avg, std in pairs if avg is not None and std is not None}
+
+
+TABLE1: dict[str, dict[str, tuple[float, float]]] = {task: _cells(row) for task, row in _ROWS.items()}
 """``TABLE1[task][method] = (avg, stdev)``."""
