@@ -362,6 +362,37 @@ def test_bc_anchor_pulls_the_actor_back_toward_the_cloned_one_with_a_decaying_we
     assert kl_after[20.0] < 0.6 * kl_after[0.0], kl_after  # measured: 0.65 against 1.45
 
 
+def test_an_anchored_learner_goes_on_from_its_snapshot_with_the_same_teacher_and_schedule(tmp_path):
+    """A learner with the anchor, stopped after its first snapshot and started again, goes on from the snapshot
+    with the teacher an uninterrupted run has (made again from the same regression) and the weight of the step it
+    goes on at: the schedule is read from the step count, not from the process."""
+    from lerp.algorithms.ppo import ActorInit, Snapshotting
+
+    rng = np.random.default_rng(0)
+    states = rng.normal(size=(200, 11)).astype(np.float32)
+    actions = np.tanh(states[:, :3]).astype(np.float32)
+    rollout = SMALL.n_envs * SMALL.n_steps
+    init = ActorInit(states, actions, updates=20, anchor=1.0, anchor_steps=8 * rollout)
+    snaps = Snapshotting(tmp_path / "snapshot", 2 * rollout, "fp", {})
+    (tmp_path / "a").mkdir()
+    first, _, _ = train_ppo("Hopper-v5", SMALL, 3 * rollout, seed=0, out=tmp_path / "a", init=init,
+                            snapshots=snaps)
+    (tmp_path / "b").mkdir()
+    whole, _, _ = train_ppo("Hopper-v5", SMALL, 4 * rollout, seed=0, out=tmp_path / "b", init=init)
+    again, _, _ = train_ppo("Hopper-v5", SMALL, 4 * rollout, seed=0, out=tmp_path / "a", init=init,
+                            snapshots=snaps)
+    assert json.loads((tmp_path / "a" / "resumed.json").read_text())[0]["from_timesteps"] == 2 * rollout
+    a, b = again.bc_anchor, whole.bc_anchor
+    for x, y in zip([*a.actor.parameters(), *a.head.parameters(), a.log_std],
+                    [*b.actor.parameters(), *b.head.parameters(), b.log_std], strict=True):
+        assert torch.equal(x, y)
+    assert np.array_equal(a.obs_mean, b.obs_mean) and np.array_equal(a.obs_var, b.obs_var)
+    # the resumed process's updates: those after its snapshot at 2 rollouts, at the uninterrupted run's weights
+    assert [h["timesteps"] for h in a.history] == [3 * rollout, 4 * rollout]
+    assert [h["weight"] for h in a.history] == [h["weight"] for h in b.history][2:]
+    assert first.bc_anchor.history[-1]["timesteps"] == 3 * rollout
+
+
 def test_learner_starts_from_bc_end_to_end(tmp_path):
     """``--learner-init bc`` in a run: BC's stage enters the learner's inputs (so its fingerprint), the fit is
     written beside the curve; ``scratch`` leaves the learner's inputs as they were; discrete actions refused."""
