@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from stable_baselines3.common.preprocessing import preprocess_obs
 from stable_baselines3.common.vec_env import VecNormalize
 
 
@@ -46,6 +47,7 @@ class BCAnchor:
         self.actor = copy.deepcopy(policy.mlp_extractor.policy_net).requires_grad_(False)
         self.head = copy.deepcopy(policy.action_net).requires_grad_(False)
         self.log_std = policy.log_std.detach().clone()
+        self.space, self.normalize_images = policy.observation_space, policy.normalize_images
         rms: Any = venv.obs_rms
         self.obs_mean = np.array(rms.mean, np.float64) if venv.norm_obs else None
         self.obs_var = np.array(rms.var, np.float64) if venv.norm_obs else None
@@ -72,7 +74,8 @@ class BCAnchor:
                         -self.venv.clip_obs, self.venv.clip_obs)
         with torch.no_grad():
             t = torch.as_tensor(np.asarray(x, np.float32), device=self.log_std.device)
-            return self.head(self.actor(self.features(t)))
+            features = self.features(preprocess_obs(t, self.space, normalize_images=self.normalize_images))
+            return self.head(self.actor(features))
 
     def kl(self, policy: Any, obs: torch.Tensor, teacher_mean: torch.Tensor) -> torch.Tensor:
         """Mean over ``obs`` of KL(teacher || actor), summed over action dimensions."""
