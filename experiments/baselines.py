@@ -15,7 +15,6 @@ from experiments.common import beats, emit, ms
 from lerp.analysis.paper import TABLE1
 from lerp.io import read_json
 
-PAPER_T1 = TABLE1  # Avg., Stdev. over nine trials (MuJoCo v2/v3, about 10M PPO steps)
 PAPER_T2 = {  # Pearson: synthetic, initial, unseen for drex, me-irl, lerp-l, lerp
     "HalfCheetah-v5": {"drex": (0.900, 0.748, 0.791), "me-irl": (0.820, 0.728, -0.372), "lerp-l": (0.908, 0.946, 0.830),
                        "lerp": (0.907, 0.778, 0.899)},
@@ -45,7 +44,7 @@ def tables(folder: Path) -> str:
         lines.append(f"| {task} | demonstrations | {len(ref['seeds'])} | {ms(ref['demos_mean'], 1)} | "
                      f"{ms(ref['demos_progress'], 1)} | | |")
         for name in ORDER:
-            paper = PAPER_T1[task].get(name)
+            paper = TABLE1[task].get(name)
             ptxt = f"{paper[0]:.1f} +- {paper[1]:.1f}" if paper else "not in Table 1"
             if name in ("bc", "random"):
                 lines.append(f"| {task} | {name} | {len(ref['seeds'])} | {ms(ref[name], 1)} | | | {ptxt} |")

@@ -5,7 +5,8 @@
 Per task: where the learner started, how many LERP seeds beat the demonstrations with their progress, LERP's and
 D-REX's return (mean +- sample std over seeds, mean progress beside it), the demonstrations', LERP minus D-REX
 paired by seed (the same data for both) with its 95% percentile bootstrap interval, and the paper's LERP and D-REX
-(:mod:`lerp.analysis.paper`). Nothing in it is typed in but the paper's numbers. With ``--readme`` the
+(:mod:`lerp.analysis.paper`). The numbers are ``lerp table``'s on the same reports; nothing in it is typed in but the
+paper's. With ``--readme`` the
 table also replaces the README's block that names the ``--out`` file (``<!-- reaches: FILE -->`` ... ``<!-- /reaches
 -->``), so that the README shows what the file holds.
 """
@@ -16,10 +17,9 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from experiments.common import beats, by_seed, emit, method_of, ms, paired_interval, reports
+from experiments.common import emit, method_of, reports
 from lerp.analysis.paper import TABLE1
+from lerp.analysis.table import build
 
 
 def _start(runs: list[dict[str, Any]]) -> str:
@@ -27,21 +27,21 @@ def _start(runs: list[dict[str, Any]]) -> str:
     return " and ".join("BC" if s == "bc" else s for s in starts)
 
 
-def _returns(runs: list[dict[str, Any]]) -> str:
-    if not runs:
+def _returns(cell: dict[str, Any]) -> str:
+    if not cell["trials"]:
         return "-"
-    progress = np.mean([r["rl"]["mean_progress"] for r in runs])
-    return f"{ms([r['rl']['mean'] for r in runs])} ({progress:.1f} m)"
+    spread = f" +- {cell['stdev']:.0f}" if cell["trials"] > 1 else ""
+    return f"{cell['avg']:.0f}{spread} ({cell['progress']:.1f} m)"
 
 
-def _difference(lerp: list[dict[str, Any]], drex: list[dict[str, Any]]) -> str:
-    a, b = by_seed(lerp), by_seed(drex)
-    common = sorted(set(a) & set(b))
-    if len(common) < 2:
+def _difference(paired: list[dict[str, Any]], task: str) -> str:
+    """LERP minus D-REX from the table's paired differences (which name the method ahead first)."""
+    d = next((d for d in paired if d["task"] == task and {d["a"], d["b"]} == {"lerp", "drex"}), None)
+    if d is None:
         return "-"
-    diff = np.array([a[k]["rl"]["mean"] - b[k]["rl"]["mean"] for k in common])
-    low, high = paired_interval(diff)
-    return f"{diff.mean():+.0f} [{low:+.0f}, {high:+.0f}] ({len(common)} seeds)"
+    sign = 1 if d["a"] == "lerp" else -1
+    low, high = sorted(sign * x for x in d["ci"])
+    return f"{sign * d['mean']:+.0f} [{low:+.0f}, {high:+.0f}] ({len(d['seeds'])} seeds)"
 
 
 def _paper(task: str, method: str) -> str:
@@ -50,24 +50,26 @@ def _paper(task: str, method: str) -> str:
 
 
 def table(runs: list[dict[str, Any]]) -> str:
-    tasks = sorted({r["task"] for r in runs if method_of(r) == "lerp"})
+    """The table from ``runs``' reports: every number is :func:`lerp.analysis.table.build`'s (``lerp table``'s), so
+    the two never disagree."""
+    t = build(runs)
     lines = ["| task | learner starts from | LERP seeds that beat the demonstrations | LERP return (progress) | "
              "demonstrations | D-REX return (progress) | LERP minus D-REX, paired (95% CI) | paper's LERP | "
              "paper's D-REX |", "|---|---|---|---|---|---|---|---|---|"]
-    for task in tasks:
-        lerp = [r for r in runs if r["task"] == task and method_of(r) == "lerp"]
-        drex = [r for r in runs if r["task"] == task and method_of(r) == "drex"]
-        data = list({r["seed"]: r for r in lerp}.values())
-        demos = (f"{np.mean([r['demos']['mean'] for r in data]):.0f} "
-                 f"({np.mean([r['demos']['mean_progress'] for r in data]):.1f} m)")
-        lines.append(f"| {task} | {_start(lerp)} | {sum(beats(r) for r in lerp)} of {len(lerp)} | {_returns(lerp)} | "
-                     f"{demos} | {_returns(drex)} | {_difference(lerp, drex)} | {_paper(task, 'lerp')} | "
-                     f"{_paper(task, 'drex')} |")
-    mode = {r["rl"]["policy_mode"] for r in runs}
-    lines += ["", f"Quick preset, {' and '.join(sorted(mode))} evaluation; \"beat\" is a return above the "
+    for row in t["rows"]:
+        task, cells = row["task"], row["methods"]
+        if not cells.get("lerp", {}).get("trials"):
+            continue
+        lerp, drex = cells["lerp"], cells.get("drex", {"trials": 0})
+        lines.append(f"| {task} | {_start([r for r in runs if r['task'] == task and method_of(r) == 'lerp'])} | "
+                     f"{lerp['beats_with_progress']} of {lerp['trials']} | {_returns(lerp)} | "
+                     f"{row['demos_mean']:.0f} ({row['demos_progress']:.1f} m) | {_returns(drex)} | "
+                     f"{_difference(t['paired'], task)} | {_paper(task, 'lerp')} | {_paper(task, 'drex')} |")
+    lines += ["", f"Quick preset, {t['policy_mode']} evaluation; \"beat\" is a return above the "
               "demonstrations' mean with at least their forward progress; mean +- sample std over seeds; the "
-              "paired difference's interval is a 95% percentile bootstrap over seeds. The paper's numbers are of "
-              "MuJoCo v2/v3 tasks after about 10M PPO steps (these: v5, 600k), not directly comparable."]
+              "paired difference's interval is a 95% percentile bootstrap over seeds (the one in `table1.md`). The "
+              "paper's numbers are of MuJoCo v2/v3 tasks after about 10M PPO steps (these: v5, 600k), not directly "
+              "comparable."]
     return "\n".join(lines) + "\n"
 
 

@@ -55,9 +55,11 @@ collect() {
     cp "$report" "$OUT/runs/$run/report.json"
   done
   lerp table "$OUT/runs" --out "$OUT" --paper
-  # the README's table of what the defaults reach is made from the MuJoCo table's runs
-  if [ "$OUT" = results/table1-quick ]; then
-    python -m experiments.reaches "$OUT/runs" --out "$OUT/reaches.md" --readme README.md
+  # what the defaults reach, from the MuJoCo table's runs; into the README when OUT is the committed table
+  if [ "$TABLE" = mujoco ] && [ "$(realpath "$OUT")" = "$(realpath results/table1-quick)" ]; then
+    python -m experiments.reaches results/table1-quick/runs --out results/table1-quick/reaches.md --readme README.md
+  elif [ "$TABLE" = mujoco ]; then
+    python -m experiments.reaches "$OUT/runs" --out "$OUT/reaches.md"
   fi
 }
 

@@ -25,7 +25,6 @@ _ROWS: dict[str, tuple[float | None, ...]] = {  # the paper's row, in its column
 }
 
 
-
 def _cells(row: tuple[float | None, ...]) -> dict[str, tuple[float, float]]:
     pairs = zip(_COLUMNS, row[0::2], row[1::2], strict=True)
     return {m: (avg, std) for m, avg, std in pairs if avg is not None and std is not None}

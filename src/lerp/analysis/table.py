@@ -30,6 +30,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lerp.analysis import stats  # noqa: E402
+from lerp.analysis.paper import TABLE1  # noqa: E402
 from lerp.analysis.summary import choose_mode, in_mode, load_reports  # noqa: E402
 from lerp.errors import LerpError  # noqa: E402
 from lerp.io import save_figure, write_json  # noqa: E402
@@ -328,8 +329,6 @@ def aggregates_plot(t: dict[str, Any], path: Path) -> None:
 def paper_rows(t: dict[str, Any]) -> list[dict[str, Any]]:
     """The paper's Table 1 (:data:`lerp.analysis.paper.TABLE1`) beside each of ``t``'s cells it has: per task,
     BC, random and each method, this table's Avg., Stdev. and trials, and the paper's Avg. and Stdev."""
-    from lerp.analysis.paper import TABLE1
-
     out = []
     for row in t["rows"]:
         theirs = TABLE1.get(row["task"], {})
