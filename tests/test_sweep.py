@@ -78,6 +78,22 @@ def test_table_on_known_reports():
     assert (swapped["a"], swapped["mean"], swapped["a_ahead"]) == ("drex", 30, 2)  # the method ahead is named first
 
 
+def test_a_tables_interval_depends_on_its_own_runs_alone():
+    """Runs of another task or method added to the table leave a cell's paired interval where it was (each
+    interval draws its bootstrap from its own generator), while another seed of the table draws others."""
+    base = [report("A", "lerp", s, 100 + 40 * s + 7 * s * s) for s in range(5)] + \
+           [report("A", "drex", s, 90 + 25 * s) for s in range(5)]
+    more = base + [report("B", "lerp", s, 300 + 10 * s) for s in range(4)] + \
+        [report("B", "drex", s, 200 + 30 * s) for s in range(4)] + [report("A", "gail", s, 50 + s) for s in range(5)]
+
+    def interval(reports, seed=0):
+        t = build(reports, seed=seed, reps=300)
+        return next(d["ci"] for d in t["paired"] if d["task"] == "A" and {d["a"], d["b"]} == {"lerp", "drex"})
+
+    assert interval(more) == interval(base)
+    assert interval(base, seed=1) != interval(base)
+
+
 def test_table_puts_the_papers_table_1_beside_the_cells_it_has(tmp_path):
     from lerp.analysis.table import paper_rows
 

@@ -18,6 +18,7 @@ Reads every run's ``report.json`` (a sweep folder's ``runs/``, or run folders na
 
 from __future__ import annotations
 
+import zlib
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
@@ -134,8 +135,6 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
                                  "normalized": [stats.normalized(r["rl"]["mean"], r["random"]["mean"],
                                                                  r["demos"]["mean"]) for r in rs]}
         rows.append(row)
-    rng = np.random.default_rng(seed)
-
     def scores(row: dict[str, Any], m: str) -> np.ndarray:
         v = np.array(row["methods"][m]["normalized"], float)
         return v[np.isfinite(v)]
@@ -146,7 +145,7 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
         if not per_task:
             continue
         allv = np.concatenate(per_task)
-        lo, hi = stats.stratified_bootstrap(per_task, stats.iqm, rng, reps)
+        lo, hi = stats.stratified_bootstrap(per_task, stats.iqm, cell_rng(seed, "iqm", m), reps)
         cells = [row["methods"][m] for row in rows if row["methods"][m]["trials"]]
         inc_mean = [(c["avg"] - c["demos_mean"]) / abs(c["demos_mean"]) for c in cells if c["demos_mean"]]
         inc_best = [(c["avg"] - c["demos_best"]) / abs(c["demos_best"]) for c in cells if c["demos_best"]]
@@ -166,16 +165,26 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
             xs = [scores(row, a) for row in common]
             ys = [scores(row, b) for row in common]
             pairs[f"{a}>{b}"] = {"p": stats.probability_of_improvement(xs, ys),
-                                 "ci": list(stats.improvement_interval(xs, ys, rng, reps)), "tasks": len(common)}
+                                 "ci": list(stats.improvement_interval(xs, ys, cell_rng(seed, "improvement", a, b),
+                                                                       reps)),
+                                 "tasks": len(common)}
     return {"tasks": tasks, "methods": methods, "rows": rows, "aggregates": agg, "improvement": pairs,
-            "paired": paired_differences(rows, methods, rng, reps), "policy_mode": mode, "left_out": left_out}
+            "paired": paired_differences(rows, methods, seed, reps), "policy_mode": mode, "left_out": left_out}
 
 
-def paired_differences(rows: list[dict[str, Any]], methods: list[str], rng: np.random.Generator,
+def cell_rng(seed: int, *key: str) -> np.random.Generator:
+    """The bootstrap's random numbers for one interval of the table, from ``seed`` and what the interval is of
+    (e.g. ``"paired", "Hopper-v5", "lerp", "drex"``): an interval depends on its own data alone, so adding runs of
+    another task or method leaves it where it was."""
+    return np.random.default_rng([seed, zlib.crc32("|".join(key).encode())])
+
+
+def paired_differences(rows: list[dict[str, Any]], methods: list[str], seed: int = 0,
                        reps: int = 2000) -> list[dict[str, Any]]:
     """Per task and pair of methods with at least two seeds in common, ``a - b`` of their returns on each common
-    seed (the same data for both), its mean and 95% percentile bootstrap interval over seeds. ``a`` is the method
-    with the higher mean difference, so every ``mean`` is >= 0 and the interval says whether it could be 0."""
+    seed (the same data for both), its mean and 95% percentile bootstrap interval over seeds (random numbers from
+    :func:`cell_rng` of the task and the two methods). ``a`` is the method with the higher mean difference, so
+    every ``mean`` is >= 0 and the interval says whether it could be 0."""
     out = []
     for row in rows:
         for i, a in enumerate(methods):
@@ -189,6 +198,7 @@ def paired_differences(rows: list[dict[str, Any]], methods: list[str], rng: np.r
                 diff = np.array([ra[s] - rb[s] for s in common], float)
                 first, second = (a, b) if diff.mean() >= 0 else (b, a)
                 diff = diff if first == a else -diff
+                rng = cell_rng(seed, "paired", row["task"], *sorted((a, b)))
                 lo, hi = stats.stratified_bootstrap([diff], np.mean, rng, reps)
                 out.append({"task": row["task"], "a": first, "b": second, "seeds": common,
                             "mean": float(diff.mean()), "ci": [lo, hi],
