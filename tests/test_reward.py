@@ -176,6 +176,39 @@ def test_clip_inputs_bounds_are_the_training_range():
     assert np.isinf(free.in_hi.numpy()).all()
 
 
+@pytest.mark.parametrize("clip_inputs", [True, False])
+def test_ignored_observation_entries_never_move_the_reward(tmp_path, clip_inputs):
+    """``reward.ignore_obs``: entries 1 and 3 held at 0 inside the model, in training, after a save and load,
+    and in RL's frozen copy; the entries it reads still move it."""
+    from lerp.rewards.model import FrozenEnsemble
+
+    model, _ = fit(clip_inputs=clip_inputs, ignore_obs="1:2,3")
+    model.save(tmp_path)
+    loaded = RewardModel.load(tmp_path)
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(50, 4)).astype(np.float32)
+    y = x.copy()
+    y[:, [1, 3]] = rng.normal(scale=10.0, size=(50, 2))
+    for m in (model, loaded):
+        np.testing.assert_array_equal(m.predict(x), m.predict(y))
+        np.testing.assert_allclose(FrozenEnsemble(m)(y), m.predict_members(x), rtol=1e-5, atol=1e-5)
+    z = x.copy()
+    z[:, 0] += 1.0
+    assert not np.allclose(loaded.predict(x), loaded.predict(z))
+    plain, _ = fit(clip_inputs=clip_inputs)
+    assert not np.allclose(plain.predict(x), plain.predict(y))
+
+
+@pytest.mark.parametrize("spec,message", [("4:6", "within"), ("2:2", "non-empty"), ("a:b", "start:stop"),
+                                          ("0:4", "no observation entry")])
+def test_ignored_observation_ranges_are_checked(spec, message):
+    from lerp.config import ignored_obs
+
+    with pytest.raises(LerpError, match=message):
+        ignored_obs(spec, 4)
+    assert ignored_obs("27:30, 1", 105) == [1, 27, 28, 29]
+
+
 def test_load_rejects_foreign_files(tmp_path):
     (tmp_path / "model.json").write_text('{"kind": "bc"}')
     (tmp_path / "model.safetensors").write_bytes(b"garbage")

@@ -175,6 +175,10 @@ class RewardConfig:
     use_actions: bool = _f(False, "reward on (state, action) instead of state")
     standardize_obs: bool = _f(True, "standardise inputs with the rollouts' mean/std")
     clip_inputs: bool = _f(True, "clamp inputs to the range seen in training (no reward for extrapolation)")
+    ignore_obs: str = _f("", "observation entries the reward does not read, as start:stop ranges, e.g. 27:105 "
+                         "(Ant-v5's contact forces, all zero in the paper's v2 observation); their standardised "
+                         "input is held at 0, so the reward is the same whatever they are (vectors only; empty: "
+                         "every entry)", added=True)
     learning_rate: float = _f(1e-4, "Adam learning rate (reference: 1e-4)")
     weight_decay: float = _f(1e-2, "L2 penalty (reference: 1e-2)")
     batch_size: int = _f(64, "pairs per optimiser step (reference: 64)")
@@ -387,6 +391,24 @@ def _check_numbers(name: str, settings: Any) -> None:
                 raise LerpError(f"{name}.{f.name}: every size must be at least 1, got {v}")
 
 
+def ignored_obs(spec: str, obs_dim: int) -> list[int]:
+    """The observation entries named by ``reward.ignore_obs`` (comma-separated ``start:stop`` ranges, stop
+    excluded, or single indices), sorted; a range outside ``[0, obs_dim)`` or an empty one is an error."""
+    out: set[int] = set()
+    for part in filter(None, (p.strip() for p in spec.split(","))):
+        try:
+            lo, hi = (int(x) for x in part.split(":")) if ":" in part else (int(part), int(part) + 1)
+        except ValueError:
+            raise LerpError(f"reward.ignore_obs: {part!r} is not start:stop or an index") from None
+        if not 0 <= lo < hi <= obs_dim:
+            raise LerpError(f"reward.ignore_obs: {part!r} is not a non-empty range within the observation's "
+                            f"{obs_dim} entries")
+        out.update(range(lo, hi))
+    if len(out) == obs_dim:
+        raise LerpError(f"reward.ignore_obs leaves the reward no observation entry to read (all {obs_dim})")
+    return sorted(out)
+
+
 def validate(cfg: Config) -> None:
     """Reject values that would fail deep inside a library or give a meaningless run, naming the field."""
     for section in SECTIONS:
@@ -421,6 +443,11 @@ def validate(cfg: Config) -> None:
             raise LerpError(f"{name} must be 0 (the run seed's own draw) or a positive draw number, not {draw}")
     if cfg.reward.linear_term and families()[get_task(cfg.task).family].image_observations:
         raise LerpError(f"reward.linear_term is for vector observations; {cfg.task}'s reward is the reference's CNN")
+    if cfg.reward.ignore_obs:
+        if families()[get_task(cfg.task).family].image_observations:
+            raise LerpError(f"reward.ignore_obs is for vector observations; {cfg.task}'s reward is the reference's "
+                            "CNN (its masked rows are the task's frame_mask)")
+        ignored_obs(cfg.reward.ignore_obs, math.prod(task_spaces(cfg.task)[0].shape or (1,)))
     if cfg.rl.learner_init == "bc":
         obs_space, act_space = task_spaces(cfg.task)
         if is_discrete(act_space) or len(obs_space.shape or ()) != 1:

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from lerp.config import RewardConfig
+from lerp.config import RewardConfig, ignored_obs
 from lerp.data.frames import is_stack, unstack
 from lerp.data.pairs import PairSet, first_steps
 from lerp.data.trajectories import Trajectory
@@ -182,6 +182,11 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
         z = (index.x - model.in_mean) / model.in_std
         model.in_lo.copy_(z.min(0).values)
         model.in_hi.copy_(z.max(0).values)
+    if cfg.ignore_obs and not image:
+        # an ignored entry's standardised input clamped to [0, 0]: every member reads a constant there
+        ignored = torch.as_tensor(ignored_obs(cfg.ignore_obs, model.obs_dim))
+        model.in_lo[ignored] = 0.0
+        model.in_hi[ignored] = 0.0
     model.to(device)
     history: list[dict[str, Any]] = []
     summary: list[dict[str, Any]] = []
