@@ -176,9 +176,9 @@ class RewardConfig:
     standardize_obs: bool = _f(True, "standardise inputs with the rollouts' mean/std")
     clip_inputs: bool = _f(True, "clamp inputs to the range seen in training (no reward for extrapolation)")
     ignore_obs: str = _f("", "observation entries the reward does not read, as start:stop ranges, e.g. 27:105 "
-                         "(Ant-v5's contact forces, all zero in the paper's v2 observation); their standardised "
-                         "input is held at 0, so the reward is the same whatever they are (vectors only; empty: "
-                         "every entry)", added=True)
+                         "(Ant-v5's contact forces, which Ant-v2 reads as zeros under mujoco-py 2.x); their "
+                         "standardised input is held at 0, so the reward is the same whatever they are (vectors "
+                         "only; empty: every entry; a lever of results/levers.md, not a preset)", added=True)
     learning_rate: float = _f(1e-4, "Adam learning rate (reference: 1e-4)")
     weight_decay: float = _f(1e-2, "L2 penalty (reference: 1e-2)")
     batch_size: int = _f(64, "pairs per optimiser step (reference: 64)")
