@@ -78,6 +78,18 @@ def test_table_on_known_reports():
     assert (swapped["a"], swapped["mean"], swapped["a_ahead"]) == ("drex", 30, 2)  # the method ahead is named first
 
 
+def test_table_names_the_machines_its_runs_trained_on():
+    def on(r, cpu):
+        return {**r, "stack": {"demos": {"cpu": "elsewhere"}, "rl": {"cpu": cpu}}}
+
+    reps = [on(report("A", "lerp", s, 100), "x86_64, AVX2" if s < 3 else "x86_64, AVX512") for s in (0, 1, 2, 5, 6)]
+    reps += [report("A", "drex", 4, 50)]
+    text = markdown(build(reps, reps=50))
+    assert "- x86_64, AVX2: A lerp (seeds 0-2)" in text
+    assert "- x86_64, AVX512: A lerp (seeds 5-6)" in text
+    assert "- unknown: A drex (seed 4)" in text
+
+
 def test_a_tables_interval_depends_on_its_own_runs_alone():
     """Runs of another task or method added to the table leave a cell's paired interval where it was (each
     interval draws its bootstrap from its own generator), while another seed of the table draws others."""

@@ -132,6 +132,8 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
                                  "progress": _ms([r["rl"].get("mean_progress") for r in rs])[0],
                                  "learners": sorted({learner_label(r.get("learner")) for r in rs
                                                      if r.get("learner") or "learner" not in r}),
+                                 "machines": {cpu: sorted(r["seed"] for r in rs if run_cpu(r) == cpu)
+                                              for cpu in sorted({run_cpu(r) for r in rs})},
                                  "normalized": [stats.normalized(r["rl"]["mean"], r["random"]["mean"],
                                                                  r["demos"]["mean"]) for r in rs]}
         rows.append(row)
@@ -231,6 +233,7 @@ def markdown(t: dict[str, Any]) -> str:
     if single:
         lines += ["", f"Policies with one mode (BC, random), shown as they are: {', '.join(single)}."]
     lines += learner_lines(t)
+    lines += machine_lines(t)
     if t.get("left_out"):
         lines += ["", f"Left out (no evaluated policy yet, failed, or not in this mode): {', '.join(t['left_out'])}."]
     lines += ["", "## Aggregates over tasks", "",
@@ -282,6 +285,42 @@ def learner_lines(t: dict[str, Any]) -> list[str]:
     if mixed:
         out += ["", f"Mixed learner settings within a cell (its Avg. mixes them): {', '.join(mixed)}."]
     return out
+
+
+def run_cpu(report: dict[str, Any]) -> str:
+    """The CPU the run's policy was trained on, as its report's stack names it (its learner's stage, else the last
+    stage that names one); ``unknown`` for a report without one."""
+    stack = report.get("stack") or {}
+    for stage in ("rl", *reversed(list(stack))):
+        cpu = (stack.get(stage) or {}).get("cpu")
+        if cpu:
+            return str(cpu)
+    return "unknown"
+
+
+def machine_lines(t: dict[str, Any]) -> list[str]:
+    """The CPUs the table's runs were trained on, each with its cells and seeds: an outcome depends on the CPU as
+    well as on the seed and the code, so a table made on more than one machine says which runs came from which."""
+    used: dict[str, list[str]] = defaultdict(list)
+    for row in t["rows"]:
+        for m, c in row["methods"].items():
+            for cpu, seeds in c.get("machines", {}).items():
+                used[cpu].append(f"{row['task']} {m} ({seed_list(seeds)})")
+    if not used:
+        return []
+    return ["", "Machines (the CPU each run's learner trained on; an outcome depends on it as well as on the seed):",
+            ""] + [f"- {cpu}: {', '.join(cells)}" for cpu, cells in used.items()]
+
+
+def seed_list(seeds: list[int]) -> str:
+    """Seeds as ranges: [0, 1, 2, 5, 7, 8] -> 'seeds 0-2, 5, 7-8'; one seed -> 'seed 4'."""
+    parts: list[str] = []
+    for s in sorted(seeds):
+        if parts and s == int(parts[-1].split("-")[-1]) + 1:
+            parts[-1] = f"{parts[-1].split('-')[0]}-{s}"
+        else:
+            parts.append(str(s))
+    return ("seed " if len(seeds) == 1 else "seeds ") + ", ".join(parts)
 
 
 def figure1(reports: list[dict[str, Any]], t: dict[str, Any], path: Path) -> None:
