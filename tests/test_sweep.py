@@ -617,10 +617,14 @@ def test_a_sweep_survives_losing_a_node_and_its_drivers_own_stop(tmp_path, ray_c
         assert _session_of(lost_pid) is None  # the run's `lerp run` went down with its node
         _wait_for(lambda: "sweep: lost node" in log1.read_text(), 180, lambda: log1.read_text()[-3000:])
         seen = time.time() - killed
-        _wait_for(lambda: (pid := _holder_pid(victim)) and pid != lost_pid and _session_of(pid) == head.pid,
-                  300, lambda: log1.read_text()[-3000:])  # the lost run again under way, on the head
-        _wait_for(lambda: any((victim / d / "resumed.json").exists() for d in (".rl.partial", "rl")), 300,
-                  lambda: log1.read_text()[-3000:])  # its learner gone on from the snapshot of the lost attempt
+        def resumed() -> bool:
+            return any((victim / d / "resumed.json").exists() for d in (".rl.partial", "rl"))
+
+        # the lost run again under way on the head (seen holding its folder), or already gone on there: a fast
+        # machine resumes a 30k-step learner from its snapshot in the time between two looks
+        _wait_for(lambda: resumed() or ((pid := _holder_pid(victim)) and pid != lost_pid
+                                        and _session_of(pid) == head.pid), 300, lambda: log1.read_text()[-3000:])
+        _wait_for(resumed, 300, lambda: log1.read_text()[-3000:])  # its learner gone on from the lost snapshot
         os.killpg(driver.pid, signal.SIGINT)  # the driver's own stop, with runs under way
         driver.wait(timeout=120)
     finally:
