@@ -602,8 +602,8 @@ def plan(root: Path, spec: SweepSpec, cpus_per_run: int = 1) -> dict[str, Any]:
             "machine_cpus": os.cpu_count() or 1}
 
 
-def _seeds(seeds: list[int]) -> str:
-    """0,1,2,5 as 0-2,5."""
+def format_seeds(seeds: list[int]) -> str:
+    """0,1,2,5 as 0-2,5 (the form :func:`parse_seeds` reads)."""
     spans: list[list[int]] = []
     for s in sorted(seeds):
         if spans and spans[-1][-1] == s - 1:
@@ -629,7 +629,7 @@ def plan_markdown(p: dict[str, Any]) -> str:
         cells = []
         for state in ("done", "under way", "interrupted", "failed", "to do"):
             seeds = [r["seed"] for r in rows if r["state"] == state]
-            cells.append(f"{len(seeds)} ({_seeds(seeds)})" if seeds else "")
+            cells.append(f"{len(seeds)} ({format_seeds(seeds)})" if seeds else "")
         hours = sum(r["cpu_hours"] for r in rows if r["state"] != "failed")
         sources = sorted({s for r in rows for s in r["estimate"].split("+") if s})
         lines.append(f"| {task} | {method} | {' | '.join(cells)} | {hours:.2f} | {', '.join(sources)} |")

@@ -132,8 +132,7 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
                                  "progress": _ms([r["rl"].get("mean_progress") for r in rs])[0],
                                  "learners": sorted({learner_label(r.get("learner")) for r in rs
                                                      if r.get("learner") or "learner" not in r}),
-                                 "machines": {cpu: sorted(r["seed"] for r in rs if run_cpu(r) == cpu)
-                                              for cpu in sorted({run_cpu(r) for r in rs})},
+                                 "machines": machines(rs),
                                  "normalized": [stats.normalized(r["rl"]["mean"], r["random"]["mean"],
                                                                  r["demos"]["mean"]) for r in rs]}
         rows.append(row)
@@ -298,6 +297,14 @@ def run_cpu(report: dict[str, Any]) -> str:
     return "unknown"
 
 
+def machines(runs: list[dict[str, Any]]) -> dict[str, list[int]]:
+    """The seeds of ``runs`` by the CPU each trained on."""
+    out: dict[str, list[int]] = defaultdict(list)
+    for r in runs:
+        out[run_cpu(r)].append(r["seed"])
+    return {cpu: sorted(out[cpu]) for cpu in sorted(out)}
+
+
 def machine_lines(t: dict[str, Any]) -> list[str]:
     """The CPUs the table's runs were trained on, each with its cells and seeds: an outcome depends on the CPU as
     well as on the seed and the code, so a table made on more than one machine says which runs came from which."""
@@ -314,13 +321,9 @@ def machine_lines(t: dict[str, Any]) -> list[str]:
 
 def seed_list(seeds: list[int]) -> str:
     """Seeds as ranges: [0, 1, 2, 5, 7, 8] -> 'seeds 0-2, 5, 7-8'; one seed -> 'seed 4'."""
-    parts: list[str] = []
-    for s in sorted(seeds):
-        if parts and s == int(parts[-1].split("-")[-1]) + 1:
-            parts[-1] = f"{parts[-1].split('-')[0]}-{s}"
-        else:
-            parts.append(str(s))
-    return ("seed " if len(seeds) == 1 else "seeds ") + ", ".join(parts)
+    from lerp.sweep import format_seeds
+
+    return ("seed " if len(seeds) == 1 else "seeds ") + format_seeds(seeds).replace(",", ", ")
 
 
 def figure1(reports: list[dict[str, Any]], t: dict[str, Any], path: Path) -> None:
