@@ -440,6 +440,34 @@ def test_each_task_family_gets_its_learner_start():
     assert resolve("Hopper-v5", "quick", overrides={"rl": {"learner_init": "scratch"}}).rl.learner_init == "scratch"
 
 
+def test_ant_reads_neither_contact_forces_nor_joint_angles_at_the_quick_preset_only(tmp_path):
+    """Ant-v5's quick preset masks the reward's joint-angle and contact-force entries and starts the learner at log
+    std -2, for every method that trains a reward; no other task or preset changes, an explicit option wins, and
+    a run folder made before (the whole observation, log std -1) is continued with its saved settings."""
+    import json
+
+    from lerp.cli import build_parser, config_from_args
+    from lerp.config import fingerprint_view, ignored_obs, resolve, to_dict
+    from lerp.envs import families
+
+    for method in ("lerp", "drex", "lerp-l", "less", "ssrr"):
+        cfg = resolve("Ant-v5", "quick", method=method)
+        assert (cfg.reward.ignore_obs, cfg.rl.learner_log_std) == ("5:13,27:105", -2.0), method
+    assert ignored_obs(resolve("Ant-v5", "quick").reward.ignore_obs, 105) == [*range(5, 13), *range(27, 105)]
+    for family in families().values():
+        for spec in family.tasks.values():
+            for preset in ("smoke", "quick", "paper"):
+                if (spec.name, preset) != ("Ant-v5", "quick"):
+                    cfg = resolve(spec.name, preset)
+                    assert (cfg.reward.ignore_obs, cfg.rl.learner_log_std) == ("", -1.0), (spec.name, preset)
+    assert resolve("Ant-v5", "quick", overrides={"reward": {"ignore_obs": ""}}).reward.ignore_obs == ""
+    old = resolve("Ant-v5", "quick", overrides={"reward": {"ignore_obs": ""}, "rl": {"learner_log_std": -1.0}})
+    (tmp_path / "config.json").write_text(json.dumps(to_dict(old)))
+    cfg, _ = config_from_args(build_parser().parse_args(["run", "--out", str(tmp_path)]))
+    assert (cfg.reward.ignore_obs, cfg.rl.learner_log_std) == ("", -1.0)
+    assert "ignore_obs" not in fingerprint_view(cfg.reward)
+
+
 def test_a_folder_made_with_the_scratch_start_keeps_it(tmp_path):
     """A run folder whose saved config starts the learner from scratch (made before the BC start was Hopper's
     default) is continued with that start, and its learner's fingerprint holds no new setting."""

@@ -102,6 +102,14 @@ def test_fingerprint_carries_the_code_version_and_every_setting_read(tmp_path):
     assert "precision" not in stage.record(cfg, RunOptions())[0]["ppo"]
     bf16 = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, precision="bfloat16"))
     assert fp(stage, bf16) != base and stage.record(bf16, RunOptions())[0]["ppo"]["precision"] == "bfloat16"
+    # the same for an added setting read as a single field (SSRR's reward reads reward.ignore_obs)
+    ssrr = get_stage("ssrr_reward")
+    hopper = resolve("Hopper-v5", "smoke", method="ssrr")
+    assert "reward.ignore_obs" not in ssrr.record(hopper, RunOptions())[0]
+    masked = dataclasses.replace(hopper, reward=dataclasses.replace(hopper.reward, ignore_obs="2:4"))
+    assert ssrr.record(masked, RunOptions())[0]["reward.ignore_obs"] == "2:4"
+    with pytest.raises(KeyError, match="reward.no_such_field"):
+        dataclasses.replace(ssrr, reads=("reward.no_such_field",)).record(hopper, RunOptions())
 
 
 def test_refused_command_leaves_the_folder_untouched(tmp_path):

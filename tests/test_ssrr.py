@@ -58,8 +58,17 @@ def test_regression_learns_the_curves_reward():
 
 
 def test_ssrr_end_to_end(tmp_path):
+    """SSRR's stages in order, PPO on its reward, and its reward reading no entry that ``--ignore-obs`` names."""
     out = tmp_path / "ssrr"
-    assert main(["run", "--task", "Hopper-v5", "--method", "ssrr", "--preset", "smoke", "--out", str(out)]) == 0
+    assert main(["run", "--task", "Hopper-v5", "--method", "ssrr", "--preset", "smoke", "--out", str(out),
+                 "--ignore-obs", "2:4"]) == 0
+    model = RewardModel.load(out / "ssrr_reward")
+    x = np.random.default_rng(0).normal(size=(20, 11)).astype(np.float32)
+    y = x.copy()
+    y[:, 2:4] += 5.0
+    np.testing.assert_array_equal(model.predict(x), model.predict(y))
+    y[:, 0] += 5.0
+    assert not np.allclose(model.predict(x), model.predict(y))
     report = json.loads((out / "report.json").read_text())
     assert report["method"] == "ssrr" and report["reward"]["pref_acc_entire"] is not None
     assert list(report["timing"]) == ["demonstrator", "demos", "unseen", "bc", "rollouts", "pairs", "airl",

@@ -178,7 +178,8 @@ class RewardConfig:
     ignore_obs: str = _f("", "observation entries the reward does not read, as start:stop ranges, e.g. 27:105 "
                          "(Ant-v5's contact forces, which Ant-v2 reads as zeros under mujoco-py 2.x); their "
                          "standardised input is held at 0, so the reward is the same whatever they are (vectors "
-                         "only; empty: every entry; a lever of results/levers.md, not a preset)", added=True)
+                         "only; the reward of lerp, drex, lerp-l, less and ssrr, not a discriminator; empty: every "
+                         "entry; Ant-v5's quick preset: 5:13,27:105)", added=True)
     learning_rate: float = _f(1e-4, "Adam learning rate (reference: 1e-4)")
     weight_decay: float = _f(1e-2, "L2 penalty (reference: 1e-2)")
     batch_size: int = _f(64, "pairs per optimiser step (reference: 64)")

@@ -233,13 +233,26 @@ V5_NOTE = ("MuJoCo v5 observations differ from the paper's v2/v3 for this task; 
            "comparable with the paper's.")
 
 
-def _spec(name: str, ctrl: float, target: float, demo_steps: int, terminates: bool = True, note: str = "") -> TaskSpec:
+def _spec(name: str, ctrl: float, target: float, demo_steps: int, terminates: bool = True, note: str = "",
+          quick: dict[str, dict[str, Any]] | None = None) -> TaskSpec:
     # The learner starts from BC where an episode ends at a fall: from a random policy PPO settles in falling
     # early there (Hopper-v5 3 of 9 seeds beat their demonstrations from scratch, 9 of 9 from BC; Walker2d-v5
     # 1 of 9 against 6 of 9), while on HalfCheetah-v5 the BC start was no better (4 of 9 either way; docs/findings.md).
     return TaskSpec(name, "mujoco", ctrl, target, {"smoke": 2048, "quick": demo_steps, "paper": demo_steps},
                     {"smoke": 2048, "quick": 600_000, "paper": 10_000_000}, terminates=terminates, note=note,
-                    learner_init="bc" if terminates else "scratch")
+                    learner_init="bc" if terminates else "scratch", preset_overrides={"quick": quick or {}})
+
+
+ANT_QUICK: dict[str, dict[str, Any]] = {
+    "reward": {"ignore_obs": "5:13,27:105"},
+    "rl": {"learner_log_std": -2.0},
+}
+"""Ant-v5 at the quick preset: the learned reward reads no joint angles (entries 5-12) and no contact forces
+(27-104), and the learner's Gaussian starts at log std -2. With Ant-v5's whole observation the reward pays for
+pressing the legs into the ground (contact forces, which Ant-v2/v3 under mujoco-py 2.x read as zeros) and then
+for posture, and every learner stands or presses: 0 of 9 seeds beat their demonstrations (-509 +- 226); with
+these settings 4 of 9 walk past them (1052 +- 529, paired +1561 [+1216, +1900];
+results/levers/ant-learner-levers). A mask on what the reward reads, as Atari's frame mask hides the score."""
 
 
 FAMILY = TaskFamily(
@@ -248,7 +261,7 @@ FAMILY = TaskFamily(
         _spec("HalfCheetah-v5", 0.1, 500, 400_000, terminates=False),
         _spec("Hopper-v5", 0.001, 700, 400_000),
         _spec("Walker2d-v5", 0.001, 600, 500_000),
-        _spec("Ant-v5", 0.001, 1200, 1_000_000, note=V5_NOTE),
+        _spec("Ant-v5", 0.001, 1200, 1_000_000, note=V5_NOTE, quick=ANT_QUICK),
         _spec("Humanoid-v5", 0.001, 400, 1_000_000, note=V5_NOTE),
     ]},
     make=make,

@@ -64,7 +64,8 @@ NOISE_STAGE = Stage("ssrr_noise", "SSRR: noise-injected rollouts of the AIRL pol
                     inputs=("airl",), version=1)
 REWARD_STAGE = Stage("ssrr_reward", "SSRR: the reward ensemble regressed on the fitted sigmoid",
                      "lerp.methods.ssrr_stages:reward",
-                     reads=("reward.hidden", "reward.ensemble", "method_options"), inputs=("ssrr_noise", "pairs"),
+                     reads=("reward.hidden", "reward.ensemble", "reward.ignore_obs", "method_options"),
+                     inputs=("ssrr_noise", "pairs"),
                      version=1)
 METHOD = Method("ssrr", "SSRR (Chen et al. 2020): AIRL, noise into its policy, a sigmoid of AIRL's score against "
                 "noise, a reward regressed on it", ("demonstrator", "demos", "unseen", "bc", "rollouts", "pairs",

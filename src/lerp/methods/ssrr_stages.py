@@ -18,7 +18,7 @@ from lerp.pipeline.stage import StageContext
 from lerp.policies import PPOPolicy
 from lerp.rewards.model import RewardModel
 from lerp.rewards.ssrr import fit_sigmoid, level_scores, sigmoid_curve, train_regression
-from lerp.rewards.training import output_statistics
+from lerp.rewards.training import hold_ignored, output_statistics
 
 
 def noise(ctx: StageContext) -> None:
@@ -51,6 +51,7 @@ def reward(ctx: StageContext) -> None:
     states = np.concatenate([t.obs[1:].reshape(len(t), -1) for t in trajs]).astype(np.float32)
     model = RewardModel(states.shape[1], action_dim(act_space), cfg.reward.hidden, cfg.reward.ensemble,
                         False, states.mean(0), states.std(0) + 1e-6, discrete_actions=is_discrete(act_space))
+    hold_ignored(model, cfg.reward.ignore_obs)
     history = train_regression(model, trajs, fit, snippets=opt.snippets, min_len=opt.min_len, max_len=opt.max_len,
                                scale=opt.scale, l2=opt.l2, learning_rate=opt.reg_learning_rate,
                                batch_size=opt.reg_batch_size, updates=opt.reg_updates, seed=ctx.seed)

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 from threadpoolctl import threadpool_limits
 
-from lerp.config import Config, fingerprint_view, to_dict
+from lerp.config import Config, fingerprint_view
 from lerp.io import read_json
 from lerp.pipeline.method import get_method
 from lerp.pipeline.runs import RunFolder, copy_finished_stage
@@ -174,8 +174,14 @@ class Stage:
         for key in self.reads:
             section, _, field_name = key.partition(".")
             value = getattr(cfg, section)
-            if field_name:
-                conf[key] = to_dict(value)[field_name] if dataclasses.is_dataclass(value) else value
+            if field_name and dataclasses.is_dataclass(value):
+                view = fingerprint_view(value)
+                if field_name in view:  # not an added setting at its default (config.setting)
+                    conf[key] = view[field_name]
+                elif not hasattr(value, field_name):
+                    raise KeyError(f"stage {self.name!r} reads {key!r}, which the config does not have")
+            elif field_name:
+                conf[key] = value
             else:
                 conf[key] = fingerprint_view(value) if dataclasses.is_dataclass(value) else value
                 if key == "method_options" and self.option_fields is not None:

@@ -152,6 +152,15 @@ def _loss(ret: torch.Tensor, pairs: PairSet, rows: np.ndarray, cfg: RewardConfig
     return loss.mean()
 
 
+def hold_ignored(model: RewardModel, spec: str) -> None:
+    """``reward.ignore_obs`` on a vector-observation model: each named entry's standardised input clamped to
+    [0, 0], so that every member reads a constant there (in training, in the saved model and in RL's copy)."""
+    if spec:
+        ignored = torch.as_tensor(ignored_obs(spec, int(model.obs_dim)))
+        model.in_lo[ignored] = 0.0
+        model.in_hi[ignored] = 0.0
+
+
 def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg: RewardConfig,
                  obs_space: Any, act_space: Any, seed: int, show_progress: bool = True,
                  frame_mask: Sequence[tuple[int, int]] = (),
@@ -182,11 +191,8 @@ def train_reward(trajs: Sequence[Trajectory], train: PairSet, val: PairSet, cfg:
         z = (index.x - model.in_mean) / model.in_std
         model.in_lo.copy_(z.min(0).values)
         model.in_hi.copy_(z.max(0).values)
-    if cfg.ignore_obs and not image:
-        # an ignored entry's standardised input clamped to [0, 0]: every member reads a constant there
-        ignored = torch.as_tensor(ignored_obs(cfg.ignore_obs, model.obs_dim))
-        model.in_lo[ignored] = 0.0
-        model.in_hi[ignored] = 0.0
+    if not image:
+        hold_ignored(model, cfg.ignore_obs)
     model.to(device)
     history: list[dict[str, Any]] = []
     summary: list[dict[str, Any]] = []
