@@ -251,8 +251,9 @@ ANT_QUICK: dict[str, dict[str, Any]] = {
 (27-104), and the learner's Gaussian starts at log std -2. With Ant-v5's whole observation the reward pays for
 pressing the legs into the ground (contact forces, which Ant-v2/v3 under mujoco-py 2.x read as zeros) and then
 for posture, and every learner stands or presses: 0 of 9 seeds beat their demonstrations (-509 +- 226); with
-these settings 4 of 9 walk past them (1052 +- 529, paired +1561 [+1216, +1900];
-results/levers/ant-learner-levers). A mask on what the reward reads, as Atari's frame mask hides the score."""
+these settings 4 of 9 walk past them (1052 +- 529, paired +1561 [+1216, +1900]), and D-REX's on 6 of 9
+(1126 +- 528; results/levers/ant-learner-levers). A mask on what the reward reads, as Atari's frame mask hides
+the score."""
 
 
 FAMILY = TaskFamily(
