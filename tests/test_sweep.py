@@ -19,7 +19,7 @@ import pytest
 from lerp.analysis import stats
 from lerp.analysis.table import build, markdown
 from lerp.cli import main
-from lerp.sweep import parse_seeds
+from lerp.seeds import format_seeds, parse_seeds
 
 
 def test_iqm_normalisation_and_improvement_on_known_numbers():
@@ -189,6 +189,7 @@ def test_find_runs_names_the_folders_without_a_report(tmp_path):
 def test_seed_ranges():
     assert parse_seeds("0-2,7") == (0, 1, 2, 7)
     assert parse_seeds("3") == (3,)
+    assert format_seeds([7, 0, 2, 1, 5]) == "0-2,5,7" and parse_seeds(format_seeds([7, 0, 2, 1, 5])) == (0, 1, 2, 5, 7)
 
 
 def status(out):

@@ -94,7 +94,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         print((Path(args.out) / "report.md").read_text())
         return 0
     if args.command == "sweep":
-        from lerp.sweep import SweepSpec, parse_seeds, plan, plan_markdown, run_sweep
+        from lerp.seeds import parse_seeds
+        from lerp.sweep import SweepSpec, plan, plan_markdown, run_sweep
 
         if args.cpus_per_run < 1:
             raise LerpError(f"--cpus-per-run must be at least 1, got {args.cpus_per_run}")

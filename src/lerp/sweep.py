@@ -42,6 +42,7 @@ from typing import Any
 
 from lerp.errors import LerpError
 from lerp.io import read_json, write_json
+from lerp.seeds import format_seeds
 
 
 @dataclass(frozen=True)
@@ -68,24 +69,6 @@ class SweepSpec:
 
     def cells(self) -> list[Cell]:
         return [Cell(t, m, s) for t in self.tasks for s in self.seeds for m in self.methods]
-
-
-def parse_seeds(text: str) -> tuple[int, ...]:
-    """``0-8`` or ``0,3,5`` or ``0-2,7``."""
-    out: list[int] = []
-    try:
-        for part in text.split(","):
-            part = part.strip()
-            if "-" in part:
-                lo, hi = part.split("-", 1)
-                out += range(int(lo), int(hi) + 1)
-            elif part:
-                out.append(int(part))
-    except ValueError:
-        raise LerpError(f"--seeds {text!r}: give seeds as 0-8, 0,3,5 or 0-2,7") from None
-    if not out:
-        raise LerpError("--seeds names no seed")
-    return tuple(dict.fromkeys(out))
 
 
 def validate(spec: SweepSpec) -> None:
@@ -600,17 +583,6 @@ def plan(root: Path, spec: SweepSpec, cpus_per_run: int = 1) -> dict[str, Any]:
             "counts": {s: sum(r["state"] == s for r in rows if r["method"] is not None)
                        for s in ("done", "under way", "interrupted", "failed", "to do")},
             "machine_cpus": os.cpu_count() or 1}
-
-
-def format_seeds(seeds: list[int]) -> str:
-    """0,1,2,5 as 0-2,5 (the form :func:`parse_seeds` reads)."""
-    spans: list[list[int]] = []
-    for s in sorted(seeds):
-        if spans and spans[-1][-1] == s - 1:
-            spans[-1].append(s)
-        else:
-            spans.append([s])
-    return ",".join(str(r[0]) if len(r) == 1 else f"{r[0]}-{r[-1]}" for r in spans)
 
 
 def plan_markdown(p: dict[str, Any]) -> str:

@@ -37,6 +37,7 @@ from lerp.errors import LerpError  # noqa: E402
 from lerp.io import save_figure, write_json  # noqa: E402
 from lerp.outcome import beats_with_progress  # noqa: E402
 from lerp.plotting import curve_style, padded_limits  # noqa: E402
+from lerp.seeds import format_seeds  # noqa: E402
 
 
 def find_runs(paths: Sequence[str | Path]) -> tuple[list[Path], list[Path]]:
@@ -321,8 +322,6 @@ def machine_lines(t: dict[str, Any]) -> list[str]:
 
 def seed_list(seeds: list[int]) -> str:
     """Seeds as ranges: [0, 1, 2, 5, 7, 8] -> 'seeds 0-2, 5, 7-8'; one seed -> 'seed 4'."""
-    from lerp.sweep import format_seeds
-
     return ("seed " if len(seeds) == 1 else "seeds ") + format_seeds(seeds).replace(",", ", ")
 
 
