@@ -106,7 +106,11 @@ def ppo_curves(dirs: list[Path], out: Path) -> str:
                 label=f"{game} ({scored[game]})")
     ax.set_xlabel("PPO agent steps (thousands)")
     ax.set_ylabel("score of a checkpoint")
-    ax.set_yscale("log")
+    # scores span decades on most games; Pong's are negative, hence a linear band around 0
+    if min(r["score"] for rows in curves.values() for r in rows) > 0:
+        ax.set_yscale("log")
+    else:
+        ax.set_yscale("symlog", linthresh=30)
     ax.set_title("PPO on the true score, seed 0 (quick preset's PPO)")
     ax.legend(fontsize=7)
     fig.tight_layout()
@@ -115,11 +119,16 @@ def ppo_curves(dirs: list[Path], out: Path) -> str:
     longest = max(curves.values(), key=len)
     lines = ["| game | scored over | " + " | ".join(f"{r['timesteps'] // 1000}k" for r in longest) + " |",
              "|---|---|" + "---|" * len(longest)]
-    lines += [f"| {game} | {scored[game]} | " + " | ".join(f"{r['score']:.0f}" for r in rows) + " |"
+    lines += [f"| {game} | {scored[game]} | " + " | ".join(_score(r["score"]) for r in rows) + " |"
               for game, rows in curves.items()]
     text = "\n".join(lines) + "\n"
     (out / "ppo-true-score.md").write_text(text)
     return text
+
+
+def _score(score: float) -> str:
+    """A checkpoint's mean score: a decimal where scores are small (Pong's -21..21), none where they are large."""
+    return f"{score:.1f}" if abs(score) < 100 else f"{score:.0f}"
 
 
 def _transform(norm: Callable[[np.ndarray, bool], np.ndarray]) -> Callable[[np.ndarray], np.ndarray]:
