@@ -169,6 +169,48 @@ def reward_transforms(runs: list[Path]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def cnn_spread(runs: list[Path], frames: int = 600, every: int = 1) -> tuple[str, dict[str, Any]]:
+    """How much a PPO checkpoint's Nature CNN still tells frames apart: over ``frames`` frame stacks of random play
+    (seed 0), the spread (sample std) of the value head's output, the mean over actions of the policy logits'
+    spread, and the share of the 512 features that are positive on some frame. A CNN whose ReLUs died gives one
+    value and one action distribution for every frame (a spread of 0)."""
+    import torch
+
+    from lerp.envs.atari import game_of, preprocessed
+    from lerp.policies import PPOPolicy
+
+    rows, data = [], {}
+    for run in runs:
+        game = game_of(read_json(run / "config.json")["task"])
+        env = preprocessed(game)
+        rng = np.random.default_rng(0)
+        obs, _ = env.reset(seed=0)
+        stacks = []
+        for _ in range(frames):
+            obs, _, term, trunc, _ = env.step(int(rng.integers(env.action_space.n)))
+            stacks.append(np.asarray(obs))
+            if term or trunc:
+                obs, _ = env.reset()
+        x = torch.as_tensor(np.stack(stacks))
+        folder = run / "demonstrator" / "checkpoints"
+        if not folder.is_dir():  # a run still training: its latest snapshot's checkpoints
+            folder = run / ".demonstrator.snapshot" / "checkpoints"
+        points = []
+        for ckpt in sorted(folder.glob("step_*"))[::every]:
+            policy = PPOPolicy.load(ckpt).policy
+            with torch.no_grad():
+                features = policy.extract_features(policy.obs_to_tensor(x.numpy())[0])
+                value, logits = policy.value_net(features), policy.action_net(features)
+            points.append({"timesteps": int(ckpt.name.removeprefix("step_")),
+                           "value_spread": float(value.std()), "logit_spread": float(logits.std(0).mean()),
+                           "features_alive": float((features > 0).any(0).float().mean())})
+        data[run.name] = points
+        rows += [f"| {run.name} | {p['timesteps'] // 1000}k | {p['value_spread']:.4f} | {p['logit_spread']:.4f} | "
+                 f"{p['features_alive']:.2f} |" for p in points]
+    head = ["| run | checkpoint | value spread | logit spread | features alive |", "|---|---|---|---|---|"]
+    return "\n".join(head + rows) + "\n", data
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="python -m experiments.atari", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -183,12 +225,21 @@ def main(argv: list[str] | None = None) -> None:
     w = sub.add_parser("reward-transforms", help="RL-time transformations of learned rewards, offline")
     w.add_argument("runs", nargs="+", type=Path)
     w.add_argument("--out", type=Path, default=None)
+    n = sub.add_parser("cnn-spread", help="how much PPO checkpoints' CNNs tell random-play frames apart")
+    n.add_argument("runs", nargs="+", type=Path, help="run folders with a demonstrator stage (finished or training)")
+    n.add_argument("--every", type=int, default=1, help="every this many-th checkpoint")
+    n.add_argument("--out", type=Path, required=True, help="folder for cnn-spread.md and cnn-spread.json")
     args = ap.parse_args(argv)
     if args.command == "tables":
         text = tables(args.runs, args.out, args.collect)
         emit(text, args.out / "tables.md")
     elif args.command == "ppo-curves":
         ppo_curves(args.dirs, args.out)
+    elif args.command == "cnn-spread":
+        text, data = cnn_spread(args.runs, every=args.every)
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "cnn-spread.json").write_text(json.dumps(data, indent=1) + "\n")
+        emit(text, args.out / "cnn-spread.md")
     else:
         emit(reward_transforms(args.runs), args.out)
 

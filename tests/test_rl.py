@@ -218,32 +218,55 @@ def test_distribution_checks_do_not_change_ppo(tmp_path):
         torch.testing.assert_close(a, b, rtol=0, atol=0)
 
 
-def test_bfloat16_updates_run_under_autocast_and_stay_close_to_float32(tmp_path, monkeypatch):
-    """``ppo.precision=bfloat16``: the gradient steps run inside CPU bfloat16 autocast (seen from inside a
-    layer), the weights stay float32, and one update lands near float32's; float32 never enters autocast."""
+def test_bfloat16_updates_run_the_cnn_under_autocast_and_the_heads_in_float32(tmp_path, monkeypatch):
+    """``ppo.precision=bfloat16`` on frames: in the gradient steps the Nature CNN (its convolutions and its linear
+    layer) runs inside CPU bfloat16 autocast, the policy and value heads outside it; the weights stay float32 and
+    one update lands near float32's; float32 never enters autocast. On vector observations ``auto`` is float32
+    and ``bfloat16`` is refused (there is no CNN)."""
     import dataclasses
 
-    from lerp.algorithms.ppo import AutocastPPO
+    pytest.importorskip("ale_py")
+    pytest.importorskip("cv2")
+    from lerp.algorithms.ppo import AutocastPPO, ppo_precision
+    from lerp.errors import LerpError
 
-    seen: list[bool] = []
-    original = torch.nn.functional.linear
+    seen: list[tuple[str, int, bool]] = []  # (layer kind, output width, under autocast) in the gradient steps
 
-    def spy(x, weight, bias=None):  # type: ignore[no-untyped-def]
+    def autocast_on() -> bool:
+        return (torch.is_autocast_cpu_enabled() if hasattr(torch, "is_autocast_cpu_enabled")
+                else torch.is_autocast_enabled("cpu"))
+
+    linear, conv2d = torch.nn.functional.linear, torch.nn.functional.conv2d
+
+    def spy_linear(x, weight, bias=None):  # type: ignore[no-untyped-def]
         if torch.is_grad_enabled():  # the gradient steps (rollouts run without autograd)
-            seen.append(torch.is_autocast_cpu_enabled() if hasattr(torch, "is_autocast_cpu_enabled")
-                        else torch.is_autocast_enabled("cpu"))
-        return original(x, weight, bias)
+            seen.append(("linear", weight.shape[0], autocast_on()))
+        return linear(x, weight, bias)
 
-    monkeypatch.setattr(torch.nn.functional, "linear", spy)  # what nn.Linear and MlpActorCritic's layers call
-    fp32, _, _ = train_ppo("Hopper-v5", SMALL, 128, seed=3, out=tmp_path / "a")
-    assert seen and not any(seen) and type(fp32) is not AutocastPPO
+    def spy_conv(x, weight, *args, **kwargs):  # type: ignore[no-untyped-def]
+        if torch.is_grad_enabled():
+            seen.append(("conv", weight.shape[0], autocast_on()))
+        return conv2d(x, weight, *args, **kwargs)
+
+    monkeypatch.setattr(torch.nn.functional, "linear", spy_linear)
+    monkeypatch.setattr(torch.nn.functional, "conv2d", spy_conv)
+    cfg = PPOConfig(n_envs=2, n_steps=32, batch_size=32, n_epochs=1, net_arch=(), norm_obs=False, ent_coef=0.01)
+    fp32, _, _ = train_ppo("ALE/Pong-v5", cfg, 64, seed=3, out=tmp_path / "a", max_steps=50)
+    assert seen and not any(on for _, _, on in seen) and type(fp32) is not AutocastPPO
     seen.clear()
-    bf16, _, _ = train_ppo("Hopper-v5", dataclasses.replace(SMALL, precision="bfloat16"), 128, seed=3,
-                           out=tmp_path / "b")
-    assert isinstance(bf16, AutocastPPO) and seen and all(seen)
+    bf16, _, _ = train_ppo("ALE/Pong-v5", dataclasses.replace(cfg, precision="bfloat16"), 64, seed=3,
+                           out=tmp_path / "b", max_steps=50)
+    assert isinstance(bf16, AutocastPPO)
+    cnn = [on for kind, width, on in seen if kind == "conv" or width == 512]
+    heads = [on for kind, width, on in seen if kind == "linear" and width in (1, 6)]  # value, Pong's 6 actions
+    assert cnn and all(cnn) and heads and not any(heads)
     for a, b in zip(fp32.policy.parameters(), bf16.policy.parameters(), strict=True):
         assert b.dtype == torch.float32
         torch.testing.assert_close(a, b, rtol=0, atol=0.02)
+    hopper = task_spaces("Hopper-v5")[0]
+    assert ppo_precision("auto", hopper) == "float32" == ppo_precision("float32", task_spaces("ALE/Pong-v5")[0])
+    with pytest.raises(LerpError, match="vectors"):
+        ppo_precision("bfloat16", hopper)
 
 
 def test_actor_init_makes_the_learner_act_as_the_given_policy(tmp_path):

@@ -101,7 +101,11 @@ def test_fingerprint_carries_the_code_version_and_every_setting_read(tmp_path):
     # stay valid, and in it as soon as it is set
     assert "precision" not in stage.record(cfg, RunOptions())[0]["ppo"]
     bf16 = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, precision="bfloat16"))
-    assert fp(stage, bf16) != base and stage.record(bf16, RunOptions())[0]["ppo"]["precision"] == "bfloat16"
+    assert fp(stage, bf16) != base and stage.record(bf16, RunOptions())[0]["ppo"]["precision"] == "bfloat16/features"
+    # a value whose meaning changed (bfloat16: the CNN only, since) records its revision, not the bare value
+    auto = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, precision="auto"))
+    assert stage.record(auto, RunOptions())[0]["ppo"]["precision"] == "auto/features"
+    assert fp(stage, auto) != fp(stage, bf16)
     # the same for an added setting read as a single field (SSRR's reward reads reward.ignore_obs)
     ssrr = get_stage("ssrr_reward")
     hopper = resolve("Hopper-v5", "smoke", method="ssrr")

@@ -22,14 +22,19 @@ from lerp.rewards.objectives import get_objective
 from lerp.rewards.reward_norms import REWARD_NORMS
 
 
-def setting(default: Any, help: str, added: bool = False) -> Any:  # noqa: A002 - 'help' mirrors argparse
+def setting(default: Any, help: str, added: bool = False,  # noqa: A002 - 'help' mirrors argparse
+            revised: dict[Any, Any] | None = None) -> Any:
     """A config field that documents itself: its ``help`` becomes the CLI option's help (sections here and a
     method's own ``options`` dataclass alike).
 
     ``added=True`` marks a setting added after run folders already existed: it enters a stage's fingerprint
     only when set away from its default (:func:`fingerprint_view`), so adding it leaves every finished stage
-    made before it valid. Its default must then be what the code did before the setting existed."""
-    return field(default=default, metadata={"help": help, "added": added})
+    made before it valid. Its default must then be what the code did before the setting existed.
+
+    ``revised`` maps values whose meaning a change of the code altered to what a fingerprint records for them
+    instead (``{"bfloat16": "bfloat16/features"}``), so that stages made before the change are not taken as
+    finished by the code after it, while the other values' stages stay valid."""
+    return field(default=default, metadata={"help": help, "added": added, "revised": revised or {}})
 
 
 _f = setting
@@ -52,9 +57,11 @@ class PPOConfig:
     net_arch: tuple[int, ...] = _f((64, 64), "hidden sizes of policy and value MLPs")
     norm_obs: bool = _f(True, "VecNormalize observations")
     norm_reward: bool = _f(True, "VecNormalize rewards (scaling by the running return std)")
-    precision: str = setting("float32", "arithmetic of PPO's updates: float32, bfloat16 (torch autocast around the "
-                             "gradient steps; about 3x faster CNN updates on CPUs with AMX), or auto (bfloat16 where "
-                             "the CPU supports it); rollouts and evaluation stay float32", added=True)
+    precision: str = setting("float32", "arithmetic of PPO's updates: float32, bfloat16 (the CNN of image "
+                             "observations under torch autocast in the gradient steps; heads, distribution and losses "
+                             "stay float32), or auto (bfloat16 where there is a CNN and the CPU does bfloat16 "
+                             "natively); rollouts and evaluation stay float32", added=True,
+                             revised={"bfloat16": "bfloat16/features", "auto": "auto/features"})
 
 
 @dataclass(frozen=True)
@@ -458,6 +465,9 @@ def validate(cfg: Config) -> None:
                             ("rollouts.precision", cfg.rollouts.precision)):
         if precision not in ("auto", "float32", "bfloat16"):
             raise LerpError(f"unknown {name} {precision!r}; choose auto, float32 or bfloat16")
+    if cfg.ppo.precision == "bfloat16" and not families()[get_task(cfg.task).family].image_observations:
+        raise LerpError(f"ppo.precision bfloat16 runs PPO's CNN in bfloat16; {cfg.task}'s observations are vectors "
+                        "(no CNN): use float32 or auto")
     if not 0.0 < cfg.reward.eta_floor < 1.0:
         raise LerpError(f"eta_floor must lie in (0, 1), got {cfg.reward.eta_floor}")
     if not 0.0 < cfg.bc.val_fraction < 1.0:
@@ -540,9 +550,12 @@ def to_dict(obj: Any) -> Any:
 
 def fingerprint_view(section: Any) -> dict[str, Any]:
     """What of a config section enters a stage's fingerprint: every field, except settings marked ``added``
-    (:func:`setting`) that are at their default."""
+    (:func:`setting`) that are at their default, a ``revised`` value as its revision."""
     out = to_dict(section)
     for f in fields(section):
-        if f.metadata.get("added") and getattr(section, f.name) == f.default:
+        value = getattr(section, f.name)
+        if f.metadata.get("added") and value == f.default:
             del out[f.name]
+        elif isinstance(value, str | int | float | bool) and value in f.metadata.get("revised", {}):
+            out[f.name] = f.metadata["revised"][value]
     return out

@@ -30,7 +30,7 @@ from lerp.envs import make_batch
 from lerp.envs.vecenv import BatchVecEnv
 from lerp.errors import LerpError
 from lerp.io import write_json
-from lerp.nets import resolve_precision, sb3_policy_for
+from lerp.nets import is_image, resolve_precision, sb3_policy_for
 from lerp.policies import PPOPolicy, actor_head
 from lerp.progress import progress
 from lerp.rewards.model import RewardModel
@@ -72,13 +72,47 @@ def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = 
 
 
 class AutocastPPO(PPO):
-    """SB3's PPO with its gradient steps (``train``) under bfloat16 autocast (the CPU's, or the CUDA device's where
-    PPO runs on one): convolutions and matmuls in bfloat16, the losses, log-softmax and the optimiser's state in
-    float32 (autocast's rules). Rollouts, advantages and evaluation are untouched (float32)."""
+    """SB3's PPO whose gradient steps (``train``) run the policy's feature extractor (the Nature CNN) under
+    bfloat16 autocast (the CPU's, or the CUDA device's where PPO runs on one) and hand its features on in float32:
+    the heads, the action distribution, the losses and the optimiser stay float32, as do rollouts, advantages
+    and evaluation.
+
+    Autocast around all of ``train`` (heads and distribution included: log-probabilities, entropy and values
+    rounded to bfloat16, the ratio off by up to 0.8% at the first minibatch) killed the CNN on Pong: 51k steps
+    in, the value's spread over 600 random-play frames was 0.006 (float32: 0.24; this scope: 0.26) and it stayed
+    flat for 2M steps at random play's score (``results/atari-budget``)."""
 
     def train(self) -> None:
-        with torch.autocast(self.device.type, dtype=torch.bfloat16):
+        with bfloat16_features(self.policy, self.device.type):
             super().train()
+
+
+@contextmanager
+def bfloat16_features(policy: Any, device_type: str) -> Iterator[None]:
+    """Within it, ``policy.extract_features`` runs under bfloat16 autocast and returns float32 features."""
+    plain = policy.extract_features
+
+    def extract(obs: Any, features_extractor: Any = None) -> Any:
+        with torch.autocast(device_type, dtype=torch.bfloat16):
+            features = plain(obs, features_extractor)
+        return features.float() if isinstance(features, torch.Tensor) else tuple(f.float() for f in features)
+
+    policy.extract_features = extract
+    try:
+        yield
+    finally:
+        del policy.extract_features
+
+
+def ppo_precision(precision: str, obs_space: Any, device: str | torch.device = "cpu") -> str:
+    """What ``ppo.precision`` means for a policy on ``obs_space``: bfloat16 covers the CNN of image observations
+    only (:class:`AutocastPPO`), so ``auto`` is float32 on vector observations and ``bfloat16`` is refused there."""
+    if is_image(obs_space):
+        return resolve_precision(precision, device)
+    if precision == "bfloat16":
+        raise LerpError("ppo.precision bfloat16 runs PPO's CNN in bfloat16; this task's observations are vectors "
+                        "(no CNN): use float32 or auto")
+    return "float32"
 
 
 ADAM = {"eps": 1e-5, "foreach": True}
@@ -93,7 +127,7 @@ def make_ppo(cfg: PPOConfig, venv: VecEnv, seed: int, tensorboard: Path | None,
     once an update's approx_kl passes 1.5 x it (none: every epoch)."""
     lr = cfg.learning_rate
     arch = list(cfg.net_arch)
-    algo = AutocastPPO if resolve_precision(cfg.precision, device) == "bfloat16" else PPO
+    algo = AutocastPPO if ppo_precision(cfg.precision, venv.observation_space, device) == "bfloat16" else PPO
     return algo(sb3_policy_for(venv.observation_space), venv, learning_rate=lambda remaining: lr * remaining,
                n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma,
                gae_lambda=cfg.gae_lambda,

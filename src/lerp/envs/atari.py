@@ -188,9 +188,10 @@ ATARI_PPO: dict[str, Any] = {"n_envs": 8, "n_steps": 128, "batch_size": 256, "n_
                              "clip_range": 0.1, "ent_coef": 0.01, "net_arch": (), "norm_obs": False,
                              "precision": "auto"}
 """PPO on Atari as the D-REX reference (and RL Zoo): 8 envs x 128 steps, 4 minibatches, 4 epochs, lr 2.5e-4
-decayed, clip 0.1, entropy 0.01; the Nature CNN with linear heads; no observation normalisation. Its
-gradient steps run in bfloat16 where the CPU does it natively (2x the agent steps/s here,
-``benchmarks/atari_ppo.py``; what it does to learning on Atari is not measured yet)."""
+decayed, clip 0.1, entropy 0.01; the Nature CNN with linear heads; no observation normalisation. In its
+gradient steps the CNN runs in bfloat16 where the CPU does it natively, the heads, distribution and losses in
+float32 (:class:`lerp.algorithms.ppo.AutocastPPO`; ``benchmarks/ppo_precision.py``). With the heads in bfloat16
+too, Pong's CNN died within 51k steps (``results/atari-budget``)."""
 
 CHECKPOINT_SCORE = {"checkpoint_every": 5120, "checkpoint_episodes": 8, "checkpoint_max_steps": 27_000}
 """How the quick and paper presets score the demonstrator's checkpoints: 8 full games (a lost life does not
@@ -258,12 +259,10 @@ before). Ms Pac-Man 243-657 over 154k steps; Space Invaders and Q*bert stay near
 pass theirs at about 230k and 256k; their weak games mostly end within 1000 agent steps, and their targets
 were not measured again on full games. Seaquest (seed 0, 8 full games a checkpoint every 25.6k
 steps, ``results/atari-quick.md``): 240 at 25.6k steps, 437 at 51.2k, then a plateau of 280-505 up to 300k (random
-play scores about 70, the D-REX reference's demonstrators 524), hence 400. Enduro and Pong (the same
-test): PPO does not leave random play's score within the quick budget here (Enduro 0 at every checkpoint to 300k
-steps, Pong -20.0 to -20.8), so at the quick preset their demonstrators are frozen at 300k steps as random
-players; their targets are the reference demonstrators' levels (Enduro 85.5, Pong 3.7), which only the paper
-preset's budget can reach (not measured here): 85 and 0, so that the paper preset's demonstrator stops there
-instead of training for 10M steps."""
+play scores about 70, the D-REX reference's demonstrators 524), hence 400. These curves were measured with
+PPO's heads and distribution in bfloat16 too, the scope that killed Pong's CNN (``results/atari-budget``), and are
+not measured again. Enduro and Pong: their targets are the reference demonstrators' levels (Enduro 85.5, Pong
+3.7): 85 and 0."""
 
 
 def _spec(game: str) -> TaskSpec:
