@@ -3,6 +3,7 @@
     python -m experiments.atari tables --out DIR RUN... [--collect]
     python -m experiments.atari ppo-curves --out DIR EXPLORATION_RUNS...
     python -m experiments.atari reward-transforms RUN... [--out FILE.md]
+    python -m experiments.atari cnn-spread RUN... --out DIR [--every K]
 
 ``tables``: per seed the demonstrations' mean and best, BC, random, LERP and D-REX (stochastic, the deterministic
 mode in brackets) and whether LERP beats the demonstrations; per run the learned reward's test-pair accuracy and
@@ -19,6 +20,10 @@ run: for each transformation of the members' outputs (D-REX's sigmoid of the raw
 by its training std, standardised on the training data, the sigmoid of the standardised output) the
 Pearson/Spearman correlation of the per-episode learned return with the score on the held-out rollouts and on the
 demonstrations, and the accuracy on the test pairs. Reads the run folders' models; nothing is trained.
+
+``cnn-spread``: whether the CNN of each demonstrator checkpoint (PPO on the true score) still tells frames apart: over
+600 frame stacks of random play, the spread of its value and of its policy logits and the share of its features that
+fire on some frame: DIR/cnn-spread.{md,json}.
 """
 
 from __future__ import annotations

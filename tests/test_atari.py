@@ -332,3 +332,46 @@ def test_collect_on_atari_stores_the_stacks_its_policy_acted_on():
                     step_of[nxt] = 0
                 nxt += 1
     assert all(step_of[i] == len(trajs[i]) for i in range(5))
+
+
+def test_a_cnn_policy_is_saved_with_its_shared_cnn_once_and_loads_back_exactly(tmp_path):
+    """SB3's CNN policy names its one CNN three times (``features_extractor``, ``pi_`` and ``vf_features_extractor``):
+    a checkpoint and a snapshot store it once and load every name back, bit for bit; a checkpoint written with the
+    three copies (as lerp 0.2.0 did) loads too; and the frame space's bounds are one number each in the JSON."""
+    import json
+
+    from safetensors.torch import load_file, save_file
+
+    from lerp.algorithms import snapshot
+    from lerp.algorithms.ppo import make_ppo, make_venv
+    from lerp.config import PPOConfig
+    from lerp.policies import PPOPolicy
+
+    cfg = PPOConfig(n_envs=1, n_steps=32, batch_size=32, n_epochs=1, net_arch=(), norm_obs=False)
+    ppo = make_ppo(cfg, make_venv("ALE/Pong-v5", cfg, seed=0), seed=0, tensorboard=None)
+    state = ppo.policy.state_dict()
+    assert torch.equal(state["pi_features_extractor.cnn.0.weight"], state["features_extractor.cnn.0.weight"])
+    PPOPolicy.save_from(tmp_path / "ckpt", ppo, ppo.get_env(), ())
+    stored = load_file(str(tmp_path / "ckpt" / "policy.safetensors"))
+    assert not any(k.startswith(("pi_features", "vf_features")) for k in stored)
+    naive = sum(v.numel() for v in state.values())
+    assert sum(v.numel() for v in stored.values()) < naive / 2.5
+    meta = json.loads((tmp_path / "ckpt" / "policy.json").read_text())
+    assert meta["obs_space"]["low"] == 0.0 and meta["obs_space"]["high"] == 255.0
+    loaded = PPOPolicy.load(tmp_path / "ckpt").policy.state_dict()
+    assert loaded.keys() == state.keys() and all(torch.equal(loaded[k], v) for k, v in state.items())
+    # the older layout: every name stored, no aliases in the JSON
+    save_file({k: v.clone() for k, v in state.items()}, str(tmp_path / "ckpt" / "policy.safetensors"))
+    del meta["aliases"]
+    (tmp_path / "ckpt" / "policy.json").write_text(json.dumps(meta))
+    loaded = PPOPolicy.load(tmp_path / "ckpt").policy.state_dict()
+    assert all(torch.equal(loaded[k], v) for k, v in state.items())
+    # a snapshot: the CNN once, every name back in a fresh model
+    snapshot.save(tmp_path / "snap", ppo, ppo.get_env(), "fp", {}, [])
+    weights = load_file(str(tmp_path / "snap" / "weights.safetensors"))
+    assert "policy.features_extractor.cnn.0.weight" in weights
+    assert not any(k.startswith(("policy.pi_features", "policy.vf_features")) for k in weights)
+    other = make_ppo(cfg, make_venv("ALE/Pong-v5", cfg, seed=1), seed=1, tensorboard=None)
+    snapshot.load(tmp_path / "snap", other, other.get_env())
+    assert all(torch.equal(other.policy.state_dict()[k], v) for k, v in state.items())
+    assert other.policy.pi_features_extractor is other.policy.features_extractor  # still one module

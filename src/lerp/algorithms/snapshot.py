@@ -36,6 +36,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from lerp.errors import LerpError
 from lerp.io import read_json, save_npz, sha256_file, sync_dir, sync_tree, write_json, writing
+from lerp.nets import unique_tensors, with_aliases
 from lerp.stack import stack_versions
 
 FORMAT = 1
@@ -115,7 +116,8 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
     with writing(folder, tmp):  # a failed write (a full disk) leaves the last good snapshot and no temp folder
         tmp.mkdir(parents=True)
         files = [f for name, callback in (kept or {}).items() for f in _keep_files(callback.folder, tmp / name)]
-        tensors = {f"policy.{k}": v.detach().cpu().contiguous().clone() for k, v in model.policy.state_dict().items()}
+        policy, aliases = unique_tensors(model.policy.state_dict())
+        tensors = {f"policy.{k}": v for k, v in policy.items()}
         optim = model.policy.optimizer.state_dict()
         for index, state in optim["state"].items():
             for name, value in state.items():
@@ -127,6 +129,7 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
                 digests[f] = sha256_file(tmp / f)
         write_json(tmp / "state.json", {"format": FORMAT, "fingerprint": fingerprint, "inputs": dict(inputs or {}),
                                         "timesteps": int(model.num_timesteps), "n_updates": int(model._n_updates),
+                                        **({"aliases": aliases} if aliases else {}),
                                         "param_groups": optim["param_groups"], "progress": progress,
                                         "resumed": resumed,
                                         **({"kept": {name: c.state() for name, c in kept.items()}} if kept else {}),
@@ -203,7 +206,13 @@ def load(folder: Path, model: Any, venv: VecNormalize) -> dict[str, Any]:
         tensors = load_file(str(folder / "weights.safetensors"))
     except Exception as exc:  # SafetensorError and the like: say which snapshot, and how to go without it
         raise LerpError(f"the snapshot {folder} cannot be read ({exc}); delete it to start the stage afresh") from None
-    model.policy.load_state_dict({k[len("policy."):]: v for k, v in tensors.items() if k.startswith("policy.")})
+    policy = {k[len("policy."):]: v for k, v in tensors.items() if k.startswith("policy.")}
+    try:
+        policy = with_aliases(policy, state.get("aliases", {}))
+    except KeyError as exc:
+        raise LerpError(f"the snapshot {folder} names {exc} as an alias it does not hold; delete it to start the "
+                        "stage afresh") from None
+    model.policy.load_state_dict(policy)
     optim_state: dict[int, dict[str, torch.Tensor]] = {}
     for key, value in tensors.items():
         if key.startswith("optim."):

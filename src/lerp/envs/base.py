@@ -148,8 +148,11 @@ def space_to_json(space: gym.Space[Any]) -> dict[str, Any]:
     raise LerpError(f"space {space} is not supported (Box or Discrete)")
 
 
-def _finite(a: np.ndarray) -> list[Any]:
-    return [None if not np.isfinite(v) else float(v) for v in np.asarray(a, np.float64).ravel()]
+def _finite(a: np.ndarray) -> list[Any] | float | None:
+    """A bound as JSON: one number where every entry is the same (an image's 0 and 255), else a list; null for
+    an infinite entry."""
+    values = [None if not np.isfinite(v) else float(v) for v in np.asarray(a, np.float64).ravel()]
+    return values[0] if values and all(v == values[0] for v in values) else values
 
 
 def space_from_json(d: dict[str, Any]) -> gym.Space[Any]:
@@ -159,7 +162,9 @@ def space_from_json(d: dict[str, Any]) -> gym.Space[Any]:
 
     dtype = np.dtype(d["dtype"])
 
-    def arr(v: list[Any], inf: float) -> np.ndarray:
+    def arr(v: list[Any] | float | None, inf: float) -> np.ndarray:
+        if not isinstance(v, list):  # one number for every entry
+            return np.full(shape, inf if v is None else v, dtype=np.float64).astype(dtype)
         return np.array([inf if x is None else x for x in v], dtype=np.float64).reshape(shape).astype(dtype)
 
     return spaces.Box(arr(d["low"], -np.inf), arr(d["high"], np.inf), shape=shape, dtype=dtype)

@@ -69,12 +69,39 @@ def sb3_policy_for(obs_space: gym.Space[Any]) -> Any:
     return MlpActorCritic
 
 
+def unique_tensors(state: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
+    """A ``state_dict``'s tensors once each, as CPU copies, and the keys that name a tensor already among them
+    (``{alias: key}``). SB3's CNN policy holds its shared CNN under three names (``features_extractor``,
+    ``pi_features_extractor``, ``vf_features_extractor``), which safetensors would otherwise store three times
+    (20 MB a checkpoint instead of 6.7 MB)."""
+    tensors: dict[str, torch.Tensor] = {}
+    aliases: dict[str, str] = {}
+    seen: dict[tuple[Any, ...], str] = {}
+    for key, value in state.items():
+        t = value.detach()
+        ident = (t.device, t.untyped_storage().data_ptr(), t.storage_offset(), tuple(t.shape), t.stride(), t.dtype)
+        if t.numel() and ident in seen:
+            aliases[key] = seen[ident]
+            continue
+        seen[ident] = key
+        tensors[key] = t.cpu().contiguous().clone()
+    return tensors, aliases
+
+
+def with_aliases(tensors: dict[str, torch.Tensor], aliases: dict[str, str]) -> dict[str, torch.Tensor]:
+    """The ``state_dict`` that :func:`unique_tensors` took apart: every alias given its tensor again."""
+    return {**tensors, **{alias: tensors[key] for alias, key in aliases.items()}}
+
+
 def save_module(folder: Path, name: str, state: dict[str, torch.Tensor], meta: dict[str, Any]) -> None:
-    """Save a ``state_dict`` and its JSON description (``meta`` must say how to rebuild the module)."""
+    """Save a ``state_dict`` and its JSON description (``meta`` must say how to rebuild the module); a tensor held
+    under several names is stored once (:func:`unique_tensors`; ``meta["aliases"]``)."""
     folder.mkdir(parents=True, exist_ok=True)
+    tensors, aliases = unique_tensors(state)
+    if aliases:
+        meta = {**meta, "aliases": aliases}
     with writing(folder / f"{name}.safetensors"):  # a failure (a full disk) as an OSError naming the file
-        save_file({k: v.detach().cpu().contiguous().clone() for k, v in state.items()},
-                  str(folder / f"{name}.safetensors"))
+        save_file(tensors, str(folder / f"{name}.safetensors"))
     with writing(folder / f"{name}.json"):
         (folder / f"{name}.json").write_text(json.dumps(meta, indent=2) + "\n")
 
@@ -95,6 +122,10 @@ def load_module(folder: Path, name: str, kind: str) -> tuple[dict[str, torch.Ten
         state = load_file(str(tensor_path))
     except (SafetensorError, OSError, ValueError) as exc:
         raise LerpError(f"{tensor_path} is not a readable safetensors file ({exc})") from None
+    try:
+        state = with_aliases(state, meta.get("aliases", {}))
+    except KeyError as exc:
+        raise LerpError(f"{meta_path} names {exc} as an alias, which {tensor_path.name} does not hold") from None
     return state, meta
 
 
