@@ -263,6 +263,16 @@ def test_bfloat16_updates_run_the_cnn_under_autocast_and_the_heads_in_float32(tm
     for a, b in zip(fp32.policy.parameters(), bf16.policy.parameters(), strict=True):
         assert b.dtype == torch.float32
         torch.testing.assert_close(a, b, rtol=0, atol=0.02)
+    # frames scaled in bfloat16 in one pass: the features of SB3's float32 scaling and autocast's cast, bit for bit
+    from lerp.algorithms.ppo import bfloat16_features
+
+    frames = torch.randint(0, 256, (8, 4, 84, 84)).float()
+    with torch.no_grad():
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            expected = bf16.policy.extract_features(frames).float()
+        with bfloat16_features(bf16.policy, "cpu"):
+            got = bf16.policy.extract_features(frames)
+    assert got.dtype == torch.float32 and torch.equal(got, expected)
     hopper = task_spaces("Hopper-v5")[0]
     assert ppo_precision("auto", hopper) == "float32" == ppo_precision("float32", task_spaces("ALE/Pong-v5")[0])
     with pytest.raises(LerpError, match="vectors"):

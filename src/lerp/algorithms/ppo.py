@@ -89,12 +89,21 @@ class AutocastPPO(PPO):
 
 @contextmanager
 def bfloat16_features(policy: Any, device_type: str) -> Iterator[None]:
-    """Within it, ``policy.extract_features`` runs under bfloat16 autocast and returns float32 features."""
+    """Within it, ``policy.extract_features`` runs under bfloat16 autocast and returns float32 features; image frames
+    are scaled to [0, 1] in bfloat16 (``benchmarks/ppo_precision.py``: with this, 3.06x float32's update)."""
     plain = policy.extract_features
+
+    scaled = bool(policy.normalize_images) and is_image(policy.observation_space)
 
     def extract(obs: Any, features_extractor: Any = None) -> Any:
         with torch.autocast(device_type, dtype=torch.bfloat16):
-            features = plain(obs, features_extractor)
+            shared = features_extractor or (policy.features_extractor if policy.share_features_extractor else None)
+            if scaled and shared is not None and isinstance(obs, torch.Tensor):
+                # SB3's obs / 255 in float32 and autocast's cast to bfloat16 in one pass over the frames, the same
+                # bits (pixel values are exact in bfloat16; the quotient rounded once either way)
+                features = shared(obs.to(torch.bfloat16).div_(255.0))
+            else:
+                features = plain(obs, features_extractor)
         return features.float() if isinstance(features, torch.Tensor) else tuple(f.float() for f in features)
 
     policy.extract_features = extract
