@@ -277,6 +277,10 @@ def test_bfloat16_updates_run_the_cnn_under_autocast_and_the_heads_in_float32(tm
     assert ppo_precision("auto", hopper) == "float32" == ppo_precision("float32", task_spaces("ALE/Pong-v5")[0])
     with pytest.raises(LerpError, match="vectors"):
         ppo_precision("bfloat16", hopper)
+    from lerp.config import resolve
+
+    with pytest.raises(LerpError, match="vectors"):  # refused with the run's config, before any stage runs
+        resolve("Hopper-v5", "smoke", overrides={"ppo": {"precision": "bfloat16"}})
 
 
 def test_actor_init_makes_the_learner_act_as_the_given_policy(tmp_path):
