@@ -262,14 +262,42 @@ steps, ``results/atari-quick.md``): 240 at 25.6k steps, 437 at 51.2k, then a pla
 play scores about 70, the D-REX reference's demonstrators 524), hence 400. These curves were measured with
 PPO's heads and distribution in bfloat16 too, the scope that killed Pong's CNN (``results/atari-budget``), and are
 not measured again. Enduro and Pong: their targets are the reference demonstrators' levels (Enduro 85.5, Pong
-3.7): 85 and 0."""
+3.7): 85 and 0; Pong's quick preset freezes at -10 (:data:`SLOW_GAMES`)."""
+
+
+SLOW_GAMES: dict[str, dict[str, Any]] = {
+    "Pong": {"target": -10.0, "demonstrator_steps": 1_500_000, "checkpoint_every": 25_600, "rl_steps": 1_500_000},
+}
+"""Games whose quick preset is longer than the others' (a demonstrator of at most 300k PPO steps frozen at the game's
+:data:`TARGETS` level, checkpoints every 5120 steps, a learner of 500k steps), set from PPO's curve on the true score
+here (``results/atari-budget``, seed 0, a checkpoint every 51.2k steps scored over 8 full games). Pong: random play's
+-20.6 to -20.1 up to 512k steps, then -19.1 at 614k, -14.1 at 768k, -8.6 at 1.02M and -1.1 at 1.18M. So at quick its
+demonstrator is frozen at -10 (a game lost 21-11: over ten points above random play, far below a par player) within
+1.5M steps, and its learner, which starts from random play, gets 1.5M steps as well: the 500k of the other games end
+before PPO on the true score leaves random play. Checkpoints every 25.6k steps: a game of a player near -10 lasts about
+3000 agent steps, and 8 of them every 5120 steps would cost as much as the training. A Pong run at quick is about
+three times another game's."""
+
+
+def _presets(game: str) -> dict[str, dict[str, dict[str, Any]]]:
+    """:data:`ATARI_PRESETS` with the game's own quick settings (:data:`SLOW_GAMES`)."""
+    presets = {preset: {section: dict(values) for section, values in sections.items()}
+               for preset, sections in ATARI_PRESETS.items()}
+    slow = SLOW_GAMES.get(game, {})
+    if "target" in slow:
+        presets["quick"]["demonstrator"]["target_return"] = slow["target"]
+    if "checkpoint_every" in slow:
+        presets["quick"]["demonstrator"]["checkpoint_every"] = slow["checkpoint_every"]
+    return presets
 
 
 def _spec(game: str) -> TaskSpec:
+    slow = SLOW_GAMES.get(game, {})
     return TaskSpec(f"ALE/{game}-v5", "atari", ctrl_cost=0.0, demonstrator_target=TARGETS[game],
-                    demonstrator_steps={"smoke": 1024, "quick": 300_000, "paper": 10_000_000},
-                    rl_steps={"smoke": 1024, "quick": 500_000, "paper": 12_500_000}, terminates=True,
-                    max_steps=27_000, preset_overrides=ATARI_PRESETS, frame_mask=MASKS[game],
+                    demonstrator_steps={"smoke": 1024, "quick": slow.get("demonstrator_steps", 300_000),
+                                        "paper": 10_000_000},
+                    rl_steps={"smoke": 1024, "quick": slow.get("rl_steps", 500_000), "paper": 12_500_000},
+                    terminates=True, max_steps=27_000, preset_overrides=_presets(game), frame_mask=MASKS[game],
                     note="Atari: ALE v5 without sticky actions, full games (a lost life does not end an episode); "
                          "score and lives masked from the reward network; the demonstrator's checkpoints are "
                          "scored over 8 full games (quick and paper presets).")
