@@ -78,9 +78,9 @@ class AutocastPPO(PPO):
     and evaluation.
 
     Autocast around all of ``train`` (heads and distribution included: log-probabilities, entropy and values
-    rounded to bfloat16, the ratio off by up to 0.8% at the first minibatch) killed the CNN on Pong: 51k steps
-    in, the value's spread over 600 random-play frames was 0.006 (float32: 0.24; this scope: 0.26) and it stayed
-    flat for 2M steps at random play's score (``results/atari-budget``)."""
+    rounded to bfloat16) killed the CNN on Pong: 51k steps in, the value's spread over 600 random-play frames was
+    0.006 (float32: 0.24; this scope: 0.26), and PPO stayed at random play's score for 2M steps
+    (``results/atari-budget/cnn-spread.md``)."""
 
     def train(self) -> None:
         with bfloat16_features(self.policy, self.device.type):
@@ -92,12 +92,12 @@ def bfloat16_features(policy: Any, device_type: str) -> Iterator[None]:
     """Within it, ``policy.extract_features`` runs under bfloat16 autocast and returns float32 features; image frames
     are scaled to [0, 1] in bfloat16 (``benchmarks/ppo_precision.py``: with this, 3.06x float32's update)."""
     plain = policy.extract_features
-
     scaled = bool(policy.normalize_images) and is_image(policy.observation_space)
 
     def extract(obs: Any, features_extractor: Any = None) -> Any:
         with torch.autocast(device_type, dtype=torch.bfloat16):
-            shared = features_extractor or (policy.features_extractor if policy.share_features_extractor else None)
+            shared = (features_extractor if features_extractor is not None
+                      else policy.features_extractor if policy.share_features_extractor else None)
             if scaled and shared is not None and isinstance(obs, torch.Tensor):
                 # SB3's obs / 255 in float32 and autocast's cast to bfloat16 in one pass over the frames, the same
                 # bits (pixel values are exact in bfloat16; the quotient rounded once either way)
