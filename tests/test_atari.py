@@ -378,17 +378,19 @@ def test_a_cnn_policy_is_saved_with_its_shared_cnn_once_and_loads_back_exactly(t
 
 
 def test_a_slow_game_has_its_own_quick_budget_and_the_others_keep_theirs():
-    """Pong's quick preset (``SLOW_GAMES``): a longer demonstrator frozen at its own level, checkpoints further
-    apart, a longer learner; its paper preset and every other game's quick preset are the family's."""
+    """Pong's and Enduro's quick presets (``SLOW_GAMES``): a longer demonstrator frozen at its own level, checkpoints
+    further apart, a longer learner; their paper presets and every other game's quick preset are the family's."""
     from lerp.config import resolve
     from lerp.envs.atari import SLOW_GAMES, TARGETS
 
-    pong = resolve("ALE/Pong-v5", "quick")
-    slow = SLOW_GAMES["Pong"]
-    assert (pong.demonstrator.steps, pong.demonstrator.target_return, pong.demonstrator.checkpoint_every,
-            pong.rl.steps) == (slow["demonstrator_steps"], slow["target"], slow["checkpoint_every"], slow["rl_steps"])
-    paper = resolve("ALE/Pong-v5", "paper")
-    assert paper.demonstrator.target_return == TARGETS["Pong"] and paper.demonstrator.checkpoint_every == 5120
+    assert set(SLOW_GAMES) == {"Pong", "Enduro"}
+    for game, slow in SLOW_GAMES.items():
+        quick = resolve(f"ALE/{game}-v5", "quick")
+        assert (quick.demonstrator.steps, quick.demonstrator.target_return, quick.demonstrator.checkpoint_every,
+                quick.rl.steps) == (slow["demonstrator_steps"], slow["target"], slow["checkpoint_every"],
+                                    slow["rl_steps"])
+        paper = resolve(f"ALE/{game}-v5", "paper")
+        assert paper.demonstrator.target_return == TARGETS[game] and paper.demonstrator.checkpoint_every == 5120
     kfm = resolve("ALE/KungFuMaster-v5", "quick")
     assert (kfm.demonstrator.steps, kfm.demonstrator.target_return, kfm.demonstrator.checkpoint_every,
             kfm.rl.steps) == (300_000, TARGETS["KungFuMaster"], 5120, 500_000)

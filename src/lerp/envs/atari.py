@@ -262,21 +262,25 @@ steps, ``results/atari-quick.md``): 240 at 25.6k steps, 437 at 51.2k, then a pla
 play scores about 70, the D-REX reference's demonstrators 524), hence 400. These curves were measured with
 PPO's heads and distribution in bfloat16 too, the scope that killed Pong's CNN (``results/atari-budget``), and are
 not measured again. Enduro and Pong: their targets are the reference demonstrators' levels (Enduro 85.5, Pong
-3.7): 85 and 0; Pong's quick preset freezes at -10 (:data:`SLOW_GAMES`)."""
+3.7): 85 and 0; their quick presets freeze at 10 and -10 (:data:`SLOW_GAMES`)."""
 
 
 SLOW_GAMES: dict[str, dict[str, Any]] = {
     "Pong": {"target": -10.0, "demonstrator_steps": 1_500_000, "checkpoint_every": 25_600, "rl_steps": 1_500_000},
+    "Enduro": {"target": 10.0, "demonstrator_steps": 2_000_000, "checkpoint_every": 25_600, "rl_steps": 2_000_000},
 }
 """Games whose quick preset is longer than the others' (a demonstrator of at most 300k PPO steps frozen at the game's
 :data:`TARGETS` level, checkpoints every 5120 steps, a learner of 500k steps), set from PPO's curve on the true score
-here (``results/atari-budget``, seed 0, a checkpoint every 51.2k steps scored over 8 full games). Pong: random play's
--20.6 to -20.1 up to 512k steps, then -19.1 at 614k, -14.1 at 768k, -8.6 at 1.02M and -1.1 at 1.18M. So at quick its
-demonstrator is frozen at -10 (a game lost 21-11: over ten points above random play, far below a par player) within
-1.5M steps, and its learner, which starts from random play, gets 1.5M steps as well: the 500k of the other games end
-before PPO on the true score leaves random play. Checkpoints every 25.6k steps: a game of a player near -10 lasts about
-3000 agent steps, and 8 of them every 5120 steps would cost as much as the training. A Pong run at quick is about
-three times another game's."""
+here (``results/atari-budget``: seed 0, 2M steps, a checkpoint every 51.2k steps scored over 8 full games).
+
+Pong: random play's -20.8 to -19.8 up to 563k steps, then -19.1 at 614k, -14.1 at 768k, -8.6 at 1.02M, 1.6 at 1.28M
+and 17.9 at 2M. Its quick demonstrator is frozen at -10 (a game lost 21-11: ten points above random play, far
+below a par player) within 1.5M steps. Enduro: 0 (not one car passed) at every checkpoint to 1.23M steps, 0.8 at
+1.28M, 11.0 at 1.64M, 21.2 at 1.79M, then 63-92 from 1.84M to 2M. Its quick demonstrator is frozen at 10 within 2M
+steps. The learner starts from random play, so each game's learner gets the demonstrator's budget: the 500k steps
+of the other games end before PPO on the true score leaves random play. Checkpoints every 25.6k steps: a game of
+either lasts a few thousand agent steps here, and 8 of them every 5120 steps would cost as much as the training.
+A quick run of either is about three times another game's."""
 
 
 def _presets(game: str) -> dict[str, dict[str, dict[str, Any]]]:
