@@ -280,7 +280,8 @@ below a par player) within 1.5M steps. Enduro: 0 (not one car passed) at every c
 steps. The learner starts from random play, so each game's learner gets the demonstrator's budget: the 500k steps
 of the other games end before PPO on the true score leaves random play. Checkpoints every 25.6k steps: a game of
 either lasts a few thousand agent steps here, and 8 of them every 5120 steps would cost as much as the training.
-A quick run of either is about three times another game's."""
+In PPO steps a quick run of Pong is about 2.5M (4.5 times Kung Fu Master's 0.55M), of Enduro about 3.6M:
+at the 400-450 steps/s of PPO here, about 2 and 3 hours, not measured as whole runs yet."""
 
 
 def _presets(game: str) -> dict[str, dict[str, dict[str, Any]]]:
