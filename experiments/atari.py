@@ -121,11 +121,12 @@ def ppo_curves(dirs: list[Path], out: Path) -> str:
     fig.tight_layout()
     fig.savefig(out / "ppo-true-score.png", dpi=100)
     plt.close(fig)
-    longest = max(curves.values(), key=len)
-    lines = ["| game | scored over | " + " | ".join(f"{r['timesteps'] // 1000}k" for r in longest) + " |",
-             "|---|---|" + "---|" * len(longest)]
-    lines += [f"| {game} | {scored[game]} | " + " | ".join(_score(r["score"]) for r in rows) + " |"
-              for game, rows in curves.items()]
+    steps = sorted({r["timesteps"] for rows in curves.values() for r in rows})  # runs may checkpoint on other grids
+    lines = ["| game | scored over | " + " | ".join(f"{t // 1000}k" for t in steps) + " |",
+             "|---|---|" + "---|" * len(steps)]
+    for game, rows in curves.items():
+        at = {r["timesteps"]: _score(r["score"]) for r in rows}
+        lines.append(f"| {game} | {scored[game]} | " + " | ".join(at.get(t, "") for t in steps) + " |")
     text = "\n".join(lines) + "\n"
     (out / "ppo-true-score.md").write_text(text)
     return text
