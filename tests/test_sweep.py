@@ -566,6 +566,21 @@ def test_plan_estimates_from_the_sweeps_own_stage_times_or_the_table(tmp_path):
     assert f"CPU-hours left: {expected:.2f}" in text
 
 
+def test_plan_table_takes_a_tasks_own_row_before_its_familys(tmp_path):
+    """A game with a longer quick budget (Pong) is estimated from its own row, another game from the family's."""
+    from lerp.sweep import RUN_OVERHEAD_S as O
+    from lerp.sweep import STAGE_ESTIMATES, SweepSpec, plan
+
+    p = plan(tmp_path, SweepSpec(("ALE/Pong-v5", "ALE/Seaquest-v5"), ("drex",), (0,), "quick"))
+    rows = {r["cell"]: r for r in p["rows"]}
+    pong, family = STAGE_ESTIMATES[("ALE/Pong-v5", "quick")], STAGE_ESTIMATES[("atari", "quick")]
+    assert pong["rl"] > family["rl"] and pong["demonstrator"] > family["demonstrator"]
+    assert rows["ALE_Pong-v5-drex-0"]["seconds"] == pytest.approx(pong["reward"] + pong["rl"] + pong["eval"] + O)
+    assert rows["ALE_Seaquest-v5-drex-0"]["seconds"] == pytest.approx(
+        family["reward"] + family["rl"] + family["eval"] + O)
+    assert rows["ALE_Pong-v5-shared-0"]["seconds"] > rows["ALE_Seaquest-v5-shared-0"]["seconds"]
+
+
 def _wait_for(what, timeout, why):
     deadline = time.time() + timeout
     while (got := what()) is None or got is False:

@@ -425,8 +425,8 @@ POLICY_STAGES = frozenset({"rl", "gail", "airl", "giril", "me-irl"})
 REWARD_STAGES = frozenset({"reward", "ssrr_reward"})
 
 STAGE_ESTIMATES: dict[tuple[str, str], dict[str, float]] = {
-    # wall seconds of a stage with one CPU, two runs at a time on the 2-core AMD EPYC (AVX2) machine these
-    # numbers were measured on; "*" is any other stage (demos, bc, rollouts, pairs, eval: seconds to minutes)
+    # wall seconds of a stage with one CPU, two runs at a time on the 2-core AMD EPYC machines these numbers were
+    # measured on (AVX2; the Atari quick rows AVX-512); "*" is any other stage (demos, bc, rollouts, pairs, eval)
     ("*", "smoke"): {"demonstrator": 5.0, "reward": 2.0, "rl": 5.0, "*": 1.0},
     # CartPole-v1 and Hopper-v5 smoke runs: 7-40 s of stages, under a minute with the process start
     ("*", "quick"): {"demonstrator": 70.0, "reward": 500.0, "rl": 600.0, "*": 5.0},
@@ -436,14 +436,23 @@ STAGE_ESTIMATES: dict[tuple[str, str], dict[str, float]] = {
     # MuJoCo paper (medians of results/paper-preset's AVX2 runs; their PPO resumed across days, so its
     # last attempt's time is a lower bound: README, about 4 hours a run two at a time)
     ("atari", "quick"): {"demonstrator": 100.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
-                         "reward": 950.0, "rl": 3500.0, "eval": 75.0, "*": 5.0},
-    # Kung Fu Master quick runs (results/atari-quick.md): 80-85 min a run
+                         "reward": 1400.0, "rl": 1400.0, "eval": 60.0, "*": 5.0},
+    # Kung Fu Master's seed 0 in sweeps/table1-atari-quick on the 2-core AVX-512 AMD EPYC, two runs at a time: the
+    # reward 1404 s, PPO 364 steps/s (the CNN in bfloat16) for 500k steps, the evaluation 55 s: about 50 min a run
     ("atari", "paper"): {"demonstrator": 100.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
                          "reward": 950.0, "rl": 43200.0, "eval": 300.0, "*": 5.0},
     # the learner's 12.5M steps at 270-330 steps/s, 11-13 h (README; never run to the end), the rest as quick
+    ("ALE/Pong-v5", "quick"): {"demonstrator": 3000.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
+                               "reward": 1400.0, "rl": 4400.0, "eval": 150.0, "*": 5.0},
+    ("ALE/Enduro-v5", "quick"): {"demonstrator": 4000.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
+                                 "reward": 1400.0, "rl": 5800.0, "eval": 150.0, "*": 5.0},
+    # the games with longer quick budgets (lerp.envs.atari.SLOW_GAMES), estimated from rates, not whole runs: PPO
+    # on the true score took 82 and 95 min for 2M steps with a checkpoint every 51.2k (results/atari-budget); Pong
+    # reached -10 at about 1.1M steps and Enduro 10 at about 1.6M; their learners' 1.5M and 2M steps at a quick
+    # learner's 364 steps/s (Kung Fu Master above), their games several times longer to evaluate
 }
 """Per-stage estimates for :func:`plan` where the sweep folder has no finished stage of the same task, preset
-and method to measure: keyed by (task family or ``*``, preset)."""
+and method to measure: keyed by (task, preset), else (task family, preset), else (``*``, preset)."""
 RUN_OVERHEAD_S = 10.0
 """Seconds a ``lerp run`` command takes beside its stages (starting Python, importing torch and the simulators,
 writing the report): a CartPole-v1 smoke run took 14 s for 6 s of stages on the machine of the table."""
@@ -473,7 +482,8 @@ def _table_estimate(task: str, preset: str, stage: str) -> float:
     from lerp.envs import get_task
 
     family = get_task(task).family
-    table = STAGE_ESTIMATES.get((family, preset)) or STAGE_ESTIMATES[("*", preset)]
+    table = (STAGE_ESTIMATES.get((task, preset)) or STAGE_ESTIMATES.get((family, preset))
+             or STAGE_ESTIMATES[("*", preset)])
     kind = "rl" if stage in POLICY_STAGES else "reward" if stage in REWARD_STAGES else stage
     return table.get(kind, table["*"])
 
@@ -620,6 +630,6 @@ def plan_markdown(p: dict[str, Any]) -> str:
               f"{left / 64:.2f} h on 64 CPUs (a run's stages run one after another: never under the longest "
               "run's own time)",
               "estimated from: measured = the median of the sweep's own finished stages of the same task, method "
-              "and preset; table = lerp.sweep.STAGE_ESTIMATES (this 2-core AMD EPYC AVX2 machine, two runs at "
-              "a time)"]
+              "and preset; table = lerp.sweep.STAGE_ESTIMATES (2-core AMD EPYC machines, AVX2 and, for "
+              "Atari's quick preset, AVX-512; two runs at a time)"]
     return "\n".join(lines) + "\n"
