@@ -394,3 +394,51 @@ def test_a_slow_game_has_its_own_quick_budget_and_the_others_keep_theirs():
     kfm = resolve("ALE/KungFuMaster-v5", "quick")
     assert (kfm.demonstrator.steps, kfm.demonstrator.target_return, kfm.demonstrator.checkpoint_every,
             kfm.rl.steps) == (300_000, TARGETS["KungFuMaster"], 5120, 500_000)
+
+
+def test_episodic_life_ends_a_training_episode_at_a_lost_life_and_the_game_goes_on(tmp_path, monkeypatch, capsys):
+    """``demonstrator.episodic_life``: PPO's training environments end an episode at each lost life and the next
+    reset goes on with the same game (a life fewer, the score kept), a new game only after a game over; the
+    demonstrator stage trains on such environments; a task without lives refuses the option with one line."""
+    import json
+
+    import lerp.algorithms.ppo as ppo_module
+    from lerp.algorithms.ppo import make_venv
+    from lerp.cli import main
+    from lerp.config import PPOConfig
+
+    venv = make_venv("ALE/SpaceInvaders-v5", PPOConfig(n_envs=1, norm_obs=False), 0, episodic_life=True)
+    venv.reset()
+    ale = venv.venv.venv.envs[0].unwrapped.ale
+    rng = np.random.default_rng(0)
+    lives, score, kinds = ale.lives(), 0.0, []
+    for _ in range(4000):
+        _, _, done, info = venv.step(rng.integers(0, 6, size=1))
+        if done[0]:
+            now, progress = ale.lives(), info[0]["progress"]
+            if now == lives - 1:  # a lost life: the same game goes on, its score kept
+                assert progress >= score
+                kinds.append("life")
+            else:  # game over: a new game with every life
+                assert lives == 1 and now == 3
+                kinds.append("game")
+            lives, score = now, progress
+        if "game" in kinds and kinds.count("life") >= 3:
+            break
+    assert kinds[:3] == ["life", "life", "game"] and kinds.count("life") >= 3, kinds
+    venv.close()
+
+    seen = []
+    real = ppo_module.make_venv
+    monkeypatch.setattr(ppo_module, "make_venv", lambda *a, **k: seen.append(a[-1]) or real(*a, **k))
+    out = tmp_path / "si"
+    assert main(["run", "--task", "ALE/SpaceInvaders-v5", "--preset", "smoke", "--until", "demonstrator",
+                 "--episodic-life", "true", "--out", str(out)]) == 0
+    assert seen == [True]
+    assert json.loads((out / "config.json").read_text())["demonstrator"]["episodic_life"] is True
+
+    capsys.readouterr()
+    assert main(["run", "--task", "Hopper-v5", "--preset", "smoke", "--episodic-life", "true",
+                 "--out", str(tmp_path / "hopper")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lerp: error: demonstrator.episodic_life") and "no lives" in err[0]

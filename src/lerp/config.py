@@ -76,6 +76,9 @@ class DemonstratorConfig:
     checkpoint_episodes: int = _f(3, "ground-truth episodes that score a checkpoint (the freeze test)", added=True)
     checkpoint_max_steps: int = _f(1000, "steps per episode of a checkpoint's score (task preset: Atari scores full "
                                    "games)", added=True)
+    episodic_life: bool = _f(False, "the demonstrator's PPO ends a training episode at a lost life and the game goes "
+                             "on from there (Stable-Baselines3's EpisodicLifeEnv, as the reference's PPO trained); "
+                             "its checkpoints are still scored over full games. Games with lives only", added=True)
 
 
 @dataclass(frozen=True)
@@ -465,6 +468,9 @@ def validate(cfg: Config) -> None:
                             ("rollouts.precision", cfg.rollouts.precision)):
         if precision not in ("auto", "float32", "bfloat16"):
             raise LerpError(f"unknown {name} {precision!r}; choose auto, float32 or bfloat16")
+    if cfg.demonstrator.episodic_life and families()[get_task(cfg.task).family].episodic_life is None:
+        raise LerpError(f"demonstrator.episodic_life ends PPO's training episodes at a lost life; {cfg.task} has no "
+                        "lives")
     if cfg.ppo.precision == "bfloat16" and not families()[get_task(cfg.task).family].image_observations:
         raise LerpError(f"ppo.precision bfloat16 runs PPO's CNN in bfloat16; {cfg.task}'s observations are vectors "
                         "(no CNN): use float32 or auto")

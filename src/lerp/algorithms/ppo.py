@@ -26,7 +26,7 @@ from lerp.algorithms import snapshot
 from lerp.algorithms.bc_anchor import BCAnchor
 from lerp.config import PPOConfig
 from lerp.data.rollouts import collect
-from lerp.envs import make_batch
+from lerp.envs import families, get_task, make_batch, make_env
 from lerp.envs.vecenv import BatchVecEnv
 from lerp.errors import LerpError
 from lerp.io import write_json
@@ -60,10 +60,17 @@ class InfoCopyVecEnv(DummyVecEnv):
 
 def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = None,
               reward_norm: str = "scale", ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0,
-              reward_fn: Any = None, record: bool = False) -> VecNormalize:
+              reward_fn: Any = None, record: bool = False, episodic_life: bool = False) -> VecNormalize:
     """Task envs -> :class:`RewardVecEnv` -> VecNormalize. The task envs are a :class:`BatchVecEnv` where the
-    task's family has a lean step for it (the same numbers, one call per step), else :class:`InfoCopyVecEnv`."""
-    batch = make_batch(task, n=cfg.n_envs)
+    task's family has a lean step for it (the same numbers, one call per step), else :class:`InfoCopyVecEnv`;
+    with ``episodic_life``, each ends its episodes at a lost life (the family's ``episodic_life`` wrapper)."""
+    if episodic_life:
+        wrap = families()[get_task(task).family].episodic_life
+        if wrap is None:
+            raise LerpError(f"{task} has no lives to end an episode at")
+        batch = make_batch(task, envs=[wrap(make_env(task)) for _ in range(cfg.n_envs)])
+    else:
+        batch = make_batch(task, n=cfg.n_envs)
     venv: DummyVecEnv = (BatchVecEnv(batch) if batch.lean is not None
                          else InfoCopyVecEnv([lambda env=env: env for env in batch.envs]))  # type: ignore[misc]
     venv.seed(seed)
@@ -405,16 +412,18 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, th
               deterministic_eval: bool = True, extra_callbacks: list[BaseCallback] | None = None,
               max_steps: int = 1000, reward_fn: Any = None, record: bool = False, init: ActorInit | None = None,
               snapshots: Snapshotting | None = None, target_kl: float | None = None,
-              device: str | torch.device = "cpu") -> tuple[PPO, VecNormalize, Progress]:
+              device: str | torch.device = "cpu", episodic_life: bool = False) -> tuple[PPO, VecNormalize, Progress]:
     """Train PPO for ``steps`` steps on the true reward (``model=None``), on ``model``'s reward, or on
     ``reward_fn``'s (see :class:`~lerp.rewards.vecenv.RewardVecEnv`; ``record`` keeps the raw transitions),
     from PPO's own initialisation or from ``init``'s actor; with ``snapshots``, saving snapshots as it goes and
     going on from a matching one (:mod:`lerp.algorithms.snapshot`; the resumes are in ``out/resumed.json``), the
     state and files of a :class:`Checkpoints` among ``extra_callbacks`` kept in them and put back from them.
     The policy trains on ``device`` (SB3's ``device``); the environments, a learned reward and the saved
-    policies (checkpoints, snapshots: moved to the CPU first) stay on the CPU."""
+    policies (checkpoints, snapshots: moved to the CPU first) stay on the CPU. ``episodic_life``: the training
+    episodes end at a lost life (:func:`make_venv`)."""
     torch.set_num_threads(threads)
-    venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost, ensemble_penalty, reward_fn, record)
+    venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost, ensemble_penalty, reward_fn, record,
+                     episodic_life)
     ppo = make_ppo(cfg, venv, seed, out / "tensorboard", target_kl, device)
     cb = Progress(steps, task, desc, seed, eval_every, eval_episodes, out / "curve.json" if eval_every else None,
                   deterministic_eval, max_steps)

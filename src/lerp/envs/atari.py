@@ -167,6 +167,15 @@ def make_games(spec: TaskSpec, n: int) -> VectorGames:
     return VectorGames(game_of(spec.name), n)
 
 
+def episodic_life(env: gym.Env) -> gym.Env:
+    """``env`` whose episode ends at a lost life and whose ``reset`` then goes on with the same game (one no-op
+    step), a real reset only after the game is over: Stable-Baselines3's ``EpisodicLifeEnv``, the wrapper the
+    reference's PPO trained under (DeepMind's for DQN). ``info["progress"]`` stays the game's score so far."""
+    from stable_baselines3.common.atari_wrappers import EpisodicLifeEnv
+
+    return EpisodicLifeEnv(env)
+
+
 def make(spec: TaskSpec) -> gym.Env:
     return preprocessed(game_of(spec.name))
 
@@ -309,4 +318,5 @@ def _spec(game: str) -> TaskSpec:
 
 
 FAMILY = TaskFamily(name="atari", tasks={s.name: s for s in map(_spec, GAMES)}, make=make, make_games=make_games,
-                    progress_label="game score", progress_is_return=True, image_observations=True)
+                    progress_label="game score", progress_is_return=True, image_observations=True,
+                    episodic_life=episodic_life)

@@ -93,6 +93,9 @@ class TaskFamily:
     progress_is_return: bool = False
     """True where the progress measure is the return itself (the Atari score): a higher return is never
     'only by surviving' there."""
+    episodic_life: Callable[[gym.Env], gym.Env] | None = None
+    """Where the family's games have lives: a wrapper ending an episode at a lost life, the game going on at the
+    next ``reset`` (``demonstrator.episodic_life``)."""
     lean: Mapping[str, Lean] = field(default_factory=dict)
     """Per task, where the family has one: its step computed for a whole :class:`~lerp.envs.batch.EnvBatch`
     at once, bit for bit the environment's own (:mod:`lerp.envs.batch`)."""

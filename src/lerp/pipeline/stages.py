@@ -64,7 +64,7 @@ def _demonstrator(ctx: StageContext) -> None:
                        target, cfg.demos.deterministic, tuple(cfg.ppo.net_arch), episodes=d.checkpoint_episodes,
                        max_steps_per_episode=d.checkpoint_max_steps)
     train_ppo(cfg.task, cfg.ppo, d.steps + d.unseen_steps, ctx.seed, ctx.out, threads=cfg.threads,
-              desc="demonstrator", extra_callbacks=[ckpt], device=ctx.device,
+              desc="demonstrator", extra_callbacks=[ckpt], device=ctx.device, episodic_life=d.episodic_life,
               snapshots=Snapshotting(ctx.snapshot, d.checkpoint_every, ctx.fingerprint, ctx.input_contents))
     ctx.log_resumes()
     frozen = next(c for c in ckpt.saved if c["timesteps"] == ckpt.frozen_at)
