@@ -152,6 +152,36 @@ def test_checkpoints_freeze_at_the_first_checkpoint_reaching_the_target(tmp_path
     assert all((tmp_path / "ck" / f"step_{s:09d}" / "policy.safetensors").exists() for s in steps)
 
 
+@pytest.mark.parametrize("confirm", [0, 16])
+def test_a_checkpoint_that_reaches_the_target_by_luck_freezes_only_unconfirmed(tmp_path, monkeypatch, confirm):
+    """With ``confirm_episodes``, a checkpoint whose first score reaches the target is scored over more episodes
+    (other starts), and freezes only if its mean over all of them still reaches it. The scores are scripted: the
+    first 8 episodes of every checkpoint score 300, the confirmation's 100 until the third checkpoint."""
+    from types import SimpleNamespace
+
+    import lerp.algorithms.ppo as ppo_module
+
+    calls: list[tuple[int, int]] = []
+
+    def scripted(task, policy, episodes, seed, max_steps):
+        calls.append((episodes, seed))
+        good = seed == 555_000 or sum(s == 555_000 for _, s in calls) >= 3
+        return [SimpleNamespace(ret=300.0 if good else 100.0, progress=1.0)] * episodes
+
+    monkeypatch.setattr(ppo_module, "collect", scripted)
+    ckpt = Checkpoints(tmp_path / "ck", "CartPole-v1", seed=0, every=256, max_steps=2048, unseen_steps=0,
+                       target=250.0, deterministic=True, net_arch=(64, 64), episodes=8, confirm_episodes=confirm)
+    train_ppo("CartPole-v1", SMALL, 2048, seed=0, out=tmp_path, extra_callbacks=[ckpt])
+    assert ckpt.reached_target and ckpt.model.num_timesteps < 2048
+    if not confirm:  # the first score decides: frozen at the first checkpoint
+        assert ckpt.frozen_at == 256 and all("confirm_return" not in c for c in ckpt.saved)
+        return
+    assert ckpt.frozen_at == 768 and [c["timesteps"] for c in ckpt.saved] == [256, 512, 768]
+    assert [c["confirm_return"] for c in ckpt.saved] == [100.0, 100.0, 300.0]
+    assert ckpt.saved[0]["confirmed_return"] == pytest.approx((8 * 300 + 16 * 100) / 24)
+    assert (16, 777_000) in calls
+
+
 @pytest.mark.parametrize("task", ["Hopper-v5", "CartPole-v1"])
 def test_ppo_policy_save_load_acts_the_same(tmp_path, task):
     ppo, venv, _ = train_ppo(task, SMALL, 128, seed=0, out=tmp_path)

@@ -76,6 +76,9 @@ class DemonstratorConfig:
     checkpoint_episodes: int = _f(3, "ground-truth episodes that score a checkpoint (the freeze test)", added=True)
     checkpoint_max_steps: int = _f(1000, "steps per episode of a checkpoint's score (task preset: Atari scores full "
                                    "games)", added=True)
+    confirm_episodes: int = _f(0, "a checkpoint that reaches the target is scored over this many more episodes "
+                               "(other starts) and freezes only if its mean over all of them still reaches it (0: "
+                               "the first score decides; task preset)", added=True)
     episodic_life: bool = _f(False, "the demonstrator's PPO ends a training episode at a lost life and the game goes "
                              "on from there (Stable-Baselines3's EpisodicLifeEnv, as the reference's PPO trained); "
                              "its checkpoints are still scored over full games. Games with lives only", added=True)
@@ -516,6 +519,7 @@ def validate(cfg: Config) -> None:
         if value < 1:
             raise LerpError(f"{name} must be at least 1, got {value}")
     non_negative: list[tuple[str, float]] = [("demonstrator.unseen_steps", cfg.demonstrator.unseen_steps),
+                    ("demonstrator.confirm_episodes", cfg.demonstrator.confirm_episodes),
                     ("rollouts.heldout_per_level", cfg.rollouts.heldout_per_level),
                     ("pairs.test_pairs", cfg.pairs.test_pairs), ("unseen.episodes", cfg.unseen.episodes),
                     ("rl.curve_every", cfg.rl.curve_every), ("rl.ensemble_penalty", cfg.rl.ensemble_penalty),

@@ -255,14 +255,18 @@ class Progress(BaseCallback):
 class Checkpoints(BaseCallback):
     """The demonstrator's checkpoints: every ``every`` steps the policy is saved and evaluated on the
     ground truth (``episodes`` episodes of at most ``max_steps_per_episode`` steps). The demonstrator is
-    frozen at the first checkpoint whose mean return reaches ``target`` (or at ``max_steps``); training then
-    goes on for ``unseen_steps`` to make the better 'unseen' agents. A snapshot keeps its :meth:`state` and its
-    folder's files (:class:`lerp.algorithms.snapshot.Kept`); :meth:`restore` goes on from them."""
+    frozen at the first checkpoint whose mean return reaches ``target`` (or at ``max_steps``); with
+    ``confirm_episodes``, a checkpoint that reaches it is scored over that many more episodes (other starts) and
+    freezes only if its mean over all of them still does, so that one lucky sample does not freeze a policy
+    that plays worse. Training then goes on for ``unseen_steps`` to make the better 'unseen' agents. A snapshot
+    keeps its :meth:`state` and its folder's files (:class:`lerp.algorithms.snapshot.Kept`); :meth:`restore` goes
+    on from them."""
 
     def __init__(self, folder: Path, task: str, seed: int, every: int, max_steps: int, unseen_steps: int,
                  target: float | None, deterministic: bool, net_arch: tuple[int, ...], episodes: int = 3,
-                 max_steps_per_episode: int = 1000) -> None:
+                 max_steps_per_episode: int = 1000, confirm_episodes: int = 0) -> None:
         super().__init__()
+        self.confirm_episodes = confirm_episodes
         self.folder, self.task, self.seed, self.every = folder, task, seed, every
         self.max_steps, self.unseen_steps, self.target = max_steps, unseen_steps, target
         self.deterministic, self.net_arch, self.episodes = deterministic, net_arch, episodes
@@ -273,9 +277,14 @@ class Checkpoints(BaseCallback):
 
     @property
     def reached_target(self) -> bool:
-        """Whether the checkpoint it froze at reached the target return (not: frozen at ``max_steps``)."""
+        """Whether the checkpoint it froze at reached the target return (not: frozen at ``max_steps``), confirmed
+        where the confirmation is on."""
         frozen = next((c for c in self.saved if c["timesteps"] == self.frozen_at), None)
-        return frozen is not None and self.target is not None and frozen["eval_return"] >= self.target
+        return frozen is not None and self.target is not None and self._reaches(frozen)
+
+    def _reaches(self, c: dict[str, Any]) -> bool:
+        assert self.target is not None
+        return bool(c["eval_return"] >= self.target and c.get("confirmed_return", c["eval_return"]) >= self.target)
 
     def state(self) -> dict[str, Any]:
         """What a snapshot keeps of this callback (:mod:`lerp.algorithms.snapshot`; the files of :attr:`saved`
@@ -314,9 +323,15 @@ class Checkpoints(BaseCallback):
         trajs = collect(self.task, current_policy(self.model, venv, self.deterministic), self.episodes,
                         seed=self.seed + 555_000, max_steps=self.max_steps_per_episode)
         ret = float(np.mean([t.ret for t in trajs]))
-        self.saved.append({"checkpoint": f"checkpoints/{name}", "timesteps": step, "eval_return": ret,
-                           "eval_progress": float(np.mean([t.progress for t in trajs]))})
-        if self.frozen_at is None and ((self.target is not None and ret >= self.target) or step >= self.max_steps):
+        entry: dict[str, Any] = {"checkpoint": f"checkpoints/{name}", "timesteps": step, "eval_return": ret,
+                                 "eval_progress": float(np.mean([t.progress for t in trajs]))}
+        if self.frozen_at is None and self.target is not None and ret >= self.target and self.confirm_episodes:
+            more = collect(self.task, current_policy(self.model, venv, self.deterministic), self.confirm_episodes,
+                           seed=self.seed + 777_000, max_steps=self.max_steps_per_episode)
+            entry["confirm_return"] = float(np.mean([t.ret for t in more]))
+            entry["confirmed_return"] = float(np.mean([t.ret for t in [*trajs, *more]]))  # over every episode
+        self.saved.append(entry)
+        if self.frozen_at is None and ((self.target is not None and self._reaches(entry)) or step >= self.max_steps):
             self.frozen_at = step
         return not (self.frozen_at is not None and step >= self.frozen_at + self.unseen_steps)
 

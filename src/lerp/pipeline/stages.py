@@ -62,7 +62,7 @@ def _demonstrator(ctx: StageContext) -> None:
     ctx.log(f"PPO on the true reward of {cfg.task}, frozen when {when}, then {d.unseen_steps} more steps")
     ckpt = Checkpoints(ctx.out / "checkpoints", cfg.task, ctx.seed, d.checkpoint_every, d.steps, d.unseen_steps,
                        target, cfg.demos.deterministic, tuple(cfg.ppo.net_arch), episodes=d.checkpoint_episodes,
-                       max_steps_per_episode=d.checkpoint_max_steps)
+                       max_steps_per_episode=d.checkpoint_max_steps, confirm_episodes=d.confirm_episodes)
     train_ppo(cfg.task, cfg.ppo, d.steps + d.unseen_steps, ctx.seed, ctx.out, threads=cfg.threads,
               desc="demonstrator", extra_callbacks=[ckpt], device=ctx.device, episodic_life=d.episodic_life,
               snapshots=Snapshotting(ctx.snapshot, d.checkpoint_every, ctx.fingerprint, ctx.input_contents))
@@ -71,6 +71,7 @@ def _demonstrator(ctx: StageContext) -> None:
     write_json(ctx.out / "demonstrator.json", {
         "demonstrator": frozen["checkpoint"], "timesteps": frozen["timesteps"],
         "eval_return": frozen["eval_return"], "target_return": target,
+        **({"confirmed_return": frozen["confirmed_return"]} if "confirmed_return" in frozen else {}),
         "reached_target": target is not None and frozen["eval_return"] >= target,
         "checkpoints": ckpt.saved,
         "unseen": [c["checkpoint"] for c in ckpt.saved if c["timesteps"] > frozen["timesteps"]]})
