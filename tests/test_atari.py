@@ -393,7 +393,21 @@ def test_a_slow_game_has_its_own_quick_budget_and_the_others_keep_theirs():
         assert paper.demonstrator.target_return == TARGETS[game] and paper.demonstrator.checkpoint_every == 5120
     kfm = resolve("ALE/KungFuMaster-v5", "quick")
     assert (kfm.demonstrator.steps, kfm.demonstrator.target_return, kfm.demonstrator.checkpoint_every,
-            kfm.rl.steps) == (300_000, TARGETS["KungFuMaster"], 5120, 500_000)
+            kfm.rl.steps, kfm.demonstrator.confirm_episodes) == (300_000, TARGETS["KungFuMaster"], 5120, 500_000, 0)
+
+
+def test_a_confirmed_game_scores_a_checkpoint_again_at_the_quick_preset_only():
+    """``CONFIRMED_GAMES``: Space Invaders' quick demonstrator confirms a checkpoint reaching its target; its paper
+    preset and the other games' quick presets do not (their stages' fingerprints are unchanged)."""
+    from lerp.config import fingerprint_view, resolve
+    from lerp.envs.atari import CONFIRMED_GAMES
+
+    assert CONFIRMED_GAMES == {"SpaceInvaders": 16}
+    si = resolve("ALE/SpaceInvaders-v5", "quick").demonstrator
+    assert si.confirm_episodes == 16 and fingerprint_view(si)["confirm_episodes"] == 16
+    assert resolve("ALE/SpaceInvaders-v5", "paper").demonstrator.confirm_episodes == 0
+    kfm = resolve("ALE/KungFuMaster-v5", "quick").demonstrator
+    assert "confirm_episodes" not in fingerprint_view(kfm)
 
 
 def test_episodic_life_ends_a_training_episode_at_a_lost_life_and_the_game_goes_on(tmp_path, monkeypatch, capsys):

@@ -264,9 +264,10 @@ read off PPO's checkpoints here (seed 0, 25.6k steps apart, scored over their fi
 ``results/atari-quick.md``): Kung Fu Master scored 2100 at 25.6k steps and 3133 at 154k (PPO keeps
 climbing: the game where the method can show its effect soonest); its weak full games last 1200-1900 agent
 steps and score about 1.3 times their first 1000 steps, hence 2000 here (1500 over the first 1000 steps
-before). Ms Pac-Man 243-657 over 154k steps; Space Invaders and Q*bert stay near random for 200k steps and
-pass theirs at about 230k and 256k; their weak games mostly end within 1000 agent steps, and their targets
-were not measured again on full games. Seaquest (seed 0, 8 full games a checkpoint every 25.6k
+before). Ms Pac-Man 243-657 over 154k steps; Space Invaders and Q*bert stayed near random for 200k steps and
+passed theirs at about 230k and 256k. With the CNN alone in bfloat16 they plateau at under twice random play's
+score from about 77k and 51k steps on (``results/atari-budget``): Space Invaders' target stays and its checkpoints
+are confirmed (:data:`CONFIRMED_GAMES`). Seaquest (seed 0, 8 full games a checkpoint every 25.6k
 steps, ``results/atari-quick.md``): 240 at 25.6k steps, 437 at 51.2k, then a plateau of 280-505 up to 300k (random
 play scores about 70, the D-REX reference's demonstrators 524), hence 400. These curves were measured with
 PPO's heads and distribution in bfloat16 too, the scope that killed Pong's CNN (``results/atari-budget``), and are
@@ -293,10 +294,22 @@ In PPO steps a quick run of Pong is about 2.5M (4.5 times Kung Fu Master's 0.55M
 at the 400-450 steps/s of PPO here, about 2 and 3 hours, not measured as whole runs yet."""
 
 
+CONFIRMED_GAMES: dict[str, int] = {"SpaceInvaders": 16}
+"""Games whose quick demonstrator scores a checkpoint that reaches the target over this many more full games before
+it freezes (``demonstrator.confirm_episodes``): those where a lucky first score froze a policy that plays about as
+random play does. Space Invaders: with the CNN in bfloat16 PPO on the true score plateaus from 76.8k steps on
+(``results/atari-budget``, seed 0: checkpoints every 51.2k steps to 1.18M average 261, sample std 43, 176-344), and
+on the Table 1 sweep's seed 0 the target of 250 froze a checkpoint at 15k steps that scored 303 over its 8 games
+and whose 20 demonstrations averaged 172.8, within the margin (47.0) of random play's 144.5. Over 24 games a
+plateau checkpoint's mean passes 250 about half the time, a lucky early one's seldom."""
+
+
 def _presets(game: str) -> dict[str, dict[str, dict[str, Any]]]:
-    """:data:`ATARI_PRESETS` with the game's own quick settings (:data:`SLOW_GAMES`)."""
+    """:data:`ATARI_PRESETS` with the game's own quick settings (:data:`SLOW_GAMES`, :data:`CONFIRMED_GAMES`)."""
     presets = {preset: {section: dict(values) for section, values in sections.items()}
                for preset, sections in ATARI_PRESETS.items()}
+    if game in CONFIRMED_GAMES:
+        presets["quick"]["demonstrator"]["confirm_episodes"] = CONFIRMED_GAMES[game]
     slow = SLOW_GAMES.get(game, {})
     if "target" in slow:
         presets["quick"]["demonstrator"]["target_return"] = slow["target"]
