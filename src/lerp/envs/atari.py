@@ -298,8 +298,8 @@ CONFIRMED_GAMES: dict[str, int] = {"SpaceInvaders": 16}
 """Games whose quick demonstrator scores a checkpoint that reaches the target over this many more full games before
 it freezes (``demonstrator.confirm_episodes``): those where a lucky first score froze a policy that plays about as
 random play does. Space Invaders: with the CNN in bfloat16 PPO on the true score plateaus from 76.8k steps on
-(``results/atari-budget``, seed 0: checkpoints every 51.2k steps to 1.18M average 261, sample std 43, 176-344), and
-on the Table 1 sweep's seed 0 the target of 250 froze a checkpoint at 15k steps that scored 303 over its 8 games
+(``results/atari-budget``, seed 0: its 10 checkpoints from 76.8k to 300k steps average 260.6, 236-284), and on the
+Table 1 sweep's seed 0 the target of 250 froze a checkpoint at 15k steps that scored 303 over its 8 games
 and whose 20 demonstrations averaged 172.8, within the margin (47.0) of random play's 144.5. Over 24 games a
 plateau checkpoint's mean passes 250 about half the time, a lucky early one's seldom."""
 
