@@ -146,6 +146,7 @@ def test_pong_runs_every_stage_at_the_smoke_preset(tmp_path):
     assert main(["run", "--task", "ALE/Pong-v5", "--preset", "smoke", "--seed", "0", "--out", str(out)]) == 0
     report = json.loads((out / "report.json").read_text())
     assert report["rl"]["episodes"] == 2 and report["progress_label"] == "game score"
+    assert report["learner"]["policy"] == "CnnPolicy"
     assert report["demos"]["mean"] == report["demos"]["mean_progress"]  # the score is the return
     meta = json.loads((out / "reward" / "model.json").read_text())
     assert meta["network"] == "drex-cnn" and meta["frame_mask"] == [[0, 10]]

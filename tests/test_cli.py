@@ -112,6 +112,7 @@ def test_smoke_run_end_to_end(smoke_run):
     # the learner's PPO as the run resolved it: the smoke preset starts it from scratch
     assert report["learner"]["algorithm"] == "PPO" and report["learner"]["init"] == "scratch"
     assert report["learner"]["init_log_std"] is None and report["learner"]["n_envs"] >= 1
+    assert report["learner"]["policy"] == "MlpPolicy"
     assert report["task"] == "Hopper-v5" and report["objective"] == "lerp"
     assert set(report["demos"]) >= {"returns", "mean", "best", "std", "mean_length", "mean_progress"}
     for section in ("bc", "random"):

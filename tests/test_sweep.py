@@ -138,6 +138,19 @@ def test_table_names_each_learner_and_the_cells_that_mix_two():
     assert "Mixed learner settings within a cell (its Avg. mixes them): A drex." in md
 
 
+def test_a_cnn_learner_is_named_as_one_in_the_table():
+    """An Atari learner (``policy`` CnnPolicy, no hidden layers: linear heads on the Nature CNN's features) is
+    named so, and so is one from a report made before ``policy`` was recorded (an empty net_arch)."""
+    from lerp.analysis.table import learner_label
+
+    cnn = {"algorithm": "PPO", "policy": "CnnPolicy", "n_envs": 8, "n_steps": 128, "batch_size": 256,
+           "n_epochs": 4, "learning_rate": 2.5e-4, "net_arch": [], "target_kl": None, "init": "scratch"}
+    label = "PPO 8 envs x 128 steps, minibatch 256, 4 epochs, lr 0.00025, the Nature CNN, linear heads, from scratch"
+    assert learner_label(cnn) == label
+    assert learner_label({k: v for k, v in cnn.items() if k != "policy"}) == label
+    assert "MLP 64 x 64" in learner_label({**cnn, "policy": "MlpPolicy", "net_arch": [64, 64]})
+
+
 def test_table_takes_one_mode_counts_each_seed_once_and_leaves_nothing_out_unsaid():
     """A run evaluated deterministically first gives its stochastic value (never an average of the two); a
     progress of 0 is a value; a run with no evaluation is listed as left out; demonstrations below random

@@ -81,9 +81,13 @@ def learner_label(learner: dict[str, Any] | None) -> str:
     start = (f"from BC (log std {learner['init_log_std']:g}{warm})" if learner.get("init") == "bc"
              else f"from {learner.get('init', 'scratch')}")
     arch = " x ".join(str(h) for h in learner.get("net_arch", []))
+    # reports before ``policy`` was recorded: an empty net_arch was the CNN policy's (linear heads on its features)
+    policy = learner.get("policy") or ("CnnPolicy" if not arch else "MlpPolicy")
+    net = (f"the Nature CNN, {'hidden ' + arch if arch else 'linear heads'}" if policy == "CnnPolicy"
+           else f"MLP {arch}")
     kl = f", target KL {learner['target_kl']:g}" if learner.get("target_kl") is not None else ""
     return (f"{learner['algorithm']} {learner['n_envs']} envs x {learner['n_steps']} steps, minibatch "
-            f"{learner['batch_size']}, {learner['n_epochs']} epochs, lr {learner['learning_rate']:g}, MLP {arch}"
+            f"{learner['batch_size']}, {learner['n_epochs']} epochs, lr {learner['learning_rate']:g}, {net}"
             f"{kl}, {start}")
 
 

@@ -126,7 +126,8 @@ def learner_settings(cfg: Config) -> dict[str, Any] | None:
     if get_method(cfg.method).policy_stage in (None, "bc"):
         return None
     p, rl = cfg.ppo, cfg.rl
-    return {"algorithm": "PPO", "n_envs": p.n_envs, "n_steps": p.n_steps, "batch_size": p.batch_size,
+    policy = "CnnPolicy" if family_of(cfg.task).image_observations else "MlpPolicy"
+    return {"algorithm": "PPO", "policy": policy, "n_envs": p.n_envs, "n_steps": p.n_steps, "batch_size": p.batch_size,
             "n_epochs": p.n_epochs, "learning_rate": p.learning_rate, "net_arch": list(p.net_arch),
             "target_kl": rl.target_kl, "init": rl.learner_init,
             "init_log_std": rl.learner_log_std if rl.learner_init == "bc" else None,
