@@ -300,8 +300,8 @@ it freezes (``demonstrator.confirm_episodes``): those where a lucky first score 
 random play does. Space Invaders: with the CNN in bfloat16 PPO on the true score plateaus from 76.8k steps on
 (``results/atari-budget``, seed 0: its 10 checkpoints from 76.8k to 300k steps average 260.6, 236-284), and on the
 Table 1 sweep's seed 0 the target of 250 froze a checkpoint at 15k steps that scored 303 over its 8 games
-and whose 20 demonstrations averaged 172.8, within the margin (47.0) of random play's 144.5. Over 24 games a
-plateau checkpoint's mean passes 250 about half the time, a lucky early one's seldom."""
+and whose 20 demonstrations averaged 172.8, within the margin (47.0) of random play's 144.5. With 16 more games
+the freeze rests on 24, and the plateau's level (260.6) is above random play by more than that margin."""
 
 
 def _presets(game: str) -> dict[str, dict[str, dict[str, Any]]]:
