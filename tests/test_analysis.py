@@ -139,6 +139,11 @@ def test_freeze_note_flags_a_lucky_freeze_test_only():
     assert freeze_note(lucky, 620.0, 3) is None
     assert freeze_note({"eval_return": 90.0, "target_return": 500, "reached_target": False}, 80.0, 3) is None
     assert freeze_note({"eval_return": 90.0, "target_return": None, "reached_target": False}, 80.0, 3) is None
+    # Space Invaders seed 0 (quick, confirmed over 16 more games): 260.6 over 8, 259.0 over 24; demonstrations 226.5
+    confirmed = {"eval_return": 260.625, "confirmed_return": 258.958, "target_return": 250, "reached_target": True}
+    note = freeze_note(confirmed, 226.5, 8, 16)
+    assert note is not None and "260.6 over 8 episodes, 259.0 over 24 with its confirmation" in note
+    assert "more --confirm-episodes" in note
 
 
 def test_pipeline_preference_accuracy_on_a_known_reward():

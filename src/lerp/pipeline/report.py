@@ -80,7 +80,8 @@ def build_report(run: RunFolder, cfg: Config) -> tuple[dict[str, Any], dict[str,
     if demos and curve:  # is there something to rank? (said by the pairs stage as it draws them)
         notes += data_notes(demos["mean"], curve)
     frozen = _maybe(root / "demonstrator" / "demonstrator.json") if run.is_done("demonstrator") else None
-    if demos and frozen and (note := freeze_note(frozen, demos["mean"], cfg.demonstrator.checkpoint_episodes)):
+    d = cfg.demonstrator
+    if demos and frozen and (note := freeze_note(frozen, demos["mean"], d.checkpoint_episodes, d.confirm_episodes)):
         notes.append(note)
     if cfg.demos.max_steps != cfg.eval.max_steps:
         notes.append(f"Demonstrations are capped at {cfg.demos.max_steps} steps and evaluation episodes at "
@@ -136,17 +137,21 @@ def learner_settings(cfg: Config) -> dict[str, Any] | None:
             "anchor_steps": rl.learner_anchor_steps if rl.learner_init == "bc" and rl.learner_anchor else None}
 
 
-def freeze_note(frozen: dict[str, Any], demos_mean: float, episodes: int) -> str | None:
-    """A note when the demonstrator passed its freeze test (``demonstrator.json``) but its demonstrations
-    average below the target: the few test episodes were a lucky sample (HalfCheetah-v5 seed 5 at the quick
-    preset: 515 over 3 episodes, target 500, from a checkpoint that runs on 6 of 20 starts and flips on its back
-    on the rest; its demonstrations: -317)."""
+def freeze_note(frozen: dict[str, Any], demos_mean: float, episodes: int, confirm: int = 0) -> str | None:
+    """A note when the demonstrator passed its freeze test (``demonstrator.json``; with ``confirm`` episodes more
+    where the test was confirmed) but its demonstrations average below the target: the test episodes were a lucky
+    sample (HalfCheetah-v5 seed 5 at the quick preset: 515 over 3 episodes, target 500, from a checkpoint that runs
+    on 6 of 20 starts and flips on its back on the rest; its demonstrations: -317)."""
     target = frozen.get("target_return")
     if not frozen.get("reached_target") or target is None or demos_mean >= target:
         return None
-    return (f"The demonstrator passed its freeze test ({frozen['eval_return']:.1f} over {episodes} episodes, "
-            f"target {target:g}) but its demonstrations average {demos_mean:.1f}: the test read a lucky sample "
-            f"of a policy that fails on some starts (more --checkpoint-episodes make it steadier).")
+    test = f"{frozen['eval_return']:.1f} over {episodes} episodes"
+    if "confirmed_return" in frozen:
+        test += f", {frozen['confirmed_return']:.1f} over {episodes + confirm} with its confirmation"
+    more = "--confirm-episodes" if "confirmed_return" in frozen else "--checkpoint-episodes or --confirm-episodes"
+    return (f"The demonstrator passed its freeze test ({test}, target {target:g}) but its demonstrations average "
+            f"{demos_mean:.1f}: the test read a lucky sample of a policy that fails on some starts (more {more} "
+            "make it steadier).")
 
 
 def _reward_metrics(run: RunFolder, cfg: Config, stage: str) -> dict[str, Any] | None:
