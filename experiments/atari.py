@@ -13,7 +13,8 @@ report.json under DIR/runs/.
 
 ``ppo-curves``: PPO on the true score, each checkpoint's score, from the demonstrator stages of exploration runs
 (``lerp run --task ALE/<Game>-v5 --preset quick --seed 0 --until demonstrator --target-return none
---demonstrator-steps N --checkpoint-every 25600 --out DIR/<Game>``): DIR/ppo-true-score.{json,md,png}.
+--demonstrator-steps N --checkpoint-every 25600 --out DIR/<Game>``): DIR/ppo-true-score.{json,md,png}. A run
+whose demonstrator is unfinished (interrupted, or still training) gives its snapshot's checkpoints so far.
 
 ``reward-transforms``: which RL-time transformation of a learned Atari reward ranks what it should, offline, per
 run: for each transformation of the members' outputs (D-REX's sigmoid of the raw output, the raw output, divided
@@ -96,14 +97,22 @@ def ppo_curves(dirs: list[Path], out: Path) -> str:
     out.mkdir(parents=True, exist_ok=True)
     curves, scored = {}, {}
     for runs in dirs:
-        for info in sorted(runs.glob("*/demonstrator/demonstrator.json")):
-            game = info.parent.parent.name
-            d = read_json(info.parent.parent / "config.json")["demonstrator"]
+        for run in sorted(p for p in runs.iterdir() if (p / "config.json").is_file()):
+            info, snapshot = run / "demonstrator" / "demonstrator.json", run / ".demonstrator.snapshot" / "state.json"
+            if info.is_file():
+                checkpoints, unfinished = read_json(info)["checkpoints"], ""
+            elif snapshot.is_file():  # interrupted or still training: its checkpoints so far
+                state = read_json(snapshot)
+                checkpoints = state["kept"]["checkpoints"]["saved"]
+                unfinished = f"; unfinished, snapshot at {state['timesteps'] // 1000}k steps"
+            else:
+                continue
+            game = run.name
+            d = read_json(run / "config.json")["demonstrator"]
             cap = d.get("checkpoint_max_steps", 1000)
             scored[game] = (f"{d.get('checkpoint_episodes', 3)} full games" if cap >= 27_000
-                            else f"{d.get('checkpoint_episodes', 3)} games, first {cap} steps")
-            curves[game] = [{"timesteps": c["timesteps"], "score": c["eval_return"]}
-                            for c in read_json(info)["checkpoints"]]
+                            else f"{d.get('checkpoint_episodes', 3)} games, first {cap} steps") + unfinished
+            curves[game] = [{"timesteps": c["timesteps"], "score": c["eval_return"]} for c in checkpoints]
     (out / "ppo-true-score.json").write_text(json.dumps({"scored_over": scored, "curves": curves}, indent=1) + "\n")
     fig, ax = plt.subplots(figsize=(6, 4))
     for game, rows in curves.items():

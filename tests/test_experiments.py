@@ -168,8 +168,16 @@ def test_atari_tables_and_ppo_curves(lab: Path) -> None:
                                                                     "checkpoint_max_steps": 27_000}}))
     (game / "demonstrator" / "demonstrator.json").write_text(json.dumps(
         {"checkpoints": [{"timesteps": 25_600 * k, "eval_return": 100.0 + k} for k in range(1, 4)]}))
+    # a run still training (or interrupted): its snapshot's checkpoints so far, said to be unfinished
+    qbert = lab / "explore" / "Qbert"
+    (qbert / ".demonstrator.snapshot").mkdir(parents=True)
+    (qbert / "config.json").write_text((game / "config.json").read_text())
+    (qbert / ".demonstrator.snapshot" / "state.json").write_text(json.dumps({"timesteps": 60_000, "kept": {
+        "checkpoints": {"saved": [{"timesteps": 25_600 * k, "eval_return": 300.0 + k} for k in range(1, 3)]}}}))
     run("atari", "ppo-curves", "--out", lab / "at", lab / "explore")
-    assert "| Pong | 8 full games | 101 | 102 | 103 |" in (lab / "at" / "ppo-true-score.md").read_text()
+    text = (lab / "at" / "ppo-true-score.md").read_text()
+    assert "| Pong | 8 full games | 101 | 102 | 103 |" in text
+    assert "| Qbert | 8 full games; unfinished, snapshot at 60k steps | 301 | 302 |  |" in text
 
 
 def test_baselines_and_reward_tables_from_the_summary_and_analysis_json(lab: Path) -> None:
