@@ -446,10 +446,13 @@ STAGE_ESTIMATES: dict[tuple[str, str], dict[str, float]] = {
                                "reward": 1400.0, "rl": 4400.0, "eval": 150.0, "*": 5.0},
     ("ALE/Enduro-v5", "quick"): {"demonstrator": 4000.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
                                  "reward": 1400.0, "rl": 5800.0, "eval": 150.0, "*": 5.0},
+    ("ALE/Qbert-v5", "quick"): {"demonstrator": 1600.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
+                                "reward": 1400.0, "rl": 2900.0, "eval": 100.0, "*": 5.0},
     # the games with longer quick budgets (lerp.envs.atari.SLOW_GAMES), estimated from rates, not whole runs: PPO
     # on the true score took 82 and 95 min for 2M steps with a checkpoint every 51.2k (results/atari-budget); Pong
     # reached -10 at about 1.1M steps and Enduro 10 at about 1.6M; their learners' 1.5M and 2M steps at a quick
-    # learner's 364 steps/s (Kung Fu Master above), their games several times longer to evaluate
+    # learner's 364 steps/s (Kung Fu Master above), their games several times longer to evaluate; Q*bert passed 500
+    # at about 460k steps (a demonstrator of 500-600k steps at 400 steps/s), its learner's 1M steps at 364
 }
 """Per-stage estimates for :func:`plan` where the sweep folder has no finished stage of the same task, preset
 and method to measure: keyed by (task, preset), else (task family, preset), else (``*``, preset)."""

@@ -278,6 +278,7 @@ not measured again. Enduro and Pong: their targets are the reference demonstrato
 SLOW_GAMES: dict[str, dict[str, Any]] = {
     "Pong": {"target": -10.0, "demonstrator_steps": 1_500_000, "checkpoint_every": 25_600, "rl_steps": 1_500_000},
     "Enduro": {"target": 10.0, "demonstrator_steps": 2_000_000, "checkpoint_every": 25_600, "rl_steps": 2_000_000},
+    "Qbert": {"target": 500.0, "demonstrator_steps": 1_000_000, "checkpoint_every": 25_600, "rl_steps": 1_000_000},
 }
 """Games whose quick preset is longer than the others' (a demonstrator of at most 300k PPO steps frozen at the game's
 :data:`TARGETS` level, checkpoints every 5120 steps, a learner of 500k steps), set from PPO's curve on the true score
@@ -291,17 +292,25 @@ steps. The learner starts from random play, so each game's learner gets the demo
 of the other games end before PPO on the true score leaves random play. Checkpoints every 25.6k steps: a game of
 either lasts a few thousand agent steps here, and 8 of them every 5120 steps would cost as much as the training.
 In PPO steps a quick run of Pong is about 2.5M (4.5 times Kung Fu Master's 0.55M), of Enduro about 3.6M:
-at the 400-450 steps/s of PPO here, about 2 and 3 hours, not measured as whole runs yet."""
+at the 400-450 steps/s of PPO here, about 2 and 3 hours, not measured as whole runs yet.
+
+Q*bert: a plateau of 259-331 within the 300k steps of the other games (under random play's 165 plus its margin of
+148.8: its random games' scores spread widely), then 494 at 307k steps, 394-397 at 358-409k and 559-628 at
+460-614k (the 2M-step run, unfinished). Its quick demonstrator is frozen at 500 within 1M steps, confirmed over 16
+more games (:data:`CONFIRMED_GAMES`), and its learner gets 1M steps: about 1.6M PPO steps a run."""
 
 
-CONFIRMED_GAMES: dict[str, int] = {"SpaceInvaders": 16}
+CONFIRMED_GAMES: dict[str, int] = {"SpaceInvaders": 16, "Qbert": 16}
 """Games whose quick demonstrator scores a checkpoint that reaches the target over this many more full games before
 it freezes (``demonstrator.confirm_episodes``): those where a lucky first score froze a policy that plays about as
 random play does. Space Invaders: with the CNN in bfloat16 PPO on the true score plateaus from 76.8k steps on
 (``results/atari-budget``, seed 0: its 10 checkpoints from 76.8k to 300k steps average 260.6, 236-284), and on the
 Table 1 sweep's seed 0 the target of 250 froze a checkpoint at 15k steps that scored 303 over its 8 games
 and whose 20 demonstrations averaged 172.8, within the margin (47.0) of random play's 144.5. With 16 more games
-the freeze rests on 24, and the plateau's level (260.6) is above random play by more than that margin."""
+the freeze rests on 24, and the plateau's level (260.6) is above random play by more than that margin. (That sweep
+run, made again with it, froze at 81.9k steps after rejecting three checkpoints whose 8 games scored 254-303 and
+their 16 more 175-231; its demonstrations averaged 226.5, above the noisiest rollouts' 156.0 but not by their
+margin of 101.3.) Q*bert: its target of 500 is passed early in PPO's climb from its plateau (:data:`SLOW_GAMES`)."""
 
 
 def _presets(game: str) -> dict[str, dict[str, dict[str, Any]]]:
