@@ -14,7 +14,7 @@ from typing import Any
 
 from lerp.data.pairs import DEFAULT_ETA_FLOOR
 from lerp.devices import check_device
-from lerp.envs import families, get_task, task_spaces
+from lerp.envs import families, family_of, get_task, task_spaces
 from lerp.envs.base import is_discrete
 from lerp.errors import LerpError
 from lerp.pipeline.method import get_method, methods
@@ -455,10 +455,10 @@ def validate(cfg: Config) -> None:
     for name, draw in (("reward.draw", cfg.reward.draw), ("rl.draw", cfg.rl.draw)):
         if draw < 0:
             raise LerpError(f"{name} must be 0 (the run seed's own draw) or a positive draw number, not {draw}")
-    if cfg.reward.linear_term and families()[get_task(cfg.task).family].image_observations:
+    if cfg.reward.linear_term and family_of(cfg.task).image_observations:
         raise LerpError(f"reward.linear_term is for vector observations; {cfg.task}'s reward is the reference's CNN")
     if cfg.reward.ignore_obs:
-        if families()[get_task(cfg.task).family].image_observations:
+        if family_of(cfg.task).image_observations:
             raise LerpError(f"reward.ignore_obs is for vector observations; {cfg.task}'s reward is the reference's "
                             "CNN (its masked rows are the task's frame_mask)")
         ignored_obs(cfg.reward.ignore_obs, math.prod(task_spaces(cfg.task)[0].shape or (1,)))
@@ -471,10 +471,10 @@ def validate(cfg: Config) -> None:
                             ("rollouts.precision", cfg.rollouts.precision)):
         if precision not in ("auto", "float32", "bfloat16"):
             raise LerpError(f"unknown {name} {precision!r}; choose auto, float32 or bfloat16")
-    if cfg.demonstrator.episodic_life and families()[get_task(cfg.task).family].episodic_life is None:
+    if cfg.demonstrator.episodic_life and family_of(cfg.task).episodic_life is None:
         raise LerpError(f"demonstrator.episodic_life ends PPO's training episodes at a lost life; {cfg.task} has no "
                         "lives")
-    if cfg.ppo.precision == "bfloat16" and not families()[get_task(cfg.task).family].image_observations:
+    if cfg.ppo.precision == "bfloat16" and not family_of(cfg.task).image_observations:
         raise LerpError(f"ppo.precision bfloat16 runs PPO's CNN in bfloat16; {cfg.task}'s observations are vectors "
                         "(no CNN): use float32 or auto")
     if not 0.0 < cfg.reward.eta_floor < 1.0:
@@ -484,7 +484,7 @@ def validate(cfg: Config) -> None:
     if cfg.bc.candidates < 1 or cfg.bc.candidate_episodes < 1:
         raise LerpError(f"bc.candidates and bc.candidate_episodes must be at least 1, got {cfg.bc.candidates} and "
                         f"{cfg.bc.candidate_episodes}")
-    if cfg.bc.candidates > 1 and families()[get_task(cfg.task).family].image_observations:
+    if cfg.bc.candidates > 1 and family_of(cfg.task).image_observations:
         raise LerpError(f"bc.candidates > 1 compares state distributions of vector observations; {cfg.task} has "
                         "image observations")
     if cfg.rollouts.demos_at_zero and 0.0 not in cfg.rollouts.noise_levels:

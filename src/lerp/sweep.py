@@ -424,6 +424,9 @@ POLICY_STAGES = frozenset({"rl", "gail", "airl", "giril", "me-irl"})
 """Stages that train a policy with PPO for the preset's learner budget: estimated as ``rl`` by the table."""
 REWARD_STAGES = frozenset({"reward", "ssrr_reward"})
 
+_ATARI_QUICK = {"demonstrator": 100.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0, "reward": 1400.0,
+                "rl": 1400.0, "eval": 60.0, "*": 5.0}
+
 STAGE_ESTIMATES: dict[tuple[str, str], dict[str, float]] = {
     # wall seconds of a stage with one CPU, two runs at a time on the 2-core AMD EPYC machines these numbers were
     # measured on (AVX2; the Atari quick rows AVX-512); "*" is any other stage (demos, bc, rollouts, pairs, eval)
@@ -435,19 +438,14 @@ STAGE_ESTIMATES: dict[tuple[str, str], dict[str, float]] = {
     ("*", "paper"): {"demonstrator": 3400.0, "reward": 1570.0, "rl": 7800.0, "unseen": 60.0, "*": 20.0},
     # MuJoCo paper (medians of results/paper-preset's AVX2 runs; their PPO resumed across days, so its
     # last attempt's time is a lower bound: README, about 4 hours a run two at a time)
-    ("atari", "quick"): {"demonstrator": 100.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
-                         "reward": 1400.0, "rl": 1400.0, "eval": 60.0, "*": 5.0},
+    ("atari", "quick"): _ATARI_QUICK,
     # Kung Fu Master's seed 0 in sweeps/table1-atari-quick on the 2-core AVX-512 AMD EPYC, two runs at a time: the
     # reward 1404 s, PPO 364 steps/s (the CNN in bfloat16) for 500k steps, the evaluation 55 s: about 50 min a run
-    ("atari", "paper"): {"demonstrator": 100.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
-                         "reward": 950.0, "rl": 43200.0, "eval": 300.0, "*": 5.0},
+    ("atari", "paper"): {**_ATARI_QUICK, "reward": 950.0, "rl": 43200.0, "eval": 300.0},
     # the learner's 12.5M steps at 270-330 steps/s, 11-13 h (README; never run to the end), the rest as quick
-    ("ALE/Pong-v5", "quick"): {"demonstrator": 3000.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
-                               "reward": 1400.0, "rl": 4400.0, "eval": 150.0, "*": 5.0},
-    ("ALE/Enduro-v5", "quick"): {"demonstrator": 4000.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
-                                 "reward": 1400.0, "rl": 5800.0, "eval": 150.0, "*": 5.0},
-    ("ALE/Qbert-v5", "quick"): {"demonstrator": 1600.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0,
-                                "reward": 1400.0, "rl": 2900.0, "eval": 100.0, "*": 5.0},
+    ("ALE/Pong-v5", "quick"): {**_ATARI_QUICK, "demonstrator": 3000.0, "rl": 4400.0, "eval": 150.0},
+    ("ALE/Enduro-v5", "quick"): {**_ATARI_QUICK, "demonstrator": 4000.0, "rl": 5800.0, "eval": 150.0},
+    ("ALE/Qbert-v5", "quick"): {**_ATARI_QUICK, "demonstrator": 1600.0, "rl": 2900.0, "eval": 100.0},
     # the games with longer quick budgets (lerp.envs.atari.SLOW_GAMES), estimated from rates, not whole runs: PPO
     # on the true score took 82 and 95 min for 2M steps with a checkpoint every 51.2k (results/atari-budget); Pong
     # reached -10 at about 1.1M steps and Enduro 10 at about 1.6M; their learners' 1.5M and 2M steps at a quick

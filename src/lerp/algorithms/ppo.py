@@ -26,7 +26,7 @@ from lerp.algorithms import snapshot
 from lerp.algorithms.bc_anchor import BCAnchor
 from lerp.config import PPOConfig
 from lerp.data.rollouts import collect
-from lerp.envs import families, get_task, make_batch, make_env
+from lerp.envs import family_of, make_batch, make_env
 from lerp.envs.vecenv import BatchVecEnv
 from lerp.errors import LerpError
 from lerp.io import write_json
@@ -65,7 +65,7 @@ def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = 
     task's family has a lean step for it (the same numbers, one call per step), else :class:`InfoCopyVecEnv`;
     with ``episodic_life``, each ends its episodes at a lost life (the family's ``episodic_life`` wrapper)."""
     if episodic_life:
-        wrap = families()[get_task(task).family].episodic_life
+        wrap = family_of(task).episodic_life
         if wrap is None:
             raise LerpError(f"{task} has no lives to end an episode at")
         batch = make_batch(task, envs=[wrap(make_env(task)) for _ in range(cfg.n_envs)])
@@ -320,14 +320,15 @@ class Checkpoints(BaseCallback):
         step = int(self.num_timesteps)
         name = f"step_{step:09d}"
         PPOPolicy.save_from(self.folder / name, self.model, venv, self.net_arch, {"timesteps": step})
-        trajs = collect(self.task, current_policy(self.model, venv, self.deterministic), self.episodes,
-                        seed=self.seed + 555_000, max_steps=self.max_steps_per_episode)
+        policy = current_policy(self.model, venv, self.deterministic)
+        trajs = collect(self.task, policy, self.episodes, seed=self.seed + 555_000,
+                        max_steps=self.max_steps_per_episode)
         ret = float(np.mean([t.ret for t in trajs]))
         entry: dict[str, Any] = {"checkpoint": f"checkpoints/{name}", "timesteps": step, "eval_return": ret,
                                  "eval_progress": float(np.mean([t.progress for t in trajs]))}
         if self.frozen_at is None and self.target is not None and ret >= self.target and self.confirm_episodes:
-            more = collect(self.task, current_policy(self.model, venv, self.deterministic), self.confirm_episodes,
-                           seed=self.seed + 777_000, max_steps=self.max_steps_per_episode)
+            more = collect(self.task, policy, self.confirm_episodes, seed=self.seed + 777_000,
+                           max_steps=self.max_steps_per_episode)
             entry["confirm_return"] = float(np.mean([t.ret for t in more]))
             entry["confirmed_return"] = float(np.mean([t.ret for t in [*trajs, *more]]))  # over every episode
         self.saved.append(entry)

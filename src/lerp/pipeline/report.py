@@ -145,10 +145,10 @@ def freeze_note(frozen: dict[str, Any], demos_mean: float, episodes: int, confir
     target = frozen.get("target_return")
     if not frozen.get("reached_target") or target is None or demos_mean >= target:
         return None
-    test = f"{frozen['eval_return']:.1f} over {episodes} episodes"
+    test, more = f"{frozen['eval_return']:.1f} over {episodes} episodes", "--checkpoint-episodes or --confirm-episodes"
     if "confirmed_return" in frozen:
         test += f", {frozen['confirmed_return']:.1f} over {episodes + confirm} with its confirmation"
-    more = "--confirm-episodes" if "confirmed_return" in frozen else "--checkpoint-episodes or --confirm-episodes"
+        more = "--confirm-episodes"
     return (f"The demonstrator passed its freeze test ({test}, target {target:g}) but its demonstrations average "
             f"{demos_mean:.1f}: the test read a lucky sample of a policy that fails on some starts (more {more} "
             "make it steadier).")

@@ -72,7 +72,7 @@ def _demonstrator(ctx: StageContext) -> None:
         "demonstrator": frozen["checkpoint"], "timesteps": frozen["timesteps"],
         "eval_return": frozen["eval_return"], "target_return": target,
         **({"confirmed_return": frozen["confirmed_return"]} if "confirmed_return" in frozen else {}),
-        "reached_target": target is not None and frozen["eval_return"] >= target,
+        "reached_target": ckpt.reached_target,
         "checkpoints": ckpt.saved,
         "unseen": [c["checkpoint"] for c in ckpt.saved if c["timesteps"] > frozen["timesteps"]]})
     ctx.log(f"frozen at {frozen['timesteps']} steps, evaluation return {frozen['eval_return']:.1f}")
