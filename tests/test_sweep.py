@@ -490,7 +490,7 @@ def test_plan_of_a_finished_and_a_half_finished_sweep(smoke_sweep):
     spec = SweepSpec(("CartPole-v1",), ("bc", "drex"), (0, 1), "smoke")
     half = plan(smoke_sweep, spec, cpus_per_run=2)
     rows = {r["cell"]: r for r in half["rows"]}
-    assert half["counts"] == {"done": 2, "under way": 0, "interrupted": 0, "failed": 0, "to do": 2}
+    assert half["counts"] == {"done": 2, "under way": 0, "interrupted": 0, "failed": 0, "stale": 0, "to do": 2}
     seconds = 0.0
     for name, cell in (("CartPole-v1-shared-1", Cell("CartPole-v1", None, 1)),
                        ("CartPole-v1-drex-1", Cell("CartPole-v1", "drex", 1)),
@@ -507,7 +507,7 @@ def test_plan_of_a_finished_and_a_half_finished_sweep(smoke_sweep):
          "--out", str(smoke_sweep), "--plan"]) + "); print('ray imported:', 'ray' in sys.modules); sys.exit(rc)")
     res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr[-2000:]
-    assert "| CartPole-v1 | drex | 1 (0) |  |  |  | 1 (1) |" in res.stdout, res.stdout
+    assert "| CartPole-v1 | drex | 1 (0) |  |  |  |  | 1 (1) |" in res.stdout, res.stdout
     assert "ray imported: False" in res.stdout and "CPU-hours left:" in res.stdout
 
 
@@ -569,12 +569,12 @@ def test_plan_estimates_from_the_sweeps_own_stage_times_or_the_table(tmp_path):
     drex = table["reward"] + table["rl"] + table["*"] + O
     assert rows["Hopper-v5-drex-0"]["estimate"] == "table" and rows["Hopper-v5-drex-0"]["seconds"] == drex
     assert rows["Hopper-v5-drex-1"]["state"] == "failed"
-    assert p["counts"] == {"done": 1, "under way": 1, "interrupted": 1, "failed": 1, "to do": 4}
+    assert p["counts"] == {"done": 1, "under way": 1, "interrupted": 1, "failed": 1, "stale": 0, "to do": 4}
     assert p["cpu_hours_failed"] == pytest.approx(drex / 3600)
     expected = (sum(shared.values()) * 2 + O + r1["seconds"] + 2 * (860 + O) + 3 * drex) / 3600  # shared-3, lerp-1..3
     assert p["cpu_hours_left"] == pytest.approx(expected)
     text = plan_markdown(p)
-    assert "| Hopper-v5 | lerp | 1 (0) | 1 (2) | 1 (1) |  | 1 (3) |" in text, text
+    assert "| Hopper-v5 | lerp | 1 (0) | 1 (2) | 1 (1) |  |  | 1 (3) |" in text, text
     assert "- Hopper-v5-drex-1: failed, lerp: error: something" in text
     assert f"CPU-hours left: {expected:.2f}" in text
 
@@ -592,6 +592,47 @@ def test_plan_table_takes_a_tasks_own_row_before_its_familys(tmp_path):
     assert rows["ALE_Seaquest-v5-drex-0"]["seconds"] == pytest.approx(
         family["reward"] + family["rl"] + family["eval"] + O)
     assert rows["ALE_Pong-v5-shared-0"]["seconds"] > rows["ALE_Seaquest-v5-shared-0"]["seconds"]
+
+
+def test_a_folder_made_with_other_settings_is_listed_and_remade_on_request(tmp_path, capsys):
+    """A shared folder whose demonstrator was made before the preset changed (here: the sweep's own
+    --demonstrator-steps) is stale: --plan lists it with the setting's old and new value and every stage built
+    on it, counted apart; the sweep keeps it by default and with --remake-stale moves it to stale/ (kept) to be
+    made again. The same folder under the settings it was made with is not stale."""
+    from lerp.sweep import Cell, SweepSpec, _handle_stale, paths, plan, plan_markdown, shared_stages
+
+    same = SweepSpec(("CartPole-v1",), ("drex",), (0,), "smoke")
+    folder = paths(tmp_path, Cell("CartPole-v1", None, 0))[0]
+    res = subprocess.run([sys.executable, "-m", "lerp.cli", "run", "--task", "CartPole-v1", "--preset", "smoke",
+                          "--method", "lerp", "--until", "demos", "--out", str(folder)],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    steps = json.loads((folder / "demonstrator" / "config.json").read_text())["config"]["demonstrator"]["steps"]
+    rows = {r["cell"]: r for r in plan(tmp_path, same)["rows"]}
+    assert rows["CartPole-v1-shared-0"]["state"] == "interrupted" and not rows["CartPole-v1-shared-0"]["changed"]
+
+    other = SweepSpec(("CartPole-v1",), ("drex",), (0,), "smoke", ("--demonstrator-steps", str(steps * 2)))
+    p = plan(tmp_path, other)
+    row = {r["cell"]: r for r in p["rows"]}["CartPole-v1-shared-0"]
+    assert row["state"] == "stale" and list(row["changed"]) == ["demonstrator", "demos"]
+    assert row["changed"]["demonstrator"] == f"demonstrator.steps: {steps} -> {steps * 2}"
+    assert row["changed"]["demos"] == "input stage demonstrator changed"
+    assert row["stages_left"] == list(shared_stages())  # remade from nothing, counted apart from the rest
+    assert p["cpu_hours_stale"] == pytest.approx(row["cpu_hours"]) and row["cpu_hours"] > 0
+    assert p["cpu_hours_left"] == pytest.approx(sum(r["cpu_hours"] for r in p["rows"] if r is not row))
+    text = plan_markdown(p)
+    assert (f"- CartPole-v1-shared-0: stale, made with other settings (demonstrator: demonstrator.steps: {steps} -> "
+            f"{steps * 2} (and 1 stage built on it)); --remake-stale") in text, text
+
+    _handle_stale(tmp_path, other, remake=False)
+    assert "kept: the methods' runs make these stages themselves" in capsys.readouterr().out
+    assert (folder / "demonstrator" / "DONE").exists()
+    _handle_stale(tmp_path, other, remake=True)
+    out = capsys.readouterr().out
+    moved = list((tmp_path / "stale").iterdir())
+    assert not folder.exists() and len(moved) == 1 and (moved[0] / "demonstrator" / "DONE").exists()
+    assert f"moved to {moved[0]}, made again" in out
+    assert {r["cell"]: r for r in plan(tmp_path, other)["rows"]}["CartPole-v1-shared-0"]["state"] == "to do"
 
 
 def _wait_for(what, timeout, why):

@@ -111,7 +111,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         if args.plan:
             print(plan_markdown(plan(Path(args.out), spec, args.cpus_per_run)), end="")
             return 0
-        status = run_sweep(Path(args.out), spec, args.address, args.cpus_per_run, args.retry_failed)
+        status = run_sweep(Path(args.out), spec, args.address, args.cpus_per_run, args.retry_failed,
+                           remake_stale=args.remake_stale)
         failed = [k for k, v in status.items() if v.get("status") == "failed"]
         return 1 if failed else 0
     if args.command == "table":

@@ -234,6 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a running Ray cluster (e.g. auto); default: a local Ray sized to this machine")
     p.add_argument("--cpus-per-run", type=int, default=1, help="CPUs (and torch threads) per run (default: 1)")
     p.add_argument("--retry-failed", action="store_true", help="run failed runs again (default: list them)")
+    p.add_argument("--remake-stale", action="store_true",
+                   help="move folders made with other settings than the preset's now to SWEEP/stale/ and make "
+                   "them again (default: list them)")
     p.add_argument("--set", action="append", default=[], metavar="OPTION=VALUE",
                    help="a `lerp run` option for every run, e.g. --set rl-steps=1e6 (repeatable)")
     p.add_argument("--plan", action="store_true",

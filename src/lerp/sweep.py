@@ -23,6 +23,9 @@ while.
 Rerunning the same command skips finished runs, resumes interrupted ones from their last finished stage
 (the run folders do that), and lists failed runs with their one-line error; ``--retry-failed`` runs them
 again. :func:`plan` (``--plan``) says what a grid still needs, in CPU-hours, without starting anything.
+A folder whose finished stages were made with other settings than the sweep's preset and options give now (a
+preset changed since) is listed as stale, by ``--plan`` and by the sweep; ``--remake-stale`` moves it to
+``SWEEP/stale/`` and makes it again.
 """
 
 from __future__ import annotations
@@ -221,6 +224,51 @@ def is_finished(folder: Path, method: str, shared: bool = False) -> bool:
     return (folder / "report.json").exists() and all((folder / s / "DONE").exists() for s in stages)
 
 
+def cell_config(spec: SweepSpec, cell: Cell) -> Any:
+    """The config a fresh run of the cell gets from the sweep's preset and options (a shared cell: that of
+    :func:`shared_method`), whatever its folder holds."""
+    from lerp.options import build_parser, config_from_args
+
+    method = shared_method() if cell.method is None else cell.method
+    args = build_parser().parse_args(["run", "--task", cell.task, "--method", method, "--preset", spec.preset,
+                                      "--seed", str(cell.seed), *spec.options])
+    return config_from_args(args)[0]
+
+
+def stale(root: Path, spec: SweepSpec, cell: Cell) -> dict[str, str]:
+    """The finished stages of the cell's folder made with other settings than the sweep's preset and options
+    give now (a preset changed since the folder was made), each with what differs (:func:`changed_stages`).
+
+    ``lerp run`` on such a folder goes on with the settings saved in it, and the methods' runs do not copy a
+    stale shared folder's stages (their fingerprints differ) but make them again themselves; ``--remake-stale``
+    moves the folder aside (:func:`set_aside`) and makes it again."""
+    from lerp.methods import get_method
+    from lerp.pipeline.stage import changed_stages
+
+    folder = paths(root, cell)[0]
+    if not (folder / "config.json").exists():
+        return {}
+    stages = shared_stages() if cell.method is None else get_method(cell.method).stages
+    return changed_stages(folder, cell_config(spec, cell), stages)
+
+
+def set_aside(root: Path, cell: Cell) -> Path:
+    """Move the cell's folder to ``SWEEP/stale/<name>-<time>`` (kept, never deleted) so that the sweep makes it
+    again; returns where it went."""
+    folder = paths(root, cell)[0]
+    dest = root / "stale" / f"{folder.name}-{time.strftime('%Y%m%dT%H%M%S')}"
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    folder.rename(dest)
+    return dest
+
+
+def _change_line(changed: dict[str, str]) -> str:
+    """The first changed stage with what differs, and how many stages after it changed with it."""
+    first = next(iter(changed))
+    more = len(changed) - 1
+    return f"{first}: {changed[first]}" + (f" (and {more} stage{'s' * (more > 1)} built on it)" if more else "")
+
+
 def running_stage(folder: Path) -> str | None:
     partial = sorted(folder.glob(".*.partial"))
     return partial[0].name[1:].removesuffix(".partial") if partial else None
@@ -305,11 +353,14 @@ def remote_execute(cpus_per_run: int) -> Any:
 
 
 def run_sweep(root: Path, spec: SweepSpec, address: str | None = None, cpus_per_run: int = 1,
-              retry_failed: bool = False, num_cpus: int | None = None, interval: float = 30.0) -> dict[str, Any]:
-    """Run (or resume) the grid and return the status of every cell."""
+              retry_failed: bool = False, num_cpus: int | None = None, interval: float = 30.0,
+              remake_stale: bool = False) -> dict[str, Any]:
+    """Run (or resume) the grid and return the status of every cell. Folders whose finished stages were made
+    with other settings (:func:`stale`) are listed, and with ``remake_stale`` moved aside and made again."""
     import ray
 
     validate(spec)
+    _handle_stale(root, spec, remake_stale)
     root.mkdir(parents=True, exist_ok=True)
     state_path = root / "sweep.json"
     state: dict[str, Any] = read_json(state_path) if state_path.exists() else {}
@@ -392,6 +443,31 @@ def run_sweep(root: Path, spec: SweepSpec, address: str | None = None, cpus_per_
         print(f"  ran again after a lost node or worker: {', '.join(again)}", flush=True)
     _print_next(root, cells, status)
     return status
+
+
+def _handle_stale(root: Path, spec: SweepSpec, remake: bool) -> None:
+    """Say which folders of the grid are stale (:func:`stale`); with ``remake``, set them aside (not one that
+    a process holds now)."""
+    from lerp.pipeline.status import held_by
+
+    shared_cells = list(dict.fromkeys(Cell(c.task, None, c.seed) for c in spec.cells()))
+    for cell in [*shared_cells, *spec.cells()]:
+        changed = stale(root, spec, cell)
+        if not changed:
+            continue
+        folder = paths(root, cell)[0]
+        holder = held_by(folder)
+        if remake and not holder:
+            dest = set_aside(root, cell)
+            print(f"[lerp {time.strftime('%H:%M:%S')}] sweep: {folder.name}: made with other settings "
+                  f"({_change_line(changed)}); moved to {dest}, made again", flush=True)
+        else:
+            why = (f"held by {holder}, not moved" if holder else
+                   "kept: the methods' runs make these stages themselves" if cell.method is None else
+                   "kept: it goes on with the settings saved in it")
+            print(f"[lerp {time.strftime('%H:%M:%S')}] sweep: {folder.name}: made with other settings "
+                  f"({_change_line(changed)}); {why}" + ("" if holder else "; --remake-stale makes it again"),
+                  flush=True)
 
 
 def _print_status(cells: list[Cell], status: dict[str, dict[str, Any]], root: Path, pending: dict[Cell, None]
@@ -537,12 +613,18 @@ def _learner_fraction(folder: Path, stage: str) -> float:
         return 0.0
 
 
+STATES = ("done", "under way", "interrupted", "failed", "stale", "to do")
+"""The states of a cell in :func:`plan`."""
+
+
 def plan(root: Path, spec: SweepSpec, cpus_per_run: int = 1) -> dict[str, Any]:
     """What the grid in ``root`` still needs, starting nothing: each cell (runs and shared folders) done,
     under way (its folder's lock held now), interrupted (stages finished, no process on it), failed (in
-    ``sweep.json``) or to do, with the wall seconds its remaining stages take, measured from the sweep's own
-    finished stages of the same task, method and preset (their median) or else :data:`STAGE_ESTIMATES`, and the
-    CPU-hours (seconds times ``cpus_per_run``)."""
+    ``sweep.json``), stale (finished stages made with other settings than the sweep's now, :func:`stale`: the
+    stages that differ in ``changed``, the seconds those of remaking it with ``--remake-stale``) or to do, with
+    the wall seconds its remaining stages take, measured from the sweep's own finished stages of the same task,
+    method and preset (their median) or else :data:`STAGE_ESTIMATES`, and the CPU-hours (seconds times
+    ``cpus_per_run``)."""
     from lerp.pipeline.status import held_by
 
     validate(spec)
@@ -559,7 +641,10 @@ def plan(root: Path, spec: SweepSpec, cpus_per_run: int = 1) -> dict[str, Any]:
         finished = is_finished(folder, shared_method() if cell.method is None else cell.method, cell.method is None)
         left = [] if finished else [s for s in stages if not (folder / s / "DONE").exists()]
         holder = held_by(folder) if folder.is_dir() and not finished else ""
-        if finished:
+        changed = stale(root, spec, cell)
+        if changed and not holder:
+            state, left = "stale", list(stages)  # remade from nothing with --remake-stale
+        elif finished:
             state = "done"
         elif holder:
             state = "under way"
@@ -576,7 +661,7 @@ def plan(root: Path, spec: SweepSpec, cpus_per_run: int = 1) -> dict[str, Any]:
                 est, sources = statistics.median(seen[key]), sources | {"measured"}
             else:
                 est, sources = _table_estimate(cell.task, spec.preset, stage), sources | {"table"}
-            if stage in POLICY_STAGES or stage == "demonstrator":
+            if (stage in POLICY_STAGES or stage == "demonstrator") and state != "stale":
                 est *= 1.0 - _learner_fraction(folder, stage)
             seconds += est
         if left:
@@ -585,14 +670,15 @@ def plan(root: Path, spec: SweepSpec, cpus_per_run: int = 1) -> dict[str, Any]:
                      "state": state, "held_by": holder, "stages_left": left, "seconds": round(seconds, 1),
                      "cpu_hours": seconds * cpus_per_run / 3600,
                      "estimate": "+".join(sorted(sources)) if left else "",
-                     "error": recorded.get(cell.name, {}).get("error") if state == "failed" else None})
-    todo = [r for r in rows if r["state"] != "failed"]
+                     "error": recorded.get(cell.name, {}).get("error") if state == "failed" else None,
+                     "changed": changed})
+    todo = [r for r in rows if r["state"] not in ("failed", "stale")]
     return {"root": str(root), "spec": dataclasses.asdict(spec), "cpus_per_run": cpus_per_run, "rows": rows,
             "runs": len(spec.cells()), "shared": len(shared_cells),
             "cpu_hours_left": sum(r["cpu_hours"] for r in todo),
             "cpu_hours_failed": sum(r["cpu_hours"] for r in rows if r["state"] == "failed"),
-            "counts": {s: sum(r["state"] == s for r in rows if r["method"] is not None)
-                       for s in ("done", "under way", "interrupted", "failed", "to do")},
+            "cpu_hours_stale": sum(r["cpu_hours"] for r in rows if r["state"] == "stale"),
+            "counts": {s: sum(r["state"] == s for r in rows if r["method"] is not None) for s in STATES},
             "machine_cpus": os.cpu_count() or 1}
 
 
@@ -603,30 +689,37 @@ def plan_markdown(p: dict[str, Any]) -> str:
     lines = [f"plan: {p['root']}: {len(spec['tasks'])} tasks x {len(spec['methods'])} methods x "
              f"{len(spec['seeds'])} seeds = {p['runs']} runs (and {p['shared']} shared folders), preset "
              f"{spec['preset']}, {p['cpus_per_run']} CPU(s) per run; nothing started", "",
-             "| task | method | done | under way | interrupted | failed | to do | CPU-hours left | estimated from |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| task | method | done | under way | interrupted | failed | stale | to do | CPU-hours left "
+             "| estimated from |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for r in p["rows"]:
         groups.setdefault((r["task"], r["method"] or "(shared stages)"), []).append(r)
     for (task, method), rows in groups.items():
         cells = []
-        for state in ("done", "under way", "interrupted", "failed", "to do"):
+        for state in STATES:
             seeds = [r["seed"] for r in rows if r["state"] == state]
             cells.append(f"{len(seeds)} ({format_seeds(seeds)})" if seeds else "")
-        hours = sum(r["cpu_hours"] for r in rows if r["state"] != "failed")
+        hours = sum(r["cpu_hours"] for r in rows if r["state"] not in ("failed", "stale"))
         sources = sorted({s for r in rows for s in r["estimate"].split("+") if s})
         lines.append(f"| {task} | {method} | {' | '.join(cells)} | {hours:.2f} | {', '.join(sources)} |")
-    busy = [r for r in p["rows"] if r["state"] in ("under way", "interrupted", "failed")]
+    busy = [r for r in p["rows"] if r["state"] in ("under way", "interrupted", "failed", "stale")]
     if busy:
         lines.append("")
     for r in busy:
+        if r["state"] == "stale":
+            lines.append(f"- {r['cell']}: stale, made with other settings ({_change_line(r['changed'])}); "
+                         "--remake-stale moves it to stale/ and makes it again")
+            continue
         what = (f"held by {r['held_by']}" if r["state"] == "under way" else r["error"] if r["state"] == "failed"
                 else "no process on it")
         lines.append(f"- {r['cell']}: {r['state']}, {what}; left: {', '.join(r['stages_left']) or 'the report'}")
     left, cpus = p["cpu_hours_left"], p["machine_cpus"]
     lines += ["", f"CPU-hours left: {left:.2f} ({p['counts']['done']} of {p['runs']} runs done)"
               + (f"; failed runs: {p['cpu_hours_failed']:.2f} more with --retry-failed" if p["counts"]["failed"]
-                 else ""),
+                 else "")
+              + (f"; stale folders: {p['cpu_hours_stale']:.2f} more with --remake-stale"
+                 if any(r["state"] == "stale" for r in p["rows"]) else ""),
               f"wall time at full use: about {left / cpus:.2f} h on this machine's {cpus} CPUs, "
               f"{left / 64:.2f} h on 64 CPUs (a run's stages run one after another: never under the longest "
               "run's own time)",

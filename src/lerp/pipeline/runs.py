@@ -354,7 +354,7 @@ class RunFolder:
         if overwrite:
             return False
         raise LerpError(f"stage {name!r} in {self.root} was made with a different config "
-                        f"({_diff(old, record)}); pass --overwrite to redo it (the old one is kept in "
+                        f"({describe_change(old, record)}); pass --overwrite to redo it (the old one is kept in "
                         f"{self.root / '.replaced'})")
 
     def seconds(self, name: str) -> float | None:
@@ -380,7 +380,9 @@ def _known_stage_dirs(root: Path) -> list[str]:
     return [p.name for p in root.iterdir() if p.is_dir()]
 
 
-def _diff(old: dict[str, Any], new: dict[str, Any]) -> str:
+def describe_change(old: dict[str, Any], new: dict[str, Any]) -> str:
+    """What differs between a stage's old config record and a new one: settings with their old and new values,
+    changed input stages."""
     new = json.loads(json.dumps(new))  # as it would read back (tuples as lists)
     parts = []
     for key, value in new["config"].items():

@@ -24,9 +24,10 @@ from typing import TYPE_CHECKING, Any, TypeVar
 from threadpoolctl import threadpool_limits
 
 from lerp.config import Config, fingerprint_view
+from lerp.errors import LerpError
 from lerp.io import read_json
 from lerp.pipeline.method import get_method
-from lerp.pipeline.runs import RunFolder, copy_finished_stage
+from lerp.pipeline.runs import MARKER, RunFolder, copy_finished_stage, describe_change, fingerprint
 
 if TYPE_CHECKING:
     import torch
@@ -245,3 +246,33 @@ def check_stages(stages: list[Stage], run: RunFolder, cfg: Config, options: RunO
                 and all(run.is_done(s) and not run.damage(s) for s in inputs) and not run.damage(stage.name)):
             run.check_unchanged(stage.name, conf, list(inputs))
 
+
+def changed_stages(folder: Path, cfg: Config, names: list[str] | tuple[str, ...],
+                   options: RunOptions | None = None) -> dict[str, str]:
+    """The finished stages of the run folder ``folder`` (among ``names``) that a fresh run of ``cfg`` would not
+    take as its own: each with what differs (a setting's old and new value, or a changed input stage).
+
+    The fingerprints a fresh run would give its stages are computed in order without a folder, each stage's from
+    the fresh fingerprints of its inputs, so that a change upstream shows in every stage built on it. A stage
+    whose ``config.json`` cannot be read is damaged, not changed, and left out here. ``lerp sweep`` lists these
+    folders (``--plan``) and remakes them on request (``--remake-stale``)."""
+    from lerp.pipeline.registry import get_stage  # the registry imports this module
+
+    options = options or RunOptions()
+    fresh: dict[str, str] = {}
+    changed: dict[str, str] = {}
+    for name in names:
+        stage = get_stage(name)
+        conf, inputs = stage.record(cfg, options)
+        record: dict[str, Any] = {"stage": name, "task": cfg.task, "seed": cfg.seed, "config": conf,
+                                  "inputs": {s: fresh.get(s, "") for s in inputs}}
+        record["fingerprint"] = fresh[name] = fingerprint(record)
+        if not (folder / name / MARKER).exists():
+            continue
+        try:
+            old = read_json(folder / name / "config.json")
+        except LerpError:  # a damaged stage: the run reports it (and redoes it with --redo), not a changed config
+            continue
+        if isinstance(old, dict) and old.get("fingerprint") != record["fingerprint"]:
+            changed[name] = describe_change(old, record)
+    return changed
