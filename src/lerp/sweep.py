@@ -243,13 +243,14 @@ def stale(root: Path, spec: SweepSpec, cell: Cell) -> dict[str, str]:
     stale shared folder's stages (their fingerprints differ) but make them again themselves; ``--remake-stale``
     moves the folder aside (:func:`set_aside`) and makes it again."""
     from lerp.methods import get_method
+    from lerp.pipeline.registry import get_stage
     from lerp.pipeline.stage import changed_stages
 
     folder = paths(root, cell)[0]
     if not (folder / "config.json").exists():
         return {}
-    stages = shared_stages() if cell.method is None else get_method(cell.method).stages
-    return changed_stages(folder, cell_config(spec, cell), stages)
+    names = shared_stages() if cell.method is None else get_method(cell.method).stages
+    return changed_stages(folder, cell_config(spec, cell), [get_stage(n) for n in names])
 
 
 def set_aside(root: Path, cell: Cell) -> Path:

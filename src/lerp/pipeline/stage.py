@@ -15,7 +15,7 @@ import dataclasses
 import importlib
 import time
 import zlib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -247,22 +247,21 @@ def check_stages(stages: list[Stage], run: RunFolder, cfg: Config, options: RunO
             run.check_unchanged(stage.name, conf, list(inputs))
 
 
-def changed_stages(folder: Path, cfg: Config, names: list[str] | tuple[str, ...],
+def changed_stages(folder: Path, cfg: Config, stages: Sequence[Stage],
                    options: RunOptions | None = None) -> dict[str, str]:
-    """The finished stages of the run folder ``folder`` (among ``names``) that a fresh run of ``cfg`` would not
-    take as its own: each with what differs (a setting's old and new value, or a changed input stage).
+    """The finished stages of the run folder ``folder`` (among ``stages``, in their order) that a fresh run of
+    ``cfg`` would not take as its own: each with what differs (a setting's old and new value, or a changed input
+    stage).
 
     The fingerprints a fresh run would give its stages are computed in order without a folder, each stage's from
     the fresh fingerprints of its inputs, so that a change upstream shows in every stage built on it. A stage
     whose ``config.json`` cannot be read is damaged, not changed, and left out here. ``lerp sweep`` lists these
     folders (``--plan``) and remakes them on request (``--remake-stale``)."""
-    from lerp.pipeline.registry import get_stage  # the registry imports this module
-
     options = options or RunOptions()
     fresh: dict[str, str] = {}
     changed: dict[str, str] = {}
-    for name in names:
-        stage = get_stage(name)
+    for stage in stages:
+        name = stage.name
         conf, inputs = stage.record(cfg, options)
         record: dict[str, Any] = {"stage": name, "task": cfg.task, "seed": cfg.seed, "config": conf,
                                   "inputs": {s: fresh.get(s, "") for s in inputs}}
