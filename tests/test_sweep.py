@@ -46,6 +46,40 @@ def test_stratified_bootstrap_interval_contains_the_truth():
     assert hits >= 33  # a 95% interval: about 38 of 40
 
 
+def test_one_run_a_task_gives_no_interval_rather_than_a_zero_width_one(tmp_path):
+    """With one run in every task there is nothing to resample: the IQM's and P(X > Y)'s intervals are n/a in
+    the JSON (null), the table and the plot, not [x, x]; a second run in one task gives them a width again."""
+    rng = np.random.default_rng(0)
+    assert all(np.isnan(stats.stratified_bootstrap([np.array([1.0]), np.array([2.0])], np.mean, rng, reps=50)))
+    lo, hi = stats.stratified_bootstrap([np.array([1.0, 3.0]), np.array([2.0])], np.mean, rng, reps=200)
+    assert lo < hi
+    assert all(np.isnan(stats.improvement_interval([np.array([2.0])], [np.array([1.0])], rng, reps=50)))
+    single = [report("A", "lerp", 0, 150), report("A", "drex", 0, 50), report("B", "lerp", 0, 300, demos=200),
+              report("B", "drex", 0, 100, demos=200)]
+    t = build(single, reps=100)
+    assert all(np.isnan(t["aggregates"]["lerp"]["iqm_ci"])) and all(np.isnan(t["improvement"]["lerp>drex"]["ci"]))
+    text = markdown(t)
+    assert "| lerp | 2 | 2 | 0 |" in text and "[1.50, 1.50]" not in text
+    assert text.count("n/a (one run a task)") == 4, text  # two IQMs, two P(X > Y)
+    assert main(["table", *map(str, _write_reports(tmp_path, single)), "--out", str(tmp_path / "t")]) == 0
+    saved = json.loads((tmp_path / "t" / "table1.json").read_text())
+    assert saved["aggregates"]["lerp"]["iqm_ci"] == [None, None]
+    assert (tmp_path / "t" / "aggregates.png").stat().st_size > 1000
+    two = build([*single, report("A", "lerp", 1, 250)], reps=200)
+    lo, hi = two["aggregates"]["lerp"]["iqm_ci"]
+    assert np.isfinite([lo, hi]).all() and lo < hi
+
+
+def _write_reports(folder, reports):
+    paths = []
+    for i, r in enumerate(reports):
+        run = folder / "runs" / f"run-{i}"
+        run.mkdir(parents=True)
+        (run / "report.json").write_text(json.dumps(r))
+        paths.append(run)
+    return paths
+
+
 def report(task, method, seed, ret, demos=100.0, random=0.0, progress=1.0):
     return {"task": task, "method": method, "objective": method, "seed": seed,
             "demos": {"mean": demos, "best": demos + 20, "mean_progress": 1.0}, "bc": {"mean": 50.0},

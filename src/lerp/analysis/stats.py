@@ -52,8 +52,11 @@ def iqm(x: np.ndarray) -> float:
 def stratified_bootstrap(per_task: Sequence[np.ndarray], statistic: Callable[[np.ndarray], float],
                          rng: np.random.Generator, reps: int = 2000, level: float = 0.95) -> tuple[float, float]:
     """Percentile interval of ``statistic`` on all tasks' runs, resampling runs within each task (the values
-    must be finite: leave out, and say so, what has no score before calling this)."""
+    must be finite: leave out, and say so, what has no score before calling this). With one run in every task
+    there is no spread to resample: the interval is (nan, nan), not a zero-width one."""
     per_task = [np.asarray(t, float) for t in per_task if len(t)]
+    if all(len(t) < 2 for t in per_task):
+        return float("nan"), float("nan")
     values = np.empty(reps)
     for r in range(reps):
         values[r] = statistic(np.concatenate([t[rng.integers(len(t), size=len(t))] for t in per_task]))
@@ -73,6 +76,10 @@ def probability_of_improvement(x_per_task: Sequence[np.ndarray], y_per_task: Seq
 
 def improvement_interval(x_per_task: Sequence[np.ndarray], y_per_task: Sequence[np.ndarray],
                          rng: np.random.Generator, reps: int = 2000, level: float = 0.95) -> tuple[float, float]:
+    """Percentile interval of :func:`probability_of_improvement`, resampling each method's runs within each task;
+    (nan, nan) where every task has one run of each method (nothing to resample)."""
+    if all(len(x) < 2 and len(y) < 2 for x, y in zip(x_per_task, y_per_task, strict=True)):
+        return float("nan"), float("nan")
     values = np.empty(reps)
     for r in range(reps):
         xs = [np.asarray(x)[rng.integers(len(x), size=len(x))] for x in x_per_task]

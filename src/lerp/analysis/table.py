@@ -71,6 +71,13 @@ def _num(x: float, digits: int = 1) -> str:
     return "n/a" if not np.isfinite(x) else f"{x:.{digits}f}"
 
 
+def _ci(interval: Sequence[float], digits: int = 2) -> str:
+    lo, hi = interval
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return "n/a (one run a task)"
+    return f"[{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
 def learner_label(learner: dict[str, Any] | None) -> str:
     """One line for a report's ``learner`` (the PPO that trained the evaluated policy)."""
     if not learner:
@@ -249,13 +256,13 @@ def markdown(t: dict[str, Any]) -> str:
               "|---|---|---|---|---|---|---|---|---|"]
     for m, a in t["aggregates"].items():
         lines.append(f"| {m} | {a['tasks']} | {a['runs']} | {a['no_score']} | {a['iqm']:.2f} | "
-                     f"[{a['iqm_ci'][0]:.2f}, {a['iqm_ci'][1]:.2f}] | {a['mean_normalized']:.2f} | "
+                     f"{_ci(a['iqm_ci'])} | {a['mean_normalized']:.2f} | "
                      f"{_num(100 * a['increase_over_demos_mean'], 0)}% | "
                      f"{_num(100 * a['increase_over_demos_best'], 0)}% |")
     if t["improvement"]:
         lines += ["", "Probability of improvement P(X > Y) (per task over pairs of runs, averaged over tasks; "
                   "95% stratified bootstrap interval):", "", "| X > Y | P | 95% CI | tasks |", "|---|---|---|---|"]
-        lines += [f"| {k.replace('>', ' > ')} | {v['p']:.2f} | [{v['ci'][0]:.2f}, {v['ci'][1]:.2f}] | {v['tasks']} |"
+        lines += [f"| {k.replace('>', ' > ')} | {v['p']:.2f} | {_ci(v['ci'])} | {v['tasks']} |"
                   for k, v in t["improvement"].items()]
     if t.get("paired"):
         lines += ["", "## Paired differences", "",
@@ -368,12 +375,13 @@ def aggregates_plot(t: dict[str, Any], path: Path) -> None:
     names = list(agg)
     fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(names)), 3.5))
     vals = [agg[m]["iqm"] for m in names]
-    err = np.array([[agg[m]["iqm"] - agg[m]["iqm_ci"][0] for m in names],
-                    [agg[m]["iqm_ci"][1] - agg[m]["iqm"] for m in names]])
+    err = np.nan_to_num(np.array([[agg[m]["iqm"] - agg[m]["iqm_ci"][0] for m in names],
+                                  [agg[m]["iqm_ci"][1] - agg[m]["iqm"] for m in names]]))  # no bar: one run a task
     ax.bar(names, vals, yerr=err, capsize=4)
     ax.axhline(1.0, color="k", ls="--", lw=1, label="demonstrations")
     ax.axhline(0.0, color="gray", ls=":", lw=1, label="random")
-    ax.set_ylim(*padded_limits([*vals, *(v for m in names for v in agg[m]["iqm_ci"]), 0.0, 1.0]))  # random inside
+    ax.set_ylim(*padded_limits([*vals, *(v for m in names for v in agg[m]["iqm_ci"] if np.isfinite(v)), 0.0,
+                                1.0]))  # random inside
     ax.set_ylabel("IQM of normalised score")
     ax.legend(fontsize=8)
     fig.tight_layout()
