@@ -224,6 +224,49 @@ def test_a_demonstrator_snapshot_is_not_gone_on_from_with_another_config_or_dama
     assert digests(damaged / "demonstrator") == digests(clean_demonstrator / "demonstrator")  # afresh: the same run
 
 
+def test_a_demonstrator_snapshot_of_other_settings_is_refused_not_thrown_away(tmp_path, monkeypatch, capsys):
+    """Interrupted with a snapshot, the demonstrator run again with another setting (a preset changed since, or
+    another option) would start over and discard its PPO: the run is refused up front, in one line naming the
+    setting's old and new value and the steps the snapshot holds, and the snapshot is kept; `lerp sweep --plan`
+    lists the folder as stale for the same reason. Run again with its own settings, it goes on from the snapshot."""
+    from lerp.algorithms.ppo import Checkpoints
+    from lerp.cli import main
+    from lerp.pipeline.registry import get_stage
+    from lerp.pipeline.stage import changed_stages
+
+    out = tmp_path / "run"
+    save = Checkpoints._save
+
+    def interrupted_at_the_third(self):
+        if len(self.saved) == 2:
+            raise KeyboardInterrupt
+        return save(self)
+
+    monkeypatch.setattr(Checkpoints, "_save", interrupted_at_the_third)
+    assert main([*TINY, "--out", str(out)]) == 130
+    monkeypatch.undo()
+    snap = out / ".demonstrator.snapshot"
+    state = json.loads((snap / "state.json").read_text())
+    assert state["record"]["fingerprint"] == state["fingerprint"]  # the stage's config record, kept with it
+    other = [*TINY, "--demonstrator-steps", "2048"]
+    capsys.readouterr()
+    res = subprocess.run([sys.executable, "-m", "lerp.cli", *other, "--out", str(out)], capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
+    assert ("lerp: error: stage 'demonstrator' in " in res.stderr
+            and "was started with a different config (demonstrator.steps: 1024 -> 2048; its snapshot holds 1,024 "
+                "steps)" in res.stderr), res.stderr
+    assert json.loads((snap / "state.json").read_text()) == state  # kept as it was
+
+    from lerp.options import build_parser, config_from_args
+
+    cfg, _ = config_from_args(build_parser().parse_args([*other, "--out", str(tmp_path / "fresh")]))
+    assert changed_stages(out, cfg, [get_stage("demonstrator")]) == {
+        "demonstrator": "demonstrator.steps: 1024 -> 2048; its snapshot holds 1,024 steps"}
+    assert main([*TINY, "--out", str(out)]) == 0
+    assert json.loads((out / "demonstrator" / "resumed.json").read_text()) == [{"from_timesteps": 1024}]
+
+
 @pytest.mark.slow
 def test_a_demonstrator_killed_at_its_third_checkpoint_goes_on_from_its_snapshot(clean_demonstrator, tmp_path):
     """SIGKILLed as it begins its third checkpoint (its partial folder left as it was), the demonstrator goes on

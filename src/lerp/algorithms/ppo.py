@@ -479,7 +479,7 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, th
         (out / "tensorboard" / "ppo_1").mkdir(parents=True, exist_ok=True)
     if snapshots is not None:
         callbacks.append(snapshot.Snapshots(snapshots.folder, snapshots.every, snapshots.fingerprint, cb,
-                                            resumes, snapshots.inputs, kept, digests))
+                                            resumes, snapshots.inputs, kept, digests, snapshots.record))
     with no_distribution_checks():
         ppo.learn(steps - ppo.num_timesteps, callback=CallbackList(callbacks), tb_log_name="ppo",
                   reset_num_timesteps=found is None)
@@ -490,9 +490,10 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, th
 class Snapshotting:
     """Where :func:`train_ppo` keeps its snapshots, how often, the fingerprint of the stage they belong to and
     what its inputs hold (:meth:`lerp.pipeline.runs.RunFolder.contents`, by stage): a snapshot is resumed only on
-    both the same."""
+    both the same. ``record``: the stage's config record, kept in the snapshot to say what differs later."""
 
     folder: Path
     every: int
     fingerprint: str
     inputs: dict[str, str] = field(default_factory=dict)
+    record: dict[str, Any] = field(default_factory=dict)

@@ -105,11 +105,14 @@ def _keep_files(src: Path, dst: Path) -> list[str]:
 
 def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progress: dict[str, Any],
          resumed: list[dict[str, Any]], inputs: dict[str, str] | None = None,
-         kept: Mapping[str, Kept] | None = None, digests: dict[str, str] | None = None) -> None:
+         kept: Mapping[str, Kept] | None = None, digests: dict[str, str] | None = None,
+         record: dict[str, Any] | None = None) -> None:
     """Write a snapshot of ``model`` (an SB3 PPO) to ``folder``, replacing the one there atomically; with ``kept``,
     each callback's state (``state.json``'s ``kept``) and its folder's files (under the snapshot, by name).
     ``digests``: the checksums of kept files known already (by path in the snapshot; filled in here), so that
-    a file kept by every snapshot is read once, not at every one."""
+    a file kept by every snapshot is read once, not at every one. ``record``: the config record of the stage
+    (whose fingerprint is ``fingerprint``), kept in ``state.json`` so that a later run of other settings can say
+    which of them differ (:func:`lerp.pipeline.runs.snapshot_change`)."""
     tmp, old = _beside(folder, ".tmp"), _beside(folder, ".old")
     shutil.rmtree(tmp, ignore_errors=True)
     digests = digests if digests is not None else {}
@@ -135,7 +138,7 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
                                         **({"kept": {name: c.state() for name, c in kept.items()}} if kept else {}),
                                         "files": {**{f: sha256_file(tmp / f) for f in FILES},
                                                   **{f: digests[f] for f in files}},
-                                        "stack": stack_versions()})
+                                        "stack": stack_versions(), **({"record": record} if record else {})})
         sync_tree(tmp)  # on disk before it replaces the last good one
     if folder.exists():
         shutil.rmtree(old, ignore_errors=True)
@@ -241,9 +244,11 @@ class Snapshots(BaseCallback):
 
     def __init__(self, folder: Path, every: int, fingerprint: str, progress: Any,
                  resumed: list[dict[str, Any]] | None = None, inputs: dict[str, str] | None = None,
-                 kept: Mapping[str, Kept] | None = None, digests: dict[str, str] | None = None) -> None:
+                 kept: Mapping[str, Kept] | None = None, digests: dict[str, str] | None = None,
+                 record: dict[str, Any] | None = None) -> None:
         super().__init__()
         self.folder, self.every, self.fingerprint, self.inputs = folder, every, fingerprint, dict(inputs or {})
+        self.record = dict(record or {})
         self.progress, self.resumed, self.kept = progress, list(resumed or []), dict(kept or {})
         self.digests = dict(digests or {})
         self._next = 0
@@ -257,7 +262,7 @@ class Snapshots(BaseCallback):
             venv = self.model.get_env()
             assert isinstance(venv, VecNormalize)
             save(self.folder, self.model, venv, self.fingerprint, self.progress.state(), self.resumed, self.inputs,
-                 self.kept, self.digests)
+                 self.kept, self.digests, self.record)
 
     def _on_step(self) -> bool:
         return True

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from lerp.algorithms.ppo import ActorInit, Snapshotting, train_ppo
+from lerp.algorithms.ppo import ActorInit, train_ppo
 from lerp.config import Config
 from lerp.data import trajectories as tj
 from lerp.data.pairs import PairSet
@@ -102,8 +102,7 @@ def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any
     PPO trains on the run's device (``--device``) on a fixed reward; beside a ``reward_fn`` that learns from PPO's
     policy (the adversarial methods' discriminators, GIRIL) on the CPU, where that reward's networks are."""
     cfg = ctx.cfg
-    snapshots = (Snapshotting(ctx.snapshot, cfg.rl.curve_every or max(cfg.rl.steps // 10, 1), ctx.fingerprint,
-                              ctx.input_contents)
+    snapshots = (ctx.snapshotting(cfg.rl.curve_every or max(cfg.rl.steps // 10, 1))
                  if reward.get("reward_fn") is None else None)
     ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.drawn_seed(cfg.rl.draw), ctx.out,
                               threads=cfg.threads, eval_every=cfg.rl.curve_every,

@@ -357,6 +357,14 @@ class RunFolder:
                         f"({describe_change(old, record)}); pass --overwrite to redo it (the old one is kept in "
                         f"{self.root / '.replaced'})")
 
+    def check_snapshot_unchanged(self, name: str, config: dict[str, Any], inputs: list[str]) -> None:
+        """Refuse (a :class:`LerpError`) to go on with the unfinished stage ``name`` where its snapshot was made with
+        another config (:func:`snapshot_change`): going on would discard hours of PPO without a word."""
+        change = snapshot_change(self.root, name, self.record(name, config, inputs))
+        if change:
+            raise LerpError(f"stage {name!r} in {self.root} was started with a different config ({change}); rerun "
+                            f"with the settings it was started with to go on, or pass --overwrite to start it over")
+
     def seconds(self, name: str) -> float | None:
         marker = self.root / name / MARKER
         return float(read_json(marker)["seconds"]) if marker.exists() else None
@@ -397,6 +405,27 @@ def describe_change(old: dict[str, Any], new: dict[str, Any]) -> str:
         if old.get("inputs", {}).get(key) != value:
             parts.append(f"input stage {key} changed")
     return "; ".join(parts) or "fingerprint differs"
+
+
+def snapshot_change(root: Path, name: str, record: dict[str, Any]) -> str | None:
+    """Where the unfinished stage ``name`` of the run folder ``root`` keeps a snapshot made under another
+    fingerprint than ``record``'s: what differs (from the record its partial folder was started with) and how many
+    steps the snapshot holds; else ``None``. A run would discard such a snapshot and start the stage over."""
+    try:
+        state = read_json(snapshot_dir(root, name) / "state.json")
+    except LerpError:
+        return None
+    if not isinstance(state, dict) or state.get("fingerprint") in (None, record["fingerprint"]):
+        return None
+    old = state.get("record")  # kept by the snapshot; else the record its partial folder was started with
+    if not isinstance(old, dict):
+        try:
+            old = read_json(partial_dir(root, name) / "config.json")
+        except LerpError:
+            old = None
+    what = (describe_change(old, record) if isinstance(old, dict) and old.get("fingerprint") == state["fingerprint"]
+            else "fingerprint differs")
+    return f"{what}; its snapshot holds {int(state.get('timesteps', 0)):,} steps"
 
 
 def copy_finished_stage(src_root: Path, dst: RunFolder, name: str, expected_fingerprint: str) -> bool:

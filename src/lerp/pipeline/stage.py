@@ -27,10 +27,12 @@ from lerp.config import Config, fingerprint_view
 from lerp.errors import LerpError
 from lerp.io import read_json
 from lerp.pipeline.method import get_method
-from lerp.pipeline.runs import MARKER, RunFolder, copy_finished_stage, describe_change, fingerprint
+from lerp.pipeline.runs import MARKER, RunFolder, copy_finished_stage, describe_change, fingerprint, snapshot_change
 
 if TYPE_CHECKING:
     import torch
+
+    from lerp.algorithms.ppo import Snapshotting
 
 
 _F = TypeVar("_F", bound=Callable[..., Any])
@@ -107,6 +109,14 @@ class StageContext:
     def fingerprint(self) -> str:
         """This stage's fingerprint (its config record, written before it runs)."""
         return str(read_json(self.out / "config.json")["fingerprint"])
+
+    def snapshotting(self, every: int) -> Snapshotting:
+        """Where and how often this stage's PPO keeps snapshots, tied to this stage's config record (its
+        fingerprint, kept in each snapshot with the record) and what its inputs hold."""
+        from lerp.algorithms.ppo import Snapshotting
+
+        record = read_json(self.out / "config.json")
+        return Snapshotting(self.snapshot, every, str(record["fingerprint"]), self.input_contents, record)
 
     @property
     def input_contents(self) -> dict[str, str]:
@@ -237,21 +247,27 @@ def run_stage(stage: Stage, run: RunFolder, cfg: Config, options: RunOptions) ->
 
 def check_stages(stages: list[Stage], run: RunFolder, cfg: Config, options: RunOptions) -> None:
     """Refuse before anything is run or saved if a finished stage was made with another config (the
-    same check :meth:`RunFolder.stage` makes, done for every stage up front)."""
+    same check :meth:`RunFolder.stage` makes, done for every stage up front), or an unfinished one keeps a snapshot
+    made with another config (which the stage would discard)."""
     if options.overwrite:
         return
     for stage in stages:
         conf, inputs = stage.record(cfg, options)
-        if (stage.name not in options.redo and not (set(inputs) & options.redo) and run.is_done(stage.name)
-                and all(run.is_done(s) and not run.damage(s) for s in inputs) and not run.damage(stage.name)):
+        if stage.name in options.redo or set(inputs) & options.redo or not all(
+                run.is_done(s) and not run.damage(s) for s in inputs):
+            continue
+        if run.is_done(stage.name) and not run.damage(stage.name):
             run.check_unchanged(stage.name, conf, list(inputs))
+        elif not run.is_done(stage.name):  # a snapshot of another config would be discarded
+            run.check_snapshot_unchanged(stage.name, conf, list(inputs))
 
 
 def changed_stages(folder: Path, cfg: Config, stages: Sequence[Stage],
                    options: RunOptions | None = None) -> dict[str, str]:
     """The finished stages of the run folder ``folder`` (among ``stages``, in their order) that a fresh run of
-    ``cfg`` would not take as its own: each with what differs (a setting's old and new value, or a changed input
-    stage).
+    ``cfg`` would not take as its own, and its unfinished ones whose snapshot such a run would discard
+    (:func:`~lerp.pipeline.runs.snapshot_change`): each with what differs (a setting's old and new value, or a
+    changed input stage).
 
     The fingerprints a fresh run would give its stages are computed in order without a folder, each stage's from
     the fresh fingerprints of its inputs, so that a change upstream shows in every stage built on it. A stage
@@ -267,6 +283,8 @@ def changed_stages(folder: Path, cfg: Config, stages: Sequence[Stage],
                                   "inputs": {s: fresh.get(s, "") for s in inputs}}
         record["fingerprint"] = fresh[name] = fingerprint(record)
         if not (folder / name / MARKER).exists():
+            if (change := snapshot_change(folder, name, record)) is not None:
+                changed[name] = change  # an unfinished stage's snapshot, which a run would discard
             continue
         try:
             old = read_json(folder / name / "config.json")

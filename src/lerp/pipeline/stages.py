@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from lerp.algorithms.bc import DemonstrationMMD, train_bc
-from lerp.algorithms.ppo import Checkpoints, Snapshotting, train_ppo
+from lerp.algorithms.ppo import Checkpoints, train_ppo
 from lerp.config import Config, PairsConfig
 from lerp.data import minari_io
 from lerp.data import trajectories as tj
@@ -65,7 +65,7 @@ def _demonstrator(ctx: StageContext) -> None:
                        max_steps_per_episode=d.checkpoint_max_steps, confirm_episodes=d.confirm_episodes)
     train_ppo(cfg.task, cfg.ppo, d.steps + d.unseen_steps, ctx.seed, ctx.out, threads=cfg.threads,
               desc="demonstrator", extra_callbacks=[ckpt], device=ctx.device, episodic_life=d.episodic_life,
-              snapshots=Snapshotting(ctx.snapshot, d.checkpoint_every, ctx.fingerprint, ctx.input_contents))
+              snapshots=ctx.snapshotting(d.checkpoint_every))
     ctx.log_resumes()
     frozen = next(c for c in ckpt.saved if c["timesteps"] == ckpt.frozen_at)
     write_json(ctx.out / "demonstrator.json", {
