@@ -464,8 +464,7 @@ def _handle_stale(root: Path, spec: SweepSpec, remake: bool) -> None:
                   f"({_change_line(changed)}); moved to {dest}, made again", flush=True)
         else:
             why = (f"held by {holder}, not moved" if holder else
-                   "kept: the methods' runs make these stages themselves" if cell.method is None else
-                   "kept: it goes on with the settings saved in it")
+                   "kept: the methods' runs make these stages themselves" if cell.method is None else "kept")
             print(f"[lerp {time.strftime('%H:%M:%S')}] sweep: {folder.name}: made with other settings "
                   f"({_change_line(changed)}); {why}" + ("" if holder else "; --remake-stale makes it again"),
                   flush=True)
