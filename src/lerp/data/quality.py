@@ -3,8 +3,8 @@
 
 * The demonstrations are above random play by a margin. Random play is the noisiest level's rollouts: at
   eta = 1, pi_eta = eta U + (1 - eta) pi_0 (eq. 10) is the uniform policy itself. The margin is one standard
-  deviation of those returns (at least a tenth of their mean's size): demonstrations within it are a random
-  player's, whatever the checkpoint that recorded them scored.
+  deviation of those returns (at least a tenth of their mean's size): demonstrations within it come from a
+  player little better than random, whatever the checkpoint that recorded them scored.
 * The noise curve falls: the mean return decreases with eta (Spearman's rho over the levels at most
   :data:`MAX_RHO`) and the least noisy third of the levels averages above the noisiest by the same margin (a
   third, not the least noisy level alone: BC's own episodes at eta = 0 can all fail the same way). Where it does
@@ -65,8 +65,9 @@ def data_notes(demos_mean: float, curve: Sequence[dict[str, Any]]) -> list[str]:
     d = demos_above_random(demos_mean, curve)
     if not d["ok"]:
         notes.append(f"The demonstrations ({d['demos_mean']:.1f}) are not above random play (the rollouts at eta "
-                     f"{d['random_eta']:g}: {d['random_mean']:.1f}) by its margin ({d['margin']:.1f}): they are "
-                     "a random player's, and there is little for the pairs to rank.")
+                     f"{d['random_eta']:g}: {d['random_mean']:.1f}) by its margin ({d['margin']:.1f}, the std of "
+                     "those rollouts' returns): the demonstrator plays little better than random, and there is "
+                     "little for the pairs to rank.")
     f = noise_curve_falls(curve)
     if not f["ok"]:
         notes.append(f"The noise curve does not fall (Spearman's rho of eta and return {f['spearman']:.2f}; the least "
