@@ -458,3 +458,36 @@ def test_episodic_life_ends_a_training_episode_at_a_lost_life_and_the_game_goes_
                  "--out", str(tmp_path / "hopper")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("lerp: error: demonstrator.episodic_life") and "no lives" in err[0]
+
+
+def test_the_learner_ends_its_training_episodes_at_a_lost_life_on_request(tmp_path, monkeypatch, capsys):
+    """``rl.learner_episodic_life``: the learner's PPO trains on environments that end an episode at a lost life
+    (the demonstrator's do not), its learning curve and evaluation still full games; the setting is in the rl
+    stage's fingerprint only when on (a run without it keeps its fingerprint); a task without lives refuses it."""
+    import json
+
+    import lerp.algorithms.ppo as ppo_module
+    from lerp.cli import main
+    from lerp.config import resolve
+    from lerp.pipeline.registry import get_stage
+    from lerp.pipeline.stage import RunOptions
+
+    seen = []
+    real = ppo_module.make_venv
+    monkeypatch.setattr(ppo_module, "make_venv", lambda *a, **k: seen.append(a[-1]) or real(*a, **k))
+    out = tmp_path / "si"
+    assert main(["run", "--task", "ALE/SpaceInvaders-v5", "--preset", "smoke", "--learner-episodic-life", "true",
+                 "--out", str(out)]) == 0
+    assert seen == [False, True]  # the demonstrator's PPO, then the learner's
+    assert json.loads((out / "rl" / "config.json").read_text())["config"]["rl"]["learner_episodic_life"] is True
+    report = json.loads((out / "report.json").read_text())
+    assert report["rl"]["mean_length"] > 0 and report["curve"]
+    cfg = resolve("ALE/SpaceInvaders-v5", "smoke")
+    on = resolve("ALE/SpaceInvaders-v5", "smoke", overrides={"rl": {"learner_episodic_life": True}})
+    assert "learner_episodic_life" not in get_stage("rl").record(cfg, RunOptions())[0]["rl"]
+    assert get_stage("rl").record(on, RunOptions())[0]["rl"]["learner_episodic_life"] is True
+    capsys.readouterr()
+    assert main(["run", "--task", "Hopper-v5", "--preset", "smoke", "--learner-episodic-life", "true",
+                 "--out", str(tmp_path / "hopper")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lerp: error: rl.learner_episodic_life") and "no lives" in err[0]

@@ -240,6 +240,10 @@ class RLConfig:
     draw: int = _f(0, "which draw of the learner's random numbers (PPO's initialisation, actions, environment "
                    "resets) on the same reward: 0 is the run seed's own; another value trains the learner afresh, "
                    "for measuring how much of an outcome is PPO's chance", added=True)
+    learner_episodic_life: bool = _f(False, "the learner's PPO ends a training episode at a lost life and the game "
+                                     "goes on from there (Stable-Baselines3's EpisodicLifeEnv, as the reference's "
+                                     "learners trained); its learning curve and evaluation stay full games. Games "
+                                     "with lives only", added=True)
     target_kl: float | None = _f(None, "the learner's PPO stops a rollout's epochs once an update's approx_kl passes "
                                  "1.5 x this (SB3's target_kl; none: every epoch, the reference; the demonstrator is "
                                  "untouched). The paper preset's 32 minibatches run hot on HalfCheetah: "
@@ -471,9 +475,10 @@ def validate(cfg: Config) -> None:
                             ("rollouts.precision", cfg.rollouts.precision)):
         if precision not in ("auto", "float32", "bfloat16"):
             raise LerpError(f"unknown {name} {precision!r}; choose auto, float32 or bfloat16")
-    if cfg.demonstrator.episodic_life and family_of(cfg.task).episodic_life is None:
-        raise LerpError(f"demonstrator.episodic_life ends PPO's training episodes at a lost life; {cfg.task} has no "
-                        "lives")
+    for name, on in (("demonstrator.episodic_life", cfg.demonstrator.episodic_life),
+                     ("rl.learner_episodic_life", cfg.rl.learner_episodic_life)):
+        if on and family_of(cfg.task).episodic_life is None:
+            raise LerpError(f"{name} ends PPO's training episodes at a lost life; {cfg.task} has no lives")
     if cfg.ppo.precision == "bfloat16" and not family_of(cfg.task).image_observations:
         raise LerpError(f"ppo.precision bfloat16 runs PPO's CNN in bfloat16; {cfg.task}'s observations are vectors "
                         "(no CNN): use float32 or auto")

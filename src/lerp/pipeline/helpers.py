@@ -109,7 +109,8 @@ def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any
                               eval_episodes=cfg.rl.curve_episodes, desc=desc,
                               deterministic_eval=cfg.eval.deterministic, max_steps=cfg.eval.max_steps,
                               init=learner_init(ctx), snapshots=snapshots, target_kl=cfg.rl.target_kl,
-                              device=ctx.device if reward.get("reward_fn") is None else "cpu", **reward)
+                              device=ctx.device if reward.get("reward_fn") is None else "cpu",
+                              episodic_life=cfg.rl.learner_episodic_life, **reward)
     ctx.log_resumes()
     PPOPolicy.save_from(ctx.out, ppo, venv, tuple(cfg.ppo.net_arch), {"timesteps": int(ppo.num_timesteps)})
     write_json(ctx.out / "train_episodes.json", {"true_return_last20": list(cb.true_returns),
