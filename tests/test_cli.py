@@ -464,8 +464,13 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     assert main(["report", "--out", str(out)]) == 0
     assert "went on from its snapshot at 1024 steps" in (out / "report.md").read_text()
 
-    trains.clear()  # the same interrupted folder with another PPO draw: another fingerprint, a fresh stage
-    assert main([*argv[:-1], str(other), "--rl-draw", "3"]) == 0
+    trains.clear()  # the same interrupted folder with another PPO draw: another fingerprint, refused, not discarded
+    capsys.readouterr()
+    assert main([*argv[:-1], str(other), "--rl-draw", "3"]) == 2
+    err = capsys.readouterr().err
+    assert "was started with a different config (rl.draw: 2 -> 3; its snapshot holds 1,024 steps)" in err, err
+    assert trains == [] and (other / ".rl.snapshot" / "state.json").exists()
+    assert main([*argv[:-1], str(other), "--rl-draw", "3", "--overwrite"]) == 0  # asked for: a fresh stage
     assert len(trains) == 4 and not (other / "rl" / "resumed.json").exists() and not (other / ".rl.snapshot").exists()
     trains.clear()  # the reward it learns from rebuilt (same config, new files): the snapshot is not used
     assert main([*argv[:-1], str(rebuilt), "--redo", "reward"]) == 0
