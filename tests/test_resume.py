@@ -185,16 +185,11 @@ def test_an_interrupted_demonstrator_goes_on_from_its_snapshot_with_its_checkpoi
             in (out / "report.md").read_text())
 
 
-def test_a_demonstrator_snapshot_is_not_gone_on_from_with_another_config_or_damaged_checkpoints(
-        clean_demonstrator, tmp_path, monkeypatch, capsys):
-    """A snapshot is the stage's of one config (its fingerprint), and the checkpoints it keeps are checked against
-    their checksums: with another fingerprint, or one of its checkpoints damaged or gone, it is not gone on from; the
-    demonstrator starts afresh, and makes what a run never interrupted makes, bit for bit."""
-    from lerp.algorithms import snapshot
+def interrupt_at_the_third_checkpoint(out, monkeypatch):
+    """Run TINY into ``out``, interrupted (Ctrl-C) as its demonstrator begins its third checkpoint; its snapshot."""
     from lerp.algorithms.ppo import Checkpoints
     from lerp.cli import main
 
-    out, damaged = tmp_path / "run", tmp_path / "damaged"
     save = Checkpoints._save
 
     def interrupted_at_the_third(self):
@@ -205,7 +200,19 @@ def test_a_demonstrator_snapshot_is_not_gone_on_from_with_another_config_or_dama
     monkeypatch.setattr(Checkpoints, "_save", interrupted_at_the_third)
     assert main([*TINY, "--out", str(out)]) == 130
     monkeypatch.undo()
-    snap = out / ".demonstrator.snapshot"
+    return out / ".demonstrator.snapshot"
+
+
+def test_a_demonstrator_snapshot_is_not_gone_on_from_with_another_config_or_damaged_checkpoints(
+        clean_demonstrator, tmp_path, monkeypatch, capsys):
+    """A snapshot is the stage's of one config (its fingerprint), and the checkpoints it keeps are checked against
+    their checksums: with another fingerprint, or one of its checkpoints damaged or gone, it is not gone on from; the
+    demonstrator starts afresh, and makes what a run never interrupted makes, bit for bit."""
+    from lerp.algorithms import snapshot
+    from lerp.cli import main
+
+    out, damaged = tmp_path / "run", tmp_path / "damaged"
+    snap = interrupt_at_the_third_checkpoint(out, monkeypatch)
     fingerprint = json.loads((snap / "state.json").read_text())["fingerprint"]
     assert snapshot.find(snap, fingerprint, {}, ["checkpoints"]) == snap
     assert snapshot.find(snap, fingerprint, {}, ["checkpoints", "another callback's"]) is None
@@ -229,23 +236,12 @@ def test_a_demonstrator_snapshot_of_other_settings_is_refused_not_thrown_away(tm
     another option) would start over and discard its PPO: the run is refused up front, in one line naming the
     setting's old and new value and the steps the snapshot holds, and the snapshot is kept; `lerp sweep --plan`
     lists the folder as stale for the same reason. Run again with its own settings, it goes on from the snapshot."""
-    from lerp.algorithms.ppo import Checkpoints
     from lerp.cli import main
     from lerp.pipeline.registry import get_stage
     from lerp.pipeline.stage import changed_stages
 
     out = tmp_path / "run"
-    save = Checkpoints._save
-
-    def interrupted_at_the_third(self):
-        if len(self.saved) == 2:
-            raise KeyboardInterrupt
-        return save(self)
-
-    monkeypatch.setattr(Checkpoints, "_save", interrupted_at_the_third)
-    assert main([*TINY, "--out", str(out)]) == 130
-    monkeypatch.undo()
-    snap = out / ".demonstrator.snapshot"
+    snap = interrupt_at_the_third_checkpoint(out, monkeypatch)
     state = json.loads((snap / "state.json").read_text())
     assert state["record"]["fingerprint"] == state["fingerprint"]  # the stage's config record, kept with it
     other = [*TINY, "--demonstrator-steps", "2048"]
