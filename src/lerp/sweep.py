@@ -82,8 +82,7 @@ def validate(spec: SweepSpec) -> None:
     for task in spec.tasks:
         for method in spec.methods:
             try:
-                args = parser.parse_args(["run", "--task", task, "--method", method, "--preset", spec.preset,
-                                          *spec.options])
+                args = parser.parse_args(cell_args(spec, Cell(task, method, 0)))
             except LerpError as exc:  # the parser's own refusal, naming the option or value
                 raise LerpError(f"--set {' '.join(spec.options)}: {exc}") from None
             config_from_args(args)
@@ -224,15 +223,19 @@ def is_finished(folder: Path, method: str, shared: bool = False) -> bool:
     return (folder / "report.json").exists() and all((folder / s / "DONE").exists() for s in stages)
 
 
+def cell_args(spec: SweepSpec, cell: Cell) -> list[str]:
+    """The ``lerp run`` arguments a fresh run of the cell resolves its config from (a shared cell: with
+    :func:`shared_method`), without its folder."""
+    method = shared_method() if cell.method is None else cell.method
+    return ["run", "--task", cell.task, "--method", method, "--preset", spec.preset, "--seed", str(cell.seed),
+            *spec.options]
+
+
 def cell_config(spec: SweepSpec, cell: Cell) -> Any:
-    """The config a fresh run of the cell gets from the sweep's preset and options (a shared cell: that of
-    :func:`shared_method`), whatever its folder holds."""
+    """The config a fresh run of the cell gets from the sweep's preset and options, whatever its folder holds."""
     from lerp.options import build_parser, config_from_args
 
-    method = shared_method() if cell.method is None else cell.method
-    args = build_parser().parse_args(["run", "--task", cell.task, "--method", method, "--preset", spec.preset,
-                                      "--seed", str(cell.seed), *spec.options])
-    return config_from_args(args)[0]
+    return config_from_args(build_parser().parse_args(cell_args(spec, cell)))[0]
 
 
 def stale(root: Path, spec: SweepSpec, cell: Cell) -> dict[str, str]:

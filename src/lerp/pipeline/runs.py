@@ -69,6 +69,14 @@ def made_for(root: Path) -> dict[str, Any]:
     return {}
 
 
+def stage_record(name: str, task: str, seed: int, config: dict[str, Any], inputs: dict[str, str]) -> dict[str, Any]:
+    """The config record of stage ``name`` of a run of ``task`` and ``seed``: the settings it reads, its input
+    stages' fingerprints (by name) and its own fingerprint, a hash of the rest."""
+    record: dict[str, Any] = {"stage": name, "task": task, "seed": seed, "config": config, "inputs": inputs}
+    record["fingerprint"] = fingerprint(record)
+    return record
+
+
 def partial_dir(root: Path, name: str) -> Path:
     """Where stage ``name`` is built until it is renamed into place."""
     return root / f".{name}.partial"
@@ -258,10 +266,7 @@ class RunFolder:
 
     def record(self, name: str, config: dict[str, Any], inputs: list[str]) -> dict[str, Any]:
         """The config record of a stage, with its fingerprint."""
-        record: dict[str, Any] = {"stage": name, "task": self.task, "seed": self.seed, "config": config,
-                                  "inputs": {s: self.stage_fingerprint(s) for s in inputs}}
-        record["fingerprint"] = fingerprint(record)
-        return record
+        return stage_record(name, self.task, self.seed, config, {s: self.stage_fingerprint(s) for s in inputs})
 
     @contextmanager
     def stage(self, name: str, config: dict[str, Any], inputs: list[str],

@@ -27,7 +27,7 @@ from lerp.config import Config, fingerprint_view
 from lerp.errors import LerpError
 from lerp.io import read_json
 from lerp.pipeline.method import get_method
-from lerp.pipeline.runs import MARKER, RunFolder, copy_finished_stage, describe_change, fingerprint, snapshot_change
+from lerp.pipeline.runs import MARKER, RunFolder, copy_finished_stage, describe_change, snapshot_change, stage_record
 
 if TYPE_CHECKING:
     import torch
@@ -279,9 +279,8 @@ def changed_stages(folder: Path, cfg: Config, stages: Sequence[Stage],
     for stage in stages:
         name = stage.name
         conf, inputs = stage.record(cfg, options)
-        record: dict[str, Any] = {"stage": name, "task": cfg.task, "seed": cfg.seed, "config": conf,
-                                  "inputs": {s: fresh.get(s, "") for s in inputs}}
-        record["fingerprint"] = fresh[name] = fingerprint(record)
+        record = stage_record(name, cfg.task, cfg.seed, conf, {s: fresh.get(s, "") for s in inputs})
+        fresh[name] = record["fingerprint"]
         if not (folder / name / MARKER).exists():
             if (change := snapshot_change(folder, name, record)) is not None:
                 changed[name] = change  # an unfinished stage's snapshot, which a run would discard
