@@ -877,3 +877,32 @@ def test_a_smoke_stage_records_its_device_and_is_skipped_under_another_device(tm
     assert json.loads((out / "bc" / "DONE").read_text())["stack"]["device"].startswith("cuda:0")  # still finished
     report = (out / "report.md").read_text()
     assert "On cuda:0 (NVIDIA H100 80GB HBM3): bc." in report and "device" not in report
+
+
+def test_a_folders_settings_that_differ_from_its_preset_are_kept_and_named(tmp_path, capsys):
+    """A folder made with an option (or under a preset that has changed since) goes on with its own settings
+    when a later command names no option; the command says, in one line, which settings those are, and an option
+    given now takes precedence and is not named."""
+    from lerp.cli import main
+    from lerp.config import resolve, to_dict
+    from lerp.io import write_json
+
+    saved = to_dict(resolve("CartPole-v1", "smoke", 0))
+    preset_steps, preset_levels = saved["rl"]["steps"], saved["rollouts"]["noise_levels"]
+    saved["rl"]["steps"] = preset_steps + 1000  # as an older preset or an option would have made it
+    saved["rollouts"]["noise_levels"] = [0.0, 0.5]
+    write_json(tmp_path / "config.json", saved)
+    write_json(tmp_path / "run.json", {"task": "CartPole-v1", "seed": 0})
+    missing = str(tmp_path / "missing.npz")
+    assert main(["run", "--out", str(tmp_path), "--demos", missing]) == 2  # refused after the config is resolved
+    err = capsys.readouterr().err
+    note = [line for line in err.splitlines() if line.startswith("lerp: note:")]
+    assert note == [f"lerp: note: {tmp_path} keeps its own settings where preset smoke's differ: "
+                    f"rollouts.noise_levels 0.0,0.5 (preset: {','.join(map(str, preset_levels))}), "
+                    f"rl.steps {preset_steps + 1000} (preset: {preset_steps})"], err
+    assert main(["run", "--out", str(tmp_path), "--rl-steps", "64", "--demos", missing]) == 2
+    note = [line for line in capsys.readouterr().err.splitlines() if line.startswith("lerp: note:")]
+    assert len(note) == 1 and "rl.steps" not in note[0] and "rollouts.noise_levels 0.0,0.5" in note[0]
+    write_json(tmp_path / "config.json", to_dict(resolve("CartPole-v1", "smoke", 0)))
+    assert main(["run", "--out", str(tmp_path), "--demos", missing]) == 2
+    assert "lerp: note:" not in capsys.readouterr().err  # nothing differs: nothing said

@@ -2,7 +2,8 @@
 
 Every config field is an option (``--noise-levels 0.0,0.05``, ``--objective drex``, ``--rl-steps 1e6``);
 names shared by several stages carry the stage as a prefix. A subcommand run on an existing run folder
-starts from the config saved there, so options given to ``lerp run`` need not be repeated.
+starts from the config saved there, so options given to ``lerp run`` need not be repeated; a note on stderr names
+the saved settings that differ from what the preset gives now (an option given then, or a preset changed since).
 
 The options and their parser are :mod:`lerp.options`', which imports no torch, Ray or Stable-Baselines3 (nor do
 the registries it reads: declarations only). :func:`_dispatch` is where a command's code is imported, once the
@@ -158,7 +159,7 @@ def _dispatch(args: argparse.Namespace) -> int:
             write_report(run, cfg)
         print(out / "report.md")
         return 0
-    cfg, out = config_from_args(args)
+    cfg, out = config_from_args(args, say=lambda line: print(f"lerp: note: {line}", file=sys.stderr, flush=True))
     if args.demos is not None and args.minari is not None:
         raise LerpError("give --demos or --minari, not both")
     if args.demos is not None and not Path(args.demos).is_file():

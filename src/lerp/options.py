@@ -20,6 +20,7 @@ import functools
 import json
 import math
 import typing
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -323,9 +324,13 @@ def _made_with(out: Path, task: str, seed: int, preset: str | None, method: str 
     return best
 
 
-def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
+def config_from_args(args: argparse.Namespace, say: Callable[[str], None] | None = None) -> tuple[Config, Path]:
     """Resolve the config: saved run config (if any) < preset < explicit options. A damaged saved config is an
-    error saying what to do, or with ``--overwrite`` is set aside (the pipeline rewrites it from this config)."""
+    error saying what to do, or with ``--overwrite`` is set aside (the pipeline rewrites it from this config).
+
+    ``say`` (when given) is told, in one line, which of the folder's saved settings differ from what its preset
+    gives now and are kept because no option names them: a folder made with an option, or under an older preset,
+    goes on as it was made, and the line says so."""
     out = Path(args.out) if args.out else None
     if out is not None and out.exists() and not out.is_dir():
         raise LerpError(f"--out {out} is a file, not a run folder")
@@ -340,6 +345,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
 
         select_device(device)
     overrides: dict[str, dict[str, Any]] = {}
+    kept: list[str] = []  # the saved settings no option names that differ from the preset's: kept, and said
     if saved and not mended and task == saved.get("task") and preset == saved.get("preset"):
         base = resolve(task, preset, seed, method=saved.get("method"))
         saved_sections = [(section, saved.get(section) or {}, getattr(base, section)) for section in SECTIONS]
@@ -352,6 +358,11 @@ def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
                 value = tuple(value) if isinstance(value, list) else value
                 if default is not None and value != default:
                     overrides.setdefault(section, {})[key] = value
+                    if f"{section}.{key}" not in vars(args):
+                        kept.append(f"{section}.{key} {_setting(value)} (preset: {_setting(default)})")
+    if kept and say is not None:
+        more = f" and {len(kept) - 4} more" if len(kept) > 4 else ""
+        say(f"{out} keeps its own settings where preset {preset}'s differ: {', '.join(kept[:4])}{more}")
     for key, value in vars(args).items():
         if "." in key:
             section, name = key.split(".", 1)
@@ -369,6 +380,10 @@ def config_from_args(args: argparse.Namespace) -> tuple[Config, Path]:
     if out is None:
         out = Path("runs") / f"{task.replace('/', '_')}-{cfg.method}-{seed}"
     return cfg, out
+
+
+def _setting(value: Any) -> str:
+    return ",".join(map(str, value)) if isinstance(value, tuple) else str(value)
 
 
 __all__ = ["build_parser", "config_from_args"]
