@@ -12,6 +12,11 @@ from typing import Any
 from tqdm import tqdm
 
 
+def log(msg: str) -> None:
+    """One timestamped line on stdout, as every stage, run folder and sweep reports what it does."""
+    print(f"[lerp {time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
 class LineProgress:
     """The subset of tqdm's interface we use, printing one line every ``interval`` seconds. ``initial`` is where
     the count starts (a resumed run's steps so far); the rate counts only what was done since, as tqdm's does."""

@@ -45,6 +45,7 @@ from typing import Any
 
 from lerp.errors import LerpError
 from lerp.io import read_json, write_json
+from lerp.progress import log
 from lerp.seeds import format_seeds
 
 
@@ -433,9 +434,8 @@ def run_sweep(root: Path, spec: SweepSpec, address: str | None = None, cpus_per_
                     state["nodes_lost"].append({"node": node, "address": nodes[node], "runs": on_it,
                                                 "at": time.strftime("%Y-%m-%dT%H:%M:%S")})
                     write_json(state_path, state)
-                    print(f"[lerp {time.strftime('%H:%M:%S')}] sweep: lost node {node[:12]} ({nodes[node]}) with "
-                          f"{', '.join(on_it) or 'no run'} on it; Ray runs them again elsewhere (from their last "
-                          f"finished stage, up to {RETRIES} times)", flush=True)
+                    log(f"sweep: lost node {node[:12]} ({nodes[node]}) with {', '.join(on_it) or 'no run'} on it; "
+                        f"Ray runs them again elsewhere (from their last finished stage, up to {RETRIES} times)")
                 nodes = now
             if time.time() - last >= interval or not pending:
                 last = time.time()
@@ -463,14 +463,13 @@ def _handle_stale(root: Path, spec: SweepSpec, remake: bool) -> None:
         holder = held_by(folder)
         if remake and not holder:
             dest = set_aside(root, cell)
-            print(f"[lerp {time.strftime('%H:%M:%S')}] sweep: {folder.name}: made with other settings "
-                  f"({_change_line(changed)}); moved to {dest}, made again", flush=True)
+            log(f"sweep: {folder.name}: made with other settings ({_change_line(changed)}); moved to {dest}, "
+                "made again")
         else:
             why = (f"held by {holder}, not moved" if holder else
                    "kept: the methods' runs make these stages themselves" if cell.method is None else "kept")
-            print(f"[lerp {time.strftime('%H:%M:%S')}] sweep: {folder.name}: made with other settings "
-                  f"({_change_line(changed)}); {why}" + ("" if holder else "; --remake-stale makes it again"),
-                  flush=True)
+            log(f"sweep: {folder.name}: made with other settings ({_change_line(changed)}); {why}"
+                + ("" if holder else "; --remake-stale makes it again"))
 
 
 def _print_status(cells: list[Cell], status: dict[str, dict[str, Any]], root: Path, pending: dict[Cell, None]
@@ -482,7 +481,7 @@ def _print_status(cells: list[Cell], status: dict[str, dict[str, Any]], root: Pa
     line = f"sweep: {done}/{len(cells)} done, {len(running)} running, {len(failed)} failed"
     if running:
         line += "; " + ", ".join(f"{c.name} ({s})" for c, s in running)
-    print(f"[lerp {time.strftime('%H:%M:%S')}] {line}", flush=True)
+    log(line)
     for c in failed:
         print(f"  failed: {c.name}: {status[c.name].get('error')}", flush=True)
 

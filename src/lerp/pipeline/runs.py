@@ -40,6 +40,7 @@ import filelock
 
 from lerp.errors import LerpError
 from lerp.io import _json_default, read_json, sha256_file, sync_dir, sync_tree, write_json
+from lerp.progress import log
 from lerp.stack import STACK_PACKAGES as STACK_PACKAGES  # the stack record, kept importable from here
 from lerp.stack import stack_versions
 
@@ -243,15 +244,15 @@ class RunFolder:
         seconds."""
         assert self._lock is not None
         start = time.time()
-        _note(f"run folder {self.root} is in use by another lerp process ({holder}); waiting for it to finish "
+        log(f"run folder {self.root} is in use by another lerp process ({holder}); waiting for it to finish "
               "(--wait)")
         while True:
             try:
                 self._lock.acquire(timeout=self.WAIT_NOTE_EVERY)
             except filelock.Timeout:
-                _note(f"still waiting for run folder {self.root} ({holder}): {_minutes(time.time() - start)} so far")
+                log(f"still waiting for run folder {self.root} ({holder}): {_minutes(time.time() - start)} so far")
                 continue
-            _note(f"run folder {self.root} is free after {_minutes(time.time() - start)}; going on")
+            log(f"run folder {self.root} is free after {_minutes(time.time() - start)}; going on")
             return
 
     def stage_fingerprint(self, name: str) -> str:
@@ -379,10 +380,6 @@ class RunFolder:
         finished before they were recorded)."""
         marker = self.root / name / MARKER
         return read_json(marker).get("stack") if marker.exists() else None
-
-
-def _note(msg: str) -> None:
-    print(f"[lerp {time.strftime('%H:%M:%S')}] {msg}", flush=True)
 
 
 def _minutes(seconds: float) -> str:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import time
 import zlib
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -28,6 +27,7 @@ from lerp.errors import LerpError
 from lerp.io import read_json
 from lerp.pipeline.method import get_method
 from lerp.pipeline.runs import MARKER, RunFolder, copy_finished_stage, describe_change, snapshot_change, stage_record
+from lerp.progress import log
 
 if TYPE_CHECKING:
     import torch
@@ -50,10 +50,6 @@ def _resolved(ref: _F | str) -> _F:
 def stage_seed(seed: int, stage: str) -> int:
     """A seed per stage, so stages draw independent streams from one run seed."""
     return (seed * 1_000_003 + zlib.crc32(stage.encode())) % (2**31 - 1)
-
-
-def log(msg: str) -> None:
-    print(f"[lerp {time.strftime('%H:%M:%S')}] {msg}", flush=True)
 
 
 @dataclass(frozen=True)
