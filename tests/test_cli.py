@@ -444,6 +444,7 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     state = json.loads((snap / "state.json").read_text())
     assert set(state["inputs"]) == {"reward"}  # what the reward it learns on holds
     del state["inputs"]  # as a snapshot written before inputs were kept (2026-12-18): matched on its fingerprint
+    del state["seconds"]  # and before its training time was: the resume then says none
     (legacy / ".rl.snapshot" / "state.json").write_text(json.dumps(state))
 
     monkeypatch.setattr(Progress, "evaluate", evaluate)
@@ -458,7 +459,9 @@ def test_an_interrupted_rl_stage_goes_on_from_its_last_snapshot(smoke_run, tmp_p
     kept = [(p["timesteps"], p["mean_return"], p["mean_length"]) for p in curve[:2]]
     assert kept == [(p["timesteps"], p["mean_return"], p["mean_length"]) for p in first]  # not evaluated again
     assert trains == [1536, 2048]  # the remaining two rollouts only (a fresh stage trains after four)
-    assert json.loads((out / "rl" / "resumed.json").read_text()) == [{"from_timesteps": 1024}]
+    (resume,) = json.loads((out / "rl" / "resumed.json").read_text())
+    assert resume["from_timesteps"] == 1024 and resume["seconds_before"] > 0
+    assert json.loads((out / "rl" / "DONE").read_text())["seconds"] > resume["seconds_before"]  # both attempts
     assert json.loads((out / "rl" / "policy.json").read_text())["timesteps"] == 2048
     assert not snap.exists()
     assert main(["report", "--out", str(out)]) == 0

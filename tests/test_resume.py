@@ -111,6 +111,11 @@ def digests(folder):
     return out
 
 
+def resumed_from(stage_folder):
+    """The steps a stage went on from, one per resume (``resumed.json``)."""
+    return [r["from_timesteps"] for r in json.loads((stage_folder / "resumed.json").read_text())]
+
+
 def check_gone_on(clean, out, kept):
     """The demonstrator of ``out``, gone on from a snapshot of its first ``kept`` checkpoints, against ``clean``'s,
     never interrupted: the same files (and ``resumed.json``), the same demonstrator.json but for the evaluations of
@@ -178,7 +183,10 @@ def test_an_interrupted_demonstrator_goes_on_from_its_snapshot_with_its_checkpoi
     said = capsys.readouterr().out
     assert "demonstrator: went on from its snapshot at step 1024\n" in said, said
     assert rollouts == [1024] and saves == [1536]  # the last rollout and the third checkpoint only
-    assert json.loads((out / "demonstrator" / "resumed.json").read_text()) == [{"from_timesteps": 1024}]
+    (resume,) = json.loads((out / "demonstrator" / "resumed.json").read_text())
+    assert resume["from_timesteps"] == 1024 and resume["seconds_before"] > 0  # the first attempt's training time
+    marker = json.loads((out / "demonstrator" / "DONE").read_text())
+    assert marker["seconds"] > resume["seconds_before"]  # the stage's time counts both attempts
     check_gone_on(clean_demonstrator, out, kept=2)
     assert leftovers(out) == []
     assert ("The demonstrator's PPO was interrupted and went on from its snapshot at 1024 steps"
@@ -260,7 +268,7 @@ def test_a_demonstrator_snapshot_of_other_settings_is_refused_not_thrown_away(tm
     assert changed_stages(out, cfg, [get_stage("demonstrator")]) == {
         "demonstrator": "demonstrator.steps: 1024 -> 2048; its snapshot holds 1,024 steps"}
     assert main([*TINY, "--out", str(out)]) == 0
-    assert json.loads((out / "demonstrator" / "resumed.json").read_text()) == [{"from_timesteps": 1024}]
+    assert resumed_from(out / "demonstrator") == [1024]
 
 
 @pytest.mark.slow
@@ -277,7 +285,7 @@ def test_a_demonstrator_killed_at_its_third_checkpoint_goes_on_from_its_snapshot
     assert (out / ".demonstrator.partial").is_dir() and not (out / "demonstrator").exists()
     assert json.loads((out / ".demonstrator.snapshot" / "state.json").read_text())["timesteps"] == 1024
     assert main([*TINY, "--out", str(out)]) == 0
-    assert json.loads((out / "demonstrator" / "resumed.json").read_text()) == [{"from_timesteps": 1024}]
+    assert resumed_from(out / "demonstrator") == [1024]
     check_gone_on(clean_demonstrator, out, kept=2)
     assert leftovers(out) == []
 

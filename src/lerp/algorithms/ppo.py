@@ -462,6 +462,7 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, th
         snapshot.discard(snapshots.folder)  # one of another stage, inputs or damaged: not left to look resumable
     resumes: list[dict[str, Any]] = []
     digests: dict[str, str] = {}
+    seconds_before = 0.0
     if found is not None:
         state = snapshot.load(found, ppo, venv)
         cb.restore(state["progress"])
@@ -470,7 +471,9 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, th
             callback.restore(state["kept"][name])
         digests = snapshot.kept_digests(state)
         changed = snapshot.stack_change(state)
+        seconds_before = float(state.get("seconds", 0.0))  # none in a snapshot from before they were recorded
         resumes = [*state["resumed"], {"from_timesteps": int(state["timesteps"]),
+                                       **({"seconds_before": state["seconds"]} if "seconds" in state else {}),
                                        **({"stack_changed": changed} if changed else {})}]
         ppo.set_random_seed(seed + 7919 * len(resumes))  # fresh streams and new episodes from the snapshot on
         write_json(out / "resumed.json", resumes)
@@ -479,7 +482,8 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, th
         (out / "tensorboard" / "ppo_1").mkdir(parents=True, exist_ok=True)
     if snapshots is not None:
         callbacks.append(snapshot.Snapshots(snapshots.folder, snapshots.every, snapshots.fingerprint, cb,
-                                            resumes, snapshots.inputs, kept, digests, snapshots.record))
+                                            resumes, snapshots.inputs, kept, digests, snapshots.record,
+                                            seconds_before))
     with no_distribution_checks():
         ppo.learn(steps - ppo.num_timesteps, callback=CallbackList(callbacks), tb_log_name="ppo",
                   reset_num_timesteps=found is None)

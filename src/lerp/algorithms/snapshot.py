@@ -17,13 +17,15 @@ A resumed learner (or demonstrator) is not the run that was not interrupted, bit
 new episodes at the snapshot and its random streams are drawn afresh from there (seeded from the run's seed and the
 number of resumes, so a resumed run is still a function of its seed and of where it was interrupted); what it made
 before the snapshot (the curve's points, the demonstrator's checkpoints) is kept as it was. The stage records its
-resumes in ``resumed.json``.
+resumes in ``resumed.json``, each with the seconds its earlier attempts had trained to the snapshot
+(``seconds_before``), which the stage's time in its marker includes.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
+import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, Protocol
@@ -106,13 +108,14 @@ def _keep_files(src: Path, dst: Path) -> list[str]:
 def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progress: dict[str, Any],
          resumed: list[dict[str, Any]], inputs: dict[str, str] | None = None,
          kept: Mapping[str, Kept] | None = None, digests: dict[str, str] | None = None,
-         record: dict[str, Any] | None = None) -> None:
+         record: dict[str, Any] | None = None, seconds: float | None = None) -> None:
     """Write a snapshot of ``model`` (an SB3 PPO) to ``folder``, replacing the one there atomically; with ``kept``,
     each callback's state (``state.json``'s ``kept``) and its folder's files (under the snapshot, by name).
     ``digests``: the checksums of kept files known already (by path in the snapshot; filled in here), so that
     a file kept by every snapshot is read once, not at every one. ``record``: the config record of the stage
     (whose fingerprint is ``fingerprint``), kept in ``state.json`` so that a later run of other settings can say
-    which of them differ (:func:`lerp.pipeline.runs.snapshot_change`)."""
+    which of them differ (:func:`lerp.pipeline.runs.snapshot_change`). ``seconds``: how long the stage has trained
+    to here, over every attempt (``state.json``'s ``seconds``)."""
     tmp, old = _beside(folder, ".tmp"), _beside(folder, ".old")
     shutil.rmtree(tmp, ignore_errors=True)
     digests = digests if digests is not None else {}
@@ -138,7 +141,8 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
                                         **({"kept": {name: c.state() for name, c in kept.items()}} if kept else {}),
                                         "files": {**{f: sha256_file(tmp / f) for f in FILES},
                                                   **{f: digests[f] for f in files}},
-                                        "stack": stack_versions(), **({"record": record} if record else {})})
+                                        "stack": stack_versions(), **({"record": record} if record else {}),
+                                        **({"seconds": round(seconds, 2)} if seconds is not None else {})})
         sync_tree(tmp)  # on disk before it replaces the last good one
     if folder.exists():
         shutil.rmtree(old, ignore_errors=True)
@@ -240,13 +244,14 @@ class Snapshots(BaseCallback):
     """Every ``every`` steps, between two rollouts, :func:`save` of the run into ``folder``; ``progress``
     gives the learning curve's state (:meth:`lerp.algorithms.ppo.Progress.state`), ``kept`` the callbacks whose
     state and files the snapshot keeps too (by name); ``digests``, the checksums of their files in the snapshot it
-    goes on from."""
+    goes on from; ``seconds_before``, how long the earlier attempts had trained to it (0 for a fresh run)."""
 
     def __init__(self, folder: Path, every: int, fingerprint: str, progress: Any,
                  resumed: list[dict[str, Any]] | None = None, inputs: dict[str, str] | None = None,
                  kept: Mapping[str, Kept] | None = None, digests: dict[str, str] | None = None,
-                 record: dict[str, Any] | None = None) -> None:
+                 record: dict[str, Any] | None = None, seconds_before: float = 0.0) -> None:
         super().__init__()
+        self.seconds_before, self._started = seconds_before, time.time()
         self.folder, self.every, self.fingerprint, self.inputs = folder, every, fingerprint, dict(inputs or {})
         self.record = dict(record or {})
         self.progress, self.resumed, self.kept = progress, list(resumed or []), dict(kept or {})
@@ -255,6 +260,7 @@ class Snapshots(BaseCallback):
 
     def _on_training_start(self) -> None:
         self._next = self.num_timesteps + self.every
+        self._started = time.time()
 
     def _on_rollout_start(self) -> None:
         if self.num_timesteps >= self._next:
@@ -262,7 +268,7 @@ class Snapshots(BaseCallback):
             venv = self.model.get_env()
             assert isinstance(venv, VecNormalize)
             save(self.folder, self.model, venv, self.fingerprint, self.progress.state(), self.resumed, self.inputs,
-                 self.kept, self.digests, self.record)
+                 self.kept, self.digests, self.record, self.seconds_before + time.time() - self._started)
 
     def _on_step(self) -> bool:
         return True

@@ -5,8 +5,9 @@ Layout::
     RUN/run.json                  task and seed the folder belongs to
     RUN/<stage>/config.json       the stage's resolved config and fingerprint
     RUN/<stage>/...               artifacts (npz, safetensors + json, png)
-    RUN/<stage>/DONE              written last: the stage finished, with the sha256 of every file it wrote and
-                                  the versions of the stack that made it (and the device it ran on)
+    RUN/<stage>/DONE              written last: the stage finished, with the sha256 of every file it wrote, the
+                                  versions of the stack that made it (and the device it ran on) and the seconds
+                                  it took (a stage gone on from a snapshot: with its earlier attempts')
     RUN/.lock, RUN/.lock.json     the lock of the process working on the folder, and who holds it
 
 A stage is built in ``RUN/.<stage>.partial`` and renamed into place only once ``DONE`` is written,
@@ -55,6 +56,14 @@ def damaged_run_file(path: Path, problem: str) -> LerpError:
            "they name none)" if path.name == "config.json" else "for the run's task and seed")
     return LerpError(f"{problem}; rerun with --overwrite to rewrite {path.name} {how}, e.g. `lerp run --out "
                      f"{path.parent} --overwrite`: the finished stages made with the same settings are kept")
+
+
+def resumed_seconds(stage_folder: Path) -> float:
+    """The seconds the earlier attempts of a stage gone on from a snapshot had trained to it (its last resume's
+    ``seconds_before`` in ``resumed.json``; 0 for a stage never resumed, or resumed from an older snapshot)."""
+    path = stage_folder / "resumed.json"
+    resumes = read_json(path) if path.is_file() else []
+    return float(resumes[-1].get("seconds_before", 0.0)) if resumes else 0.0
 
 
 def made_for(root: Path) -> dict[str, Any]:
@@ -305,7 +314,8 @@ class RunFolder:
             write_json(partial / "config.json", record)
             yield partial
             sync_tree(partial)  # the files on disk before the marker that vouches for them
-            write_json(partial / MARKER, {"format": 2, "seconds": round(time.time() - start, 2),
+            before = resumed_seconds(partial)  # what earlier attempts of a stage gone on from a snapshot took
+            write_json(partial / MARKER, {"format": 2, "seconds": round(time.time() - start + before, 2),
                                           "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
                                           "stack": {**stack_versions(), **(stack or {})},
                                           "files": file_checksums(partial)}, durable=True)
@@ -372,6 +382,7 @@ class RunFolder:
                             f"with the settings it was started with to go on, or pass --overwrite to start it over")
 
     def seconds(self, name: str) -> float | None:
+        """How long the finished stage ``name`` took (with the earlier attempts of one gone on from a snapshot)."""
         marker = self.root / name / MARKER
         return float(read_json(marker)["seconds"]) if marker.exists() else None
 
