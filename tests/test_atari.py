@@ -114,6 +114,24 @@ def test_the_reward_model_of_image_stacks_masks_scales_and_reloads(tmp_path):
     np.testing.assert_allclose(fast, again.predict_members(obs), rtol=0.05, atol=0.01)
 
 
+@pytest.mark.parametrize("dtype", [torch.uint8, torch.float32])
+def test_image_stacks_are_scaled_once_in_place_to_the_numbers_of_the_written_out_arithmetic(dtype):
+    """The reward's members read stacks scaled as ``(x - mean) / std * keep``; the model scales each batch once, in
+    place on its own copy, for every member: the same outputs bit for bit, and the caller's stacks untouched (a
+    float32 input too, which ``.float()`` would not have copied)."""
+    torch.manual_seed(0)
+    model = RewardModel((4, 84, 84), 6, ensemble=3, frame_mask=((0, 10),))
+    x = torch.randint(0, 256, (6, 4, 84, 84), dtype=torch.uint8).to(dtype)
+    before = x.clone()
+    with torch.no_grad():
+        by_hand = (x.float() - model.in_mean) / model.in_std * model.pixel_keep
+        assert torch.equal(model.scaled_images(x), by_hand)
+        expected = torch.stack([member(by_hand).reshape(-1) for member in model.members])
+        assert torch.equal(model(x), expected)
+        assert torch.equal(model.member_forward(x, 1), expected[1])
+    assert torch.equal(x, before)
+
+
 @pytest.mark.parametrize("name,members", [("drex", 3), ("drex", 1), ("nature", 2)])
 def test_fused_cnns_compute_what_their_members_compute_one_by_one(name, members):
     """The RL hot path's fused ensemble: the same outputs as each member's own forward pass, member by

@@ -116,8 +116,7 @@ class Discriminator(nn.Module):
         """AIRL's shaping potential of raw states [N, D] (or image stacks) -> [N]."""
         assert self.potential is not None
         if self.reward.is_image:
-            r = self.reward
-            return self.potential((torch.as_tensor(states).float() - r.in_mean) / r.in_std * r.pixel_keep).squeeze(-1)
+            return self.potential(self.reward.scaled_images(torch.as_tensor(states))).squeeze(-1)
         return self.potential((torch.as_tensor(states) - self.obs_mean) / self.obs_std).squeeze(-1)
 
     def logit(self, tr: Transitions, log_pi: torch.Tensor | None) -> torch.Tensor:

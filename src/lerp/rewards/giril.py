@@ -161,7 +161,7 @@ class FrameCVAE(_CVAEObjective):
             nn.ConvTranspose2d(32, 1, 8, stride=4))
 
     def _z(self, s: Any) -> torch.Tensor:
-        return torch.as_tensor(np.asarray(s)).float() / 255.0 * self.keep
+        return torch.as_tensor(np.asarray(s)).to(torch.float32, copy=True).div_(255.0).mul_(self.keep)  # in place
 
     def encode(self, s: Any, s_next: Any) -> tuple[torch.Tensor, torch.Tensor]:
         x = torch.cat([self._z(s), self._z(s_next)[:, -1:]], dim=1)

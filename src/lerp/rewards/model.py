@@ -109,24 +109,33 @@ class RewardModel(nn.Module):
         return len(self.members)
 
     def scaled_images(self, x: torch.Tensor) -> torch.Tensor:
-        """Image stacks (any dtype) as every member reads them: scaled to [0, 1], score and lives rows zeroed."""
-        return (x.float() - self.in_mean) / self.in_std * self.pixel_keep
+        """Image stacks (any dtype) as every member reads them: scaled to [0, 1], score and lives rows zeroed.
+        One float32 copy, scaled in place (the same numbers as ``(x - mean) / std * keep``, without its three
+        temporaries: 1024 stacks are 116 MB a copy)."""
+        return x.to(torch.float32, copy=True).sub_(self.in_mean).div_(self.in_std).mul_(self.pixel_keep)
 
     def member_forward(self, x: torch.Tensor, m: int) -> torch.Tensor:
         """Raw output of member ``m`` on (unstandardised) inputs [..., n_in] (images: [..., C, H, W], any
         dtype) -> [...]."""
-        member: nn.Module = self.members[m]
         if self.is_image:
-            lead = x.shape[:-3]
-            return member(self.scaled_images(x).reshape(-1, *self.obs_shape)).reshape(lead)
+            return self._on_scaled(self.scaled_images(x), m)
         z = (x - self.in_mean) / self.in_std
-        return member(torch.maximum(torch.minimum(z, self.in_hi), self.in_lo)).squeeze(-1)
+        return self.members[m](torch.maximum(torch.minimum(z, self.in_hi), self.in_lo)).squeeze(-1)
+
+    def _on_scaled(self, scaled: torch.Tensor, m: int) -> torch.Tensor:
+        """Member ``m`` on image stacks [..., C, H, W] already scaled (:meth:`scaled_images`) -> [...]."""
+        member: nn.Module = self.members[m]
+        return member(scaled.reshape(-1, *self.obs_shape)).reshape(scaled.shape[:-3])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """All members on inputs [N, n_in] -> [M, N] (image stacks in chunks of ``IMAGE_CHUNK``)."""
-        if self.is_image and len(x) > IMAGE_CHUNK:
+        """All members on inputs [N, n_in] -> [M, N] (image stacks in chunks of ``IMAGE_CHUNK``, scaled once for
+        every member)."""
+        if not self.is_image:
+            return torch.stack([self.member_forward(x, m) for m in range(self.ensemble)])
+        if len(x) > IMAGE_CHUNK:
             return torch.cat([self(x[i:i + IMAGE_CHUNK]) for i in range(0, len(x), IMAGE_CHUNK)], dim=1)
-        return torch.stack([self.member_forward(x, m) for m in range(self.ensemble)])
+        scaled = self.scaled_images(x)
+        return torch.stack([self._on_scaled(scaled, m) for m in range(self.ensemble)])
 
     def _inputs(self, obs: np.ndarray, acts: np.ndarray | None) -> torch.Tensor:
         if self.is_image:
