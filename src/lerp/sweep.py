@@ -502,8 +502,10 @@ POLICY_STAGES = frozenset({"rl", "gail", "airl", "giril", "me-irl"})
 """Stages that train a policy with PPO for the preset's learner budget: estimated as ``rl`` by the table."""
 REWARD_STAGES = frozenset({"reward", "ssrr_reward"})
 
+_ATARI_GAIL_PER_RL = 4.2
+"""GAIL's PPO against the learner's on Atari, per step (its discriminator's steps on image stacks; below)."""
 _ATARI_QUICK = {"demonstrator": 100.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0, "reward": 1400.0,
-                "rl": 1400.0, "eval": 60.0, "*": 5.0}
+                "rl": 1400.0, "gail": 1400.0 * _ATARI_GAIL_PER_RL, "eval": 60.0, "*": 5.0}
 
 STAGE_ESTIMATES: dict[tuple[str, str], dict[str, float]] = {
     # wall seconds of a stage with one CPU, two runs at a time on the 2-core AMD EPYC machines these numbers were
@@ -518,12 +520,18 @@ STAGE_ESTIMATES: dict[tuple[str, str], dict[str, float]] = {
     # last attempt's time is a lower bound: README, about 4 hours a run two at a time)
     ("atari", "quick"): _ATARI_QUICK,
     # Kung Fu Master's seed 0 in sweeps/table1-atari-quick on the 2-core AVX-512 AMD EPYC, two runs at a time: the
-    # reward 1404 s, PPO 364 steps/s (the CNN in bfloat16) for 500k steps, the evaluation 55 s: about 50 min a run
-    ("atari", "paper"): {**_ATARI_QUICK, "reward": 950.0, "rl": 43200.0, "eval": 300.0},
+    # reward 1404 s, PPO 364 steps/s (the CNN in bfloat16) for 500k steps, the evaluation 55 s: about 50 min a run.
+    # GAIL's PPO, with its discriminator's 4 steps of 1024 + 1024 stacks a rollout, ran at 56-59 steps/s in a
+    # Kung Fu Master probe of 8192 steps beside two runs (68% of a core): about 85 at a whole core, 4.2x the learner
+    ("atari", "paper"): {**_ATARI_QUICK, "reward": 950.0, "rl": 43200.0, "gail": 43200.0 * _ATARI_GAIL_PER_RL,
+                         "eval": 300.0},
     # the learner's 12.5M steps at 270-330 steps/s, 11-13 h (README; never run to the end), the rest as quick
-    ("ALE/Pong-v5", "quick"): {**_ATARI_QUICK, "demonstrator": 3000.0, "rl": 4400.0, "eval": 150.0},
-    ("ALE/Enduro-v5", "quick"): {**_ATARI_QUICK, "demonstrator": 4000.0, "rl": 5800.0, "eval": 150.0},
-    ("ALE/Qbert-v5", "quick"): {**_ATARI_QUICK, "demonstrator": 1600.0, "rl": 2900.0, "eval": 100.0},
+    ("ALE/Pong-v5", "quick"): {**_ATARI_QUICK, "demonstrator": 3000.0, "rl": 4400.0,
+                               "gail": 4400.0 * _ATARI_GAIL_PER_RL, "eval": 150.0},
+    ("ALE/Enduro-v5", "quick"): {**_ATARI_QUICK, "demonstrator": 4000.0, "rl": 5800.0,
+                                 "gail": 5800.0 * _ATARI_GAIL_PER_RL, "eval": 150.0},
+    ("ALE/Qbert-v5", "quick"): {**_ATARI_QUICK, "demonstrator": 1600.0, "rl": 2900.0,
+                                "gail": 2900.0 * _ATARI_GAIL_PER_RL, "eval": 100.0},
     # the games with longer quick budgets (lerp.envs.atari.SLOW_GAMES), estimated from rates, not whole runs: PPO
     # on the true score took 82 and 95 min for 2M steps with a checkpoint every 51.2k (results/atari-budget); Pong
     # reached -10 at about 1.1M steps and Enduro 10 at about 1.6M; their learners' 1.5M and 2M steps at a quick
@@ -531,7 +539,9 @@ STAGE_ESTIMATES: dict[tuple[str, str], dict[str, float]] = {
     # at about 460k steps (a demonstrator of 500-600k steps at 400 steps/s), its learner's 1M steps at 364
 }
 """Per-stage estimates for :func:`plan` where the sweep folder has no finished stage of the same task, preset
-and method to measure: keyed by (task, preset), else (task family, preset), else (``*``, preset)."""
+and method to measure: keyed by (task, preset), else (task family, preset), else (``*``, preset). A stage without
+its own entry is estimated as ``rl`` if it trains a policy (:data:`POLICY_STAGES`), as ``reward`` if it trains a
+reward, else as ``*``."""
 RUN_OVERHEAD_S = 10.0
 """Seconds a ``lerp run`` command takes beside its stages (starting Python, importing torch and the simulators,
 writing the report): a CartPole-v1 smoke run took 14 s for 6 s of stages on the machine of the table."""
@@ -563,7 +573,8 @@ def _table_estimate(task: str, preset: str, stage: str) -> float:
     family = get_task(task).family
     table = (STAGE_ESTIMATES.get((task, preset)) or STAGE_ESTIMATES.get((family, preset))
              or STAGE_ESTIMATES[("*", preset)])
-    kind = "rl" if stage in POLICY_STAGES else "reward" if stage in REWARD_STAGES else stage
+    kind = stage if stage in table else "rl" if stage in POLICY_STAGES else "reward" if stage in REWARD_STAGES \
+        else stage
     return table.get(kind, table["*"])
 
 
