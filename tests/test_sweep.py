@@ -627,9 +627,10 @@ def test_plan_table_takes_a_tasks_own_row_before_its_familys(tmp_path):
         family["reward"] + family["rl"] + family["eval"] + O)
     assert rows["ALE_Pong-v5-shared-0"]["seconds"] > rows["ALE_Seaquest-v5-shared-0"]["seconds"]
     # a policy stage with an entry of its own (GAIL's, its discriminator's steps on frames) is estimated from it
-    rows = {r["cell"]: r for r in plan(tmp_path, SweepSpec(("ALE/Pong-v5",), ("gail",), (0,), "quick"))["rows"]}
-    assert pong["gail"] > pong["rl"]
+    rows = {r["cell"]: r for r in plan(tmp_path, SweepSpec(("ALE/Pong-v5",), ("gail", "giril"), (0,), "quick"))["rows"]}
+    assert pong["gail"] > pong["giril"] > pong["rl"]
     assert rows["ALE_Pong-v5-gail-0"]["seconds"] == pytest.approx(pong["gail"] + pong["eval"] + O)
+    assert rows["ALE_Pong-v5-giril-0"]["seconds"] == pytest.approx(pong["giril"] + pong["eval"] + O)
 
 
 def test_a_folder_made_with_other_settings_is_listed_and_remade_on_request(tmp_path, capsys):

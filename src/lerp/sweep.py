@@ -502,10 +502,15 @@ POLICY_STAGES = frozenset({"rl", "gail", "airl", "giril", "me-irl"})
 """Stages that train a policy with PPO for the preset's learner budget: estimated as ``rl`` by the table."""
 REWARD_STAGES = frozenset({"reward", "ssrr_reward"})
 
-_ATARI_GAIL_PER_RL = 4.2
-"""GAIL's PPO against the learner's on Atari, per step (its discriminator's steps on image stacks; below)."""
-_ATARI_QUICK = {"demonstrator": 100.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0, "reward": 1400.0,
-                "rl": 1400.0, "gail": 1400.0 * _ATARI_GAIL_PER_RL, "eval": 60.0, "*": 5.0}
+def _atari(rl: float, **stages: float) -> dict[str, float]:
+    """An Atari row of :data:`STAGE_ESTIMATES` whose learner's PPO takes ``rl`` seconds: GAIL's and GIRIL's PPO
+    from it (per step GAIL's about 4.2 times the learner's, its discriminator's 4 steps of 1024 + 1024 stacks a
+    rollout; GIRIL's about 1.65 times, plus its CVAE's 5000 updates first: about 500 s), the other stages as
+    Kung Fu Master's at the quick preset unless given."""
+    row = {"demonstrator": 100.0, "demos": 45.0, "bc": 160.0, "rollouts": 130.0, "reward": 1400.0, "eval": 60.0,
+           "*": 5.0}
+    return {**row, "rl": rl, "gail": 4.2 * rl, "giril": 1.65 * rl + 500.0, **stages}
+
 
 STAGE_ESTIMATES: dict[tuple[str, str], dict[str, float]] = {
     # wall seconds of a stage with one CPU, two runs at a time on the 2-core AMD EPYC machines these numbers were
@@ -518,20 +523,16 @@ STAGE_ESTIMATES: dict[tuple[str, str], dict[str, float]] = {
     ("*", "paper"): {"demonstrator": 3400.0, "reward": 1570.0, "rl": 7800.0, "unseen": 60.0, "*": 20.0},
     # MuJoCo paper (medians of results/paper-preset's AVX2 runs; their PPO resumed across days, so its
     # last attempt's time is a lower bound: README, about 4 hours a run two at a time)
-    ("atari", "quick"): _ATARI_QUICK,
+    ("atari", "quick"): _atari(1400.0),
     # Kung Fu Master's seed 0 in sweeps/table1-atari-quick on the 2-core AVX-512 AMD EPYC, two runs at a time: the
     # reward 1404 s, PPO 364 steps/s (the CNN in bfloat16) for 500k steps, the evaluation 55 s: about 50 min a run.
-    # GAIL's PPO, with its discriminator's 4 steps of 1024 + 1024 stacks a rollout, ran at 56-59 steps/s in a
-    # Kung Fu Master probe of 8192 steps beside two runs (68% of a core): about 85 at a whole core, 4.2x the learner
-    ("atari", "paper"): {**_ATARI_QUICK, "reward": 950.0, "rl": 43200.0, "gail": 43200.0 * _ATARI_GAIL_PER_RL,
-                         "eval": 300.0},
+    # Kung Fu Master probes of 8192 steps beside two runs (68% of a core): GAIL's PPO at 56-59 steps/s (about 85
+    # at a whole core), GIRIL's at 140-158 (about 220) after its CVAE's 7 updates/s (about 10)
+    ("atari", "paper"): _atari(43200.0, reward=950.0, eval=300.0),
     # the learner's 12.5M steps at 270-330 steps/s, 11-13 h (README; never run to the end), the rest as quick
-    ("ALE/Pong-v5", "quick"): {**_ATARI_QUICK, "demonstrator": 3000.0, "rl": 4400.0,
-                               "gail": 4400.0 * _ATARI_GAIL_PER_RL, "eval": 150.0},
-    ("ALE/Enduro-v5", "quick"): {**_ATARI_QUICK, "demonstrator": 4000.0, "rl": 5800.0,
-                                 "gail": 5800.0 * _ATARI_GAIL_PER_RL, "eval": 150.0},
-    ("ALE/Qbert-v5", "quick"): {**_ATARI_QUICK, "demonstrator": 1600.0, "rl": 2900.0,
-                                "gail": 2900.0 * _ATARI_GAIL_PER_RL, "eval": 100.0},
+    ("ALE/Pong-v5", "quick"): _atari(4400.0, demonstrator=3000.0, eval=150.0),
+    ("ALE/Enduro-v5", "quick"): _atari(5800.0, demonstrator=4000.0, eval=150.0),
+    ("ALE/Qbert-v5", "quick"): _atari(2900.0, demonstrator=1600.0, eval=100.0),
     # the games with longer quick budgets (lerp.envs.atari.SLOW_GAMES), estimated from rates, not whole runs: PPO
     # on the true score took 82 and 95 min for 2M steps with a checkpoint every 51.2k (results/atari-budget); Pong
     # reached -10 at about 1.1M steps and Enduro 10 at about 1.6M; their learners' 1.5M and 2M steps at a quick
