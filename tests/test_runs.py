@@ -188,3 +188,17 @@ def test_a_stage_finished_but_not_renamed_into_place_is_kept(tmp_path, monkeypat
         assert out is not None and not (out / "policy.txt").exists()
         (out / "policy.txt").write_text("lr 3")
     assert (tmp_path / "r" / "bc" / "policy.txt").read_text() == "lr 3"
+
+
+@pytest.mark.parametrize("record,before", [([{"from_timesteps": 5, "seconds_before": 3600.0}], 3600.0),
+                                           ([{"from_timesteps": 5}], 0.0), ('[{"from_ti', 0.0), ({}, 0.0)])
+def test_a_stage_gone_on_from_a_snapshot_counts_its_earlier_attempts_time(tmp_path, record, before):
+    """A stage whose resume record says how long its earlier attempts trained counts that time in its marker; one
+    from an older snapshot (no such time), or whose record cannot be read, counts this attempt's alone and still
+    finishes."""
+    run = RunFolder(tmp_path, "CartPole-v1", 0)
+    with run.stage("rl", {"steps": 1}, []) as out:
+        path = out / "resumed.json"
+        path.write_text(record if isinstance(record, str) else json.dumps(record))
+    seconds = run.seconds("rl")
+    assert seconds is not None and before <= seconds < before + 60

@@ -60,10 +60,14 @@ def damaged_run_file(path: Path, problem: str) -> LerpError:
 
 def resumed_seconds(stage_folder: Path) -> float:
     """The seconds the earlier attempts of a stage gone on from a snapshot had trained to it (its last resume's
-    ``seconds_before`` in ``resumed.json``; 0 for a stage never resumed, or resumed from an older snapshot)."""
+    ``seconds_before`` in ``resumed.json``; 0 for a stage never resumed, or resumed from an older snapshot, and for a
+    record that cannot be read: a stage's time is not worth failing the stage over)."""
     path = stage_folder / "resumed.json"
-    resumes = read_json(path) if path.is_file() else []
-    return float(resumes[-1].get("seconds_before", 0.0)) if resumes else 0.0
+    try:
+        resumes = read_json(path) if path.is_file() else []
+        return float(resumes[-1].get("seconds_before", 0.0)) if resumes else 0.0
+    except (LerpError, OSError, ValueError, TypeError, AttributeError, KeyError):
+        return 0.0
 
 
 def made_for(root: Path) -> dict[str, Any]:
