@@ -258,7 +258,7 @@ class RunFolder:
         assert self._lock is not None
         start = time.time()
         log(f"run folder {self.root} is in use by another lerp process ({holder}); waiting for it to finish "
-              "(--wait)")
+            "(--wait)")
         while True:
             try:
                 self._lock.acquire(timeout=self.WAIT_NOTE_EVERY)
