@@ -464,7 +464,7 @@ def test_episodic_life_ends_a_training_episode_at_a_lost_life_and_the_game_goes_
 
     seen = []
     real = ppo_module.make_venv
-    monkeypatch.setattr(ppo_module, "make_venv", lambda *a, **k: seen.append(a[-1]) or real(*a, **k))
+    monkeypatch.setattr(ppo_module, "make_venv", lambda *a, **k: seen.append(k["episodic_life"]) or real(*a, **k))
     out = tmp_path / "si"
     assert main(["run", "--task", "ALE/SpaceInvaders-v5", "--preset", "smoke", "--until", "demonstrator",
                  "--episodic-life", "true", "--out", str(out)]) == 0
@@ -476,6 +476,50 @@ def test_episodic_life_ends_a_training_episode_at_a_lost_life_and_the_game_goes_
                  "--out", str(tmp_path / "hopper")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("lerp: error: demonstrator.episodic_life") and "no lives" in err[0]
+
+
+def test_clip_reward_trains_the_demonstrator_on_the_sign_of_the_score(tmp_path, monkeypatch):
+    """``demonstrator.clip_reward``: PPO's rewards are the sign of each step's true reward (Space Invaders pays 5
+    to 30 an alien) while ``info`` keeps the true reward and the episode's true return; the demonstrator stage
+    trains on such environments, and the setting enters the stage's fingerprint only when on."""
+    import json
+
+    import lerp.algorithms.ppo as ppo_module
+    from lerp.algorithms.ppo import make_venv
+    from lerp.cli import main
+    from lerp.config import PPOConfig, fingerprint_view, resolve
+
+    venv = make_venv("ALE/SpaceInvaders-v5", PPOConfig(n_envs=2, norm_obs=False, norm_reward=False), 0,
+                     clip_reward=True)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    seen, true_sum, ppo_sum, ended = [], np.zeros(2), np.zeros(2), []
+    for _ in range(3000):
+        _, rews, dones, infos = venv.step(rng.integers(0, 6, size=2))
+        true = np.array([info["true_reward"] for info in infos])
+        assert np.array_equal(rews, np.sign(true)), (rews, true)
+        seen.extend(true[true != 0])
+        true_sum += true
+        ppo_sum += rews
+        for k in np.flatnonzero(dones):
+            ended.append((infos[k]["episode"]["true_r"], true_sum[k], infos[k]["episode"]["r"], ppo_sum[k]))
+            true_sum[k] = ppo_sum[k] = 0
+        if ended:
+            break
+    venv.close()
+    assert max(seen) > 1  # the score itself, not already clipped
+    true_r, true_total, ppo_r, ppo_total = ended[0]
+    assert true_r == true_total > ppo_r == ppo_total > 0
+
+    calls = []
+    real = ppo_module.make_venv
+    monkeypatch.setattr(ppo_module, "make_venv", lambda *a, **k: calls.append(k["clip_reward"]) or real(*a, **k))
+    out = tmp_path / "si"
+    assert main(["run", "--task", "ALE/SpaceInvaders-v5", "--preset", "smoke", "--until", "demonstrator",
+                 "--clip-reward", "true", "--out", str(out)]) == 0
+    assert calls == [True]
+    assert json.loads((out / "config.json").read_text())["demonstrator"]["clip_reward"] is True
+    assert "clip_reward" not in fingerprint_view(resolve("ALE/SpaceInvaders-v5", "quick").demonstrator)
 
 
 def test_the_learner_ends_its_training_episodes_at_a_lost_life_on_request(tmp_path, monkeypatch, capsys):
@@ -492,7 +536,7 @@ def test_the_learner_ends_its_training_episodes_at_a_lost_life_on_request(tmp_pa
 
     seen = []
     real = ppo_module.make_venv
-    monkeypatch.setattr(ppo_module, "make_venv", lambda *a, **k: seen.append(a[-1]) or real(*a, **k))
+    monkeypatch.setattr(ppo_module, "make_venv", lambda *a, **k: seen.append(k["episodic_life"]) or real(*a, **k))
     out = tmp_path / "si"
     assert main(["run", "--task", "ALE/SpaceInvaders-v5", "--preset", "smoke", "--learner-episodic-life", "true",
                  "--out", str(out)]) == 0

@@ -82,6 +82,9 @@ class DemonstratorConfig:
     episodic_life: bool = _f(False, "the demonstrator's PPO ends a training episode at a lost life and the game goes "
                              "on from there (Stable-Baselines3's EpisodicLifeEnv, as the reference's PPO trained); "
                              "its checkpoints are still scored over full games. Games with lives only", added=True)
+    clip_reward: bool = _f(False, "the demonstrator's PPO trains on the sign of each step's true reward (-1, 0 or 1, "
+                           "baselines' ClipRewardEnv, as the reference's PPO trained on Atari); its checkpoints are "
+                           "still scored on the true reward", added=True)
 
 
 @dataclass(frozen=True)

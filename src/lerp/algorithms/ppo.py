@@ -60,10 +60,12 @@ class InfoCopyVecEnv(DummyVecEnv):
 
 def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = None,
               reward_norm: str = "scale", ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0,
-              reward_fn: Any = None, record: bool = False, episodic_life: bool = False) -> VecNormalize:
+              reward_fn: Any = None, record: bool = False, episodic_life: bool = False,
+              clip_reward: bool = False) -> VecNormalize:
     """Task envs -> :class:`RewardVecEnv` -> VecNormalize. The task envs are a :class:`BatchVecEnv` where the
     task's family has a lean step for it (the same numbers, one call per step), else :class:`InfoCopyVecEnv`;
-    with ``episodic_life``, each ends its episodes at a lost life (the family's ``episodic_life`` wrapper)."""
+    with ``episodic_life``, each ends its episodes at a lost life (the family's ``episodic_life`` wrapper); with
+    ``clip_reward``, PPO sees the sign of the true reward (:class:`RewardVecEnv`'s ``sign``)."""
     if episodic_life:
         wrap = family_of(task).episodic_life
         if wrap is None:
@@ -74,7 +76,8 @@ def make_venv(task: str, cfg: PPOConfig, seed: int, model: RewardModel | None = 
     venv: DummyVecEnv = (BatchVecEnv(batch) if batch.lean is not None
                          else InfoCopyVecEnv([lambda env=env: env for env in batch.envs]))  # type: ignore[misc]
     venv.seed(seed)
-    wrapped = RewardVecEnv(venv, model, reward_norm, ctrl_cost, ensemble_penalty, reward_fn=reward_fn, record=record)
+    wrapped = RewardVecEnv(venv, model, reward_norm, ctrl_cost, ensemble_penalty, reward_fn=reward_fn, record=record,
+                           sign=clip_reward)
     return VecNormalize(wrapped, norm_obs=cfg.norm_obs, norm_reward=cfg.norm_reward, gamma=cfg.gamma)
 
 
@@ -428,7 +431,8 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, th
               deterministic_eval: bool = True, extra_callbacks: list[BaseCallback] | None = None,
               max_steps: int = 1000, reward_fn: Any = None, record: bool = False, init: ActorInit | None = None,
               snapshots: Snapshotting | None = None, target_kl: float | None = None,
-              device: str | torch.device = "cpu", episodic_life: bool = False) -> tuple[PPO, VecNormalize, Progress]:
+              device: str | torch.device = "cpu", episodic_life: bool = False,
+              clip_reward: bool = False) -> tuple[PPO, VecNormalize, Progress]:
     """Train PPO for ``steps`` steps on the true reward (``model=None``), on ``model``'s reward, or on
     ``reward_fn``'s (see :class:`~lerp.rewards.vecenv.RewardVecEnv`; ``record`` keeps the raw transitions),
     from PPO's own initialisation or from ``init``'s actor; with ``snapshots``, saving snapshots as it goes and
@@ -436,10 +440,10 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, th
     state and files of a :class:`Checkpoints` among ``extra_callbacks`` kept in them and put back from them.
     The policy trains on ``device`` (SB3's ``device``); the environments, a learned reward and the saved
     policies (checkpoints, snapshots: moved to the CPU first) stay on the CPU. ``episodic_life``: the training
-    episodes end at a lost life (:func:`make_venv`)."""
+    episodes end at a lost life; ``clip_reward``: PPO trains on the true reward's sign (:func:`make_venv`)."""
     torch.set_num_threads(threads)
     venv = make_venv(task, cfg, seed, model, reward_norm, ctrl_cost, ensemble_penalty, reward_fn, record,
-                     episodic_life)
+                     episodic_life=episodic_life, clip_reward=clip_reward)
     ppo = make_ppo(cfg, venv, seed, out / "tensorboard", target_kl, device)
     cb = Progress(steps, task, desc, seed, eval_every, eval_episodes, out / "curve.json" if eval_every else None,
                   deterministic_eval, max_steps)

@@ -59,13 +59,14 @@ def _demonstrator(ctx: StageContext) -> None:
     cfg, d = ctx.cfg, ctx.cfg.demonstrator
     target = d.target_return
     when = f"a checkpoint reaches {target} or at {d.steps} steps" if target is not None else f"{d.steps} steps"
-    ctx.log(f"PPO on the true reward of {cfg.task}, frozen when {when}, then {d.unseen_steps} more steps")
+    reward = "the sign of the true reward" if d.clip_reward else "the true reward"
+    ctx.log(f"PPO on {reward} of {cfg.task}, frozen when {when}, then {d.unseen_steps} more steps")
     ckpt = Checkpoints(ctx.out / "checkpoints", cfg.task, ctx.seed, d.checkpoint_every, d.steps, d.unseen_steps,
                        target, cfg.demos.deterministic, tuple(cfg.ppo.net_arch), episodes=d.checkpoint_episodes,
                        max_steps_per_episode=d.checkpoint_max_steps, confirm_episodes=d.confirm_episodes)
     train_ppo(cfg.task, cfg.ppo, d.steps + d.unseen_steps, ctx.seed, ctx.out, threads=cfg.threads,
               desc="demonstrator", extra_callbacks=[ckpt], device=ctx.device, episodic_life=d.episodic_life,
-              snapshots=ctx.snapshotting(d.checkpoint_every))
+              clip_reward=d.clip_reward, snapshots=ctx.snapshotting(d.checkpoint_every))
     ctx.log_resumes()
     frozen = next(c for c in ckpt.saved if c["timesteps"] == ckpt.frozen_at)
     write_json(ctx.out / "demonstrator.json", {

@@ -4,7 +4,8 @@
 replaces the environment's reward by :class:`~lerp.rewards.normalizers.LearnedReward` of the state each
 action led to (at an episode's end the true last state, not the reset one), so PPO never sees the
 ground truth; the true reward, episode length and progress are written into ``info`` beside the learned
-return, for monitoring only.
+return, for monitoring only. With ``sign`` (and no model or ``reward_fn``) PPO sees the sign of each
+true reward instead (-1, 0 or 1: baselines' ``ClipRewardEnv``), the true reward still in ``info``.
 
 Instead of a model, ``reward_fn(obs, acts, next_obs, dones)`` may compute the rewards of a step from the
 raw transition (the adversarial methods' discriminator, which changes as it trains); with ``record`` the
@@ -38,8 +39,11 @@ class RewardVecEnv(VecEnvWrapper):
     def __init__(self, venv: VecEnv, model: RewardModel | None = None, reward_norm: str = "scale",
                  ctrl_cost: float = 0.0, ensemble_penalty: float = 0.0, clip: float = 100.0,
                  reward_fn: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None,
-                 record: bool = False) -> None:
+                 record: bool = False, sign: bool = False) -> None:
         super().__init__(venv)
+        if sign and (model is not None or reward_fn is not None):
+            raise ValueError("sign clips the true reward; a learned reward has its own scale")
+        self.sign = sign
         self.model = model
         self.reward_fn = reward_fn
         self.record = record
@@ -69,7 +73,7 @@ class RewardVecEnv(VecEnvWrapper):
     def step_wait(self) -> Any:
         obs, true_rews, dones, infos = self.venv.step_wait()
         if self.reward is None and self.reward_fn is None and not self.record:
-            rews = true_rews
+            rews = np.sign(true_rews).astype(np.float32) if self.sign else true_rews
         else:
             next_obs = _states(obs, copy=False)
             if dones.any():  # the reward is for s_{t+1}: the true last state, not the reset one
@@ -85,7 +89,7 @@ class RewardVecEnv(VecEnvWrapper):
             elif self.reward is not None:
                 rews = self.reward(next_obs, self._actions).astype(np.float32)
             else:
-                rews = true_rews
+                rews = np.sign(true_rews).astype(np.float32) if self.sign else true_rews
             if self.record:
                 assert self._obs is not None, "reset() first"
                 self.recorded.append((self._obs, np.array(self._actions, dtype=np.float32), next_obs, ended))
