@@ -430,13 +430,25 @@ def test_a_confirmed_game_scores_a_checkpoint_again_at_the_quick_preset_only():
     assert "confirm_episodes" not in fingerprint_view(kfm)
 
 
+def _si_smoke_run(monkeypatch, out, setting, *args):
+    """``lerp run`` at the smoke preset on Space Invaders with ``args``, spying on ``make_venv``: the value of its
+    keyword ``setting`` in each PPO's call, in order."""
+    import lerp.algorithms.ppo as ppo_module
+    from lerp.cli import main
+
+    seen: list = []
+    real = ppo_module.make_venv
+    monkeypatch.setattr(ppo_module, "make_venv", lambda *a, **k: seen.append(k[setting]) or real(*a, **k))
+    assert main(["run", "--task", "ALE/SpaceInvaders-v5", "--preset", "smoke", *args, "--out", str(out)]) == 0
+    return seen
+
+
 def test_episodic_life_ends_a_training_episode_at_a_lost_life_and_the_game_goes_on(tmp_path, monkeypatch, capsys):
     """``demonstrator.episodic_life``: PPO's training environments end an episode at each lost life and the next
     reset goes on with the same game (a life fewer, the score kept), a new game only after a game over; the
     demonstrator stage trains on such environments; a task without lives refuses the option with one line."""
     import json
 
-    import lerp.algorithms.ppo as ppo_module
     from lerp.algorithms.ppo import make_venv
     from lerp.cli import main
     from lerp.config import PPOConfig
@@ -462,12 +474,8 @@ def test_episodic_life_ends_a_training_episode_at_a_lost_life_and_the_game_goes_
     assert kinds[:3] == ["life", "life", "game"] and kinds.count("life") >= 3, kinds
     venv.close()
 
-    seen = []
-    real = ppo_module.make_venv
-    monkeypatch.setattr(ppo_module, "make_venv", lambda *a, **k: seen.append(k["episodic_life"]) or real(*a, **k))
     out = tmp_path / "si"
-    assert main(["run", "--task", "ALE/SpaceInvaders-v5", "--preset", "smoke", "--until", "demonstrator",
-                 "--episodic-life", "true", "--out", str(out)]) == 0
+    seen = _si_smoke_run(monkeypatch, out, "episodic_life", "--until", "demonstrator", "--episodic-life", "true")
     assert seen == [True]
     assert json.loads((out / "config.json").read_text())["demonstrator"]["episodic_life"] is True
 
@@ -484,9 +492,7 @@ def test_clip_reward_trains_the_demonstrator_on_the_sign_of_the_score(tmp_path, 
     trains on such environments, and the setting enters the stage's fingerprint only when on."""
     import json
 
-    import lerp.algorithms.ppo as ppo_module
     from lerp.algorithms.ppo import make_venv
-    from lerp.cli import main
     from lerp.config import PPOConfig, fingerprint_view, resolve
 
     venv = make_venv("ALE/SpaceInvaders-v5", PPOConfig(n_envs=2, norm_obs=False, norm_reward=False), 0,
@@ -511,13 +517,8 @@ def test_clip_reward_trains_the_demonstrator_on_the_sign_of_the_score(tmp_path, 
     true_r, true_total, ppo_r, ppo_total = ended[0]
     assert true_r == true_total > ppo_r == ppo_total > 0
 
-    calls = []
-    real = ppo_module.make_venv
-    monkeypatch.setattr(ppo_module, "make_venv", lambda *a, **k: calls.append(k["clip_reward"]) or real(*a, **k))
     out = tmp_path / "si"
-    assert main(["run", "--task", "ALE/SpaceInvaders-v5", "--preset", "smoke", "--until", "demonstrator",
-                 "--clip-reward", "true", "--out", str(out)]) == 0
-    assert calls == [True]
+    assert _si_smoke_run(monkeypatch, out, "clip_reward", "--until", "demonstrator", "--clip-reward", "true") == [True]
     assert json.loads((out / "config.json").read_text())["demonstrator"]["clip_reward"] is True
     assert "clip_reward" not in fingerprint_view(resolve("ALE/SpaceInvaders-v5", "quick").demonstrator)
 
@@ -528,19 +529,14 @@ def test_the_learner_ends_its_training_episodes_at_a_lost_life_on_request(tmp_pa
     stage's fingerprint only when on (a run without it keeps its fingerprint); a task without lives refuses it."""
     import json
 
-    import lerp.algorithms.ppo as ppo_module
     from lerp.cli import main
     from lerp.config import resolve
     from lerp.pipeline.registry import get_stage
     from lerp.pipeline.stage import RunOptions
 
-    seen = []
-    real = ppo_module.make_venv
-    monkeypatch.setattr(ppo_module, "make_venv", lambda *a, **k: seen.append(k["episodic_life"]) or real(*a, **k))
     out = tmp_path / "si"
-    assert main(["run", "--task", "ALE/SpaceInvaders-v5", "--preset", "smoke", "--learner-episodic-life", "true",
-                 "--out", str(out)]) == 0
-    assert seen == [False, True]  # the demonstrator's PPO, then the learner's
+    # the demonstrator's PPO, then the learner's
+    assert _si_smoke_run(monkeypatch, out, "episodic_life", "--learner-episodic-life", "true") == [False, True]
     assert json.loads((out / "rl" / "config.json").read_text())["config"]["rl"]["learner_episodic_life"] is True
     report = json.loads((out / "report.json").read_text())
     assert report["rl"]["mean_length"] > 0 and report["curve"]
