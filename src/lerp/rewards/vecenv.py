@@ -72,8 +72,9 @@ class RewardVecEnv(VecEnvWrapper):
 
     def step_wait(self) -> Any:
         obs, true_rews, dones, infos = self.venv.step_wait()
+        seen = np.sign(true_rews).astype(np.float32) if self.sign else true_rews  # PPO's reward without a model
         if self.reward is None and self.reward_fn is None and not self.record:
-            rews = np.sign(true_rews).astype(np.float32) if self.sign else true_rews
+            rews = seen
         else:
             next_obs = _states(obs, copy=False)
             if dones.any():  # the reward is for s_{t+1}: the true last state, not the reset one
@@ -89,7 +90,7 @@ class RewardVecEnv(VecEnvWrapper):
             elif self.reward is not None:
                 rews = self.reward(next_obs, self._actions).astype(np.float32)
             else:
-                rews = np.sign(true_rews).astype(np.float32) if self.sign else true_rews
+                rews = seen
             if self.record:
                 assert self._obs is not None, "reset() first"
                 self.recorded.append((self._obs, np.array(self._actions, dtype=np.float32), next_obs, ended))
