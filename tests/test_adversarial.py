@@ -154,3 +154,75 @@ def test_maxent_step_raises_the_reward_of_demonstrations():
     held_d, held_g = Transitions.of(trajs(1.0, 2, 7), ACT), Transitions.of(trajs(-1.0, 2, 8), ACT)
     with torch.no_grad():
         assert float(disc.f(held_d).mean()) > float(disc.f(held_g).mean()) + 1.0
+
+
+def test_an_interrupted_gail_learner_goes_on_against_the_discriminator_it_had(tmp_path, monkeypatch, capsys):
+    """GAIL's learner keeps snapshots as LERP's does, with its discriminator: interrupted at its third curve point,
+    the next run goes on from the snapshot at 1024 steps (PPO trains the remaining rollouts only), and its first
+    discriminator update starts from the weights, Adam state and batch stream the discriminator had when the snapshot
+    was written; its history before the snapshot is kept."""
+    import copy
+
+    from stable_baselines3 import PPO
+
+    from lerp.algorithms import snapshot
+    from lerp.algorithms.adversarial import DiscriminatorUpdates
+    from lerp.algorithms.ppo import Progress
+
+    out = tmp_path / "gail"
+    argv = ["run", "--task", "Hopper-v5", "--method", "gail", "--preset", "smoke", "--out", str(out)]
+    evaluate, train, save, rollout_end = (Progress.evaluate, PPO.train, snapshot.save,
+                                          DiscriminatorUpdates._on_rollout_end)
+    trains: list[int] = []
+    at_snapshot: dict[int, dict] = {}
+    seen: list[dict] = []
+
+    def state_of(updates):
+        return {"disc": copy.deepcopy(updates.disc.state_dict()), "optim": copy.deepcopy(updates.opt.state_dict()),
+                "rng": copy.deepcopy(updates.rng.bit_generator.state), "history": copy.deepcopy(updates.history)}
+
+    def saving(folder, model, venv, *args, **kwargs):
+        kept = (args[4] if len(args) > 4 else kwargs.get("kept")) or {}
+        if "discriminator" in kept:  # the learner's (the demonstrator's keep its checkpoints)
+            at_snapshot[int(model.num_timesteps)] = state_of(kept["discriminator"])
+        return save(folder, model, venv, *args, **kwargs)
+
+    def interrupted_at_the_third_point(self):
+        if len(self.curve) == 2:
+            raise KeyboardInterrupt
+        evaluate(self)
+
+    def first_update_seen(self):
+        if not seen:
+            seen.append(state_of(self))
+        return rollout_end(self)
+
+    monkeypatch.setattr(snapshot, "save", saving)
+    monkeypatch.setattr(Progress, "evaluate", interrupted_at_the_third_point)
+    monkeypatch.setattr(PPO, "train", lambda self: (trains.append(self.num_timesteps), train(self))[1])
+    assert main(argv) == 130
+    state = json.loads((out / ".gail.snapshot" / "state.json").read_text())
+    assert state["timesteps"] == 1024 and set(state["kept"]) == {"discriminator"}
+    before = at_snapshot[1024]
+    assert [h["timesteps"] for h in before["history"]] == [512, 1024]
+
+    monkeypatch.setattr(Progress, "evaluate", evaluate)
+    monkeypatch.setattr(DiscriminatorUpdates, "_on_rollout_end", first_update_seen)
+    trains.clear()
+    capsys.readouterr()
+    assert main(argv) == 0
+    assert "gail: went on from its snapshot at step 1024\n" in capsys.readouterr().out
+    assert trains == [1536, 2048]  # the two rollouts after the snapshot only
+    (first,) = seen
+    assert first["disc"].keys() == before["disc"].keys()
+    assert all(torch.equal(first["disc"][k], before["disc"][k]) for k in before["disc"])
+    assert first["rng"] == before["rng"] and first["history"] == before["history"]
+    assert first["optim"]["state"].keys() == before["optim"]["state"].keys()
+    for index, moments in before["optim"]["state"].items():
+        assert all(torch.equal(torch.as_tensor(first["optim"]["state"][index][name]), torch.as_tensor(value))
+                   for name, value in moments.items())
+    history = json.loads((out / "gail" / "discriminator.json").read_text())["history"]
+    assert [h["timesteps"] for h in history] == [512, 1024, 1536, 2048]
+    assert history[:2] == before["history"]
+    assert json.loads((out / "gail" / "resumed.json").read_text())[0]["from_timesteps"] == 1024
+    assert not (out / ".gail.snapshot").exists()

@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 from gymnasium import spaces
 
 from lerp.cli import main
@@ -60,3 +61,54 @@ def test_reference_rows_run_as_methods(tmp_path, method):
     report = json.loads((out / "report.json").read_text())
     assert report["rl"]["mean"] == pytest.approx(report[method]["mean"])  # the same policy, the same episodes
     assert "other_mode" not in report["rl"] and report["reward"] is None
+
+
+def test_an_interrupted_giril_learner_goes_on_with_its_cvae_not_one_trained_again(tmp_path, monkeypatch, capsys):
+    """GIRIL's learner keeps snapshots with the CVAE it learns on: interrupted at its third curve point, the next run
+    goes on from the snapshot at 1024 steps with that CVAE (not trained again: no Adam step) and saves it as the
+    stage's; PPO trains the remaining rollouts only."""
+    from safetensors.torch import load_file
+    from stable_baselines3 import PPO
+
+    import lerp.methods.giril_stages as stages
+    from lerp.algorithms.ppo import Progress
+
+    out = tmp_path / "giril"
+    argv = ["run", "--task", "Hopper-v5", "--method", "giril", "--preset", "smoke", "--out", str(out)]
+    evaluate, train, train_cvae = Progress.evaluate, PPO.train, stages.train_cvae_on
+    trains: list[int] = []
+    cvae_updates: list[int] = []
+    trained: list[dict] = []
+
+    def interrupted_at_the_third_point(self):
+        if len(self.curve) == 2:
+            raise KeyboardInterrupt
+        evaluate(self)
+
+    def counting(tr, act_space, hidden, updates, *args, **kwargs):
+        cvae_updates.append(updates)
+        model, history = train_cvae(tr, act_space, hidden, updates, *args, **kwargs)
+        trained.append({k: v.clone() for k, v in model.state_dict().items()})
+        return model, history
+
+    monkeypatch.setattr(stages, "train_cvae_on", counting)
+    monkeypatch.setattr(Progress, "evaluate", interrupted_at_the_third_point)
+    monkeypatch.setattr(PPO, "train", lambda self: (trains.append(self.num_timesteps), train(self))[1])
+    assert main(argv) == 130
+    state = json.loads((out / ".giril.snapshot" / "state.json").read_text())
+    assert state["timesteps"] == 1024 and state["kept"]["cvae"]["history"]
+    assert cvae_updates == [50]  # the smoke preset's Adam steps
+
+    monkeypatch.setattr(Progress, "evaluate", evaluate)
+    trains.clear()
+    capsys.readouterr()
+    assert main(argv) == 0
+    said = capsys.readouterr().out
+    assert "giril: the CVAE of its snapshot, not trained again" in said
+    assert "giril: went on from its snapshot at step 1024\n" in said
+    assert cvae_updates == [50, 0] and trains == [1536, 2048]
+    saved = load_file(str(out / "giril" / "cvae.safetensors"))
+    first = trained[0]
+    assert saved.keys() == first.keys() and all(torch.equal(saved[k], first[k]) for k in first)
+    assert json.loads((out / "giril" / "training.json").read_text())["history"] == state["kept"]["cvae"]["history"]
+    assert not (out / ".giril.snapshot").exists()

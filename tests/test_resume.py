@@ -335,10 +335,14 @@ def test_a_snapshot_links_the_files_it_keeps_and_reads_each_once(tmp_path, monke
     ppo = make_ppo(cfg.ppo, venv, 0, None)
 
     class Kept:
+        kept_as = "checkpoints"
         folder = tmp_path / "checkpoints"
 
         def state(self):
             return {"saved": len(list(self.folder.iterdir()))}
+
+        def tensors(self):
+            return {}
 
     real, read = snapshot.sha256_file, []
     monkeypatch.setattr(snapshot, "sha256_file", lambda path: (read.append(path.name), real(path))[1])
@@ -353,3 +357,33 @@ def test_a_snapshot_links_the_files_it_keeps_and_reads_each_once(tmp_path, monke
     assert state["kept"] == {"checkpoints": {"saved": 2}}
     assert set(snapshot.kept_digests(state)) == {"checkpoints/a/a.bin", "checkpoints/b/b.bin"}
     assert snapshot.find(snap, "fp", {}, ["checkpoints"]) == snap and not list(tmp_path.glob("snap.*"))
+
+
+def test_a_snapshot_keeps_a_networks_tensors_and_peek_finds_them_for_its_stage_only(tmp_path):
+    """A callback's tensors (a discriminator that changes, a CVAE that does not) are saved whole in every snapshot
+    and read back by name; :func:`peek` gives them, with the callback's state, to the stage that will go on from the
+    snapshot (same fingerprint and inputs), and nothing to another."""
+    import torch
+
+    from lerp.algorithms import snapshot
+    from lerp.algorithms.ppo import make_ppo, make_venv
+    from lerp.config import resolve
+
+    cfg = resolve("CartPole-v1", "smoke")
+    venv = make_venv(cfg.task, cfg.ppo, 0)
+    ppo = make_ppo(cfg.ppo, venv, 0, None)
+    net = torch.nn.Linear(3, 2)
+    kept = snapshot.KeptModule("cvae", net, {"history": [{"update": 50, "loss": 1.5}]})
+    assert snapshot.is_kept(kept) and not snapshot.is_kept(object())
+    snap = tmp_path / "snap"
+    snapshot.save(snap, ppo, venv, "fp", {}, [], {"demos": "abc"}, kept={"cvae": kept})
+    state, tensors = snapshot.peek(snap, "fp", {"demos": "abc"}, "cvae")
+    assert state == {"history": [{"update": 50, "loss": 1.5}]}
+    assert tensors.keys() == {"weight", "bias"} and torch.equal(tensors["weight"], net.weight.detach())
+    other = torch.nn.Linear(3, 2)
+    snapshot.KeptModule("cvae", other).restore(state, tensors)
+    assert torch.equal(other.weight, net.weight) and torch.equal(other.bias, net.bias)
+    assert snapshot.peek(snap, "another fp", {"demos": "abc"}, "cvae") is None
+    assert snapshot.peek(snap, "fp", {"demos": "rebuilt"}, "cvae") is None
+    assert snapshot.peek(snap, "fp", {"demos": "abc"}, "discriminator") is None  # not kept in it
+    assert snapshot.peek(tmp_path / "none", "fp", {}, "cvae") is None

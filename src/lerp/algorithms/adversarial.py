@@ -47,6 +47,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from torch import nn
 from torch.nn import functional as F
 
+from lerp.algorithms import snapshot
 from lerp.data.trajectories import Trajectory
 from lerp.data.transitions import IndexedTransitions, Transitions, states
 from lerp.envs.base import action_dim, action_features, is_discrete, pays_control_cost
@@ -222,7 +223,12 @@ class AdversarialReward:
 class DiscriminatorUpdates(BaseCallback):
     """After every PPO rollout: ``updates`` Adam steps of the discriminator on ``batch_size`` of the
     rollout's transitions against as many demonstration transitions (``demos``: each batch drawn with
-    ``take``). Keeps a history of its loss and of its accuracy on each side (``history``)."""
+    ``take``). Keeps a history of its loss and of its accuracy on each side (``history``). A learner's snapshot
+    keeps it (:class:`~lerp.algorithms.snapshot.Kept`): the discriminator's weights, Adam's state, the batches'
+    random stream and the history, so that an interrupted learner goes on against the discriminator it had."""
+
+    kept_as = "discriminator"
+    folder = None
 
     def __init__(self, disc: Discriminator, demos: Transitions | IndexedTransitions, act_space: Any, updates: int = 4,
                  batch_size: int = 1024, learning_rate: float = 1e-3, seed: int = 0,
@@ -233,6 +239,23 @@ class DiscriminatorUpdates(BaseCallback):
         self.rng = np.random.default_rng(seed)
         self.opt = torch.optim.Adam(disc.parameters(), lr=learning_rate)
         self.history: list[dict[str, float]] = []
+
+    def state(self) -> dict[str, Any]:
+        """What a snapshot keeps as JSON: the history, the batches' random stream, Adam's param groups."""
+        return {"history": self.history, "rng": self.rng.bit_generator.state,
+                "param_groups": snapshot.optimizer_tensors(self.opt)[1]}
+
+    def tensors(self) -> dict[str, torch.Tensor]:
+        """The discriminator's weights (``disc.``) and Adam's state (``optim.``), CPU copies."""
+        disc = {f"disc.{k}": v.detach().cpu().contiguous().clone() for k, v in self.disc.state_dict().items()}
+        return {**disc, **snapshot.optimizer_tensors(self.opt)[0]}
+
+    def restore(self, state: dict[str, Any], tensors: dict[str, torch.Tensor]) -> None:
+        """Go on from a snapshot's :meth:`state` and :meth:`tensors`."""
+        self.disc.load_state_dict({k[len("disc."):]: v for k, v in tensors.items() if k.startswith("disc.")})
+        snapshot.load_optimizer(self.opt, tensors, state["param_groups"])
+        self.rng.bit_generator.state = state["rng"]
+        self.history = [dict(h) for h in state["history"]]
 
     def _log_prob(self, obs: np.ndarray, acts: np.ndarray) -> torch.Tensor:
         """log pi(a|s) of the learner on raw states (normalised as PPO sees them) and raw actions."""

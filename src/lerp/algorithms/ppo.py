@@ -265,6 +265,8 @@ class Checkpoints(BaseCallback):
     keeps its :meth:`state` and its folder's files (:class:`lerp.algorithms.snapshot.Kept`); :meth:`restore` goes
     on from them."""
 
+    kept_as = "checkpoints"
+
     def __init__(self, folder: Path, task: str, seed: int, every: int, max_steps: int, unseen_steps: int,
                  target: float | None, deterministic: bool, net_arch: tuple[int, ...], episodes: int = 3,
                  max_steps_per_episode: int = 1000, confirm_episodes: int = 0) -> None:
@@ -295,7 +297,11 @@ class Checkpoints(BaseCallback):
         return {"saved": self.saved, "frozen_at": self.frozen_at, "reached_target": self.reached_target,
                 "next": self._next}
 
-    def restore(self, state: dict[str, Any]) -> None:
+    def tensors(self) -> dict[str, torch.Tensor]:
+        """None: what it keeps is its files and :meth:`state`."""
+        return {}
+
+    def restore(self, state: dict[str, Any], tensors: dict[str, torch.Tensor] | None = None) -> None:
         """Go on from a snapshot's :meth:`state` (its files put back in :attr:`folder`): the checkpoints saved are
         kept, not saved or evaluated again, and so is the one it froze at."""
         saved = [dict(c) for c in state["saved"]]
@@ -437,7 +443,9 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, th
     ``reward_fn``'s (see :class:`~lerp.rewards.vecenv.RewardVecEnv`; ``record`` keeps the raw transitions),
     from PPO's own initialisation or from ``init``'s actor; with ``snapshots``, saving snapshots as it goes and
     going on from a matching one (:mod:`lerp.algorithms.snapshot`; the resumes are in ``out/resumed.json``), the
-    state and files of a :class:`Checkpoints` among ``extra_callbacks`` kept in them and put back from them.
+    state, tensors and files of the callbacks among ``extra_callbacks`` that a snapshot keeps
+    (:class:`~lerp.algorithms.snapshot.Kept`: :class:`Checkpoints`, a discriminator's updates, a fixed network) kept
+    in them and put back from them.
     The policy trains on ``device`` (SB3's ``device``); the environments, a learned reward and the saved
     policies (checkpoints, snapshots: moved to the CPU first) stay on the CPU. ``episodic_life``: the training
     episodes end at a lost life; ``clip_reward``: PPO trains on the true reward's sign (:func:`make_venv`)."""
@@ -458,8 +466,7 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, th
             callbacks.append(HoldActor(init.critic_warmup))
         if init.anchor:
             BCAnchor(ppo, venv, init.anchor, init.anchor_steps, seed).attach()
-    checkpoints = next((c for c in extra_callbacks or [] if isinstance(c, Checkpoints)), None)
-    kept = {"checkpoints": checkpoints} if checkpoints is not None else {}
+    kept: dict[str, snapshot.Kept] = {c.kept_as: c for c in extra_callbacks or [] if snapshot.is_kept(c)}
     found = (snapshot.find(snapshots.folder, snapshots.fingerprint, snapshots.inputs, kept)
              if snapshots is not None else None)
     if snapshots is not None and found is None:
@@ -470,9 +477,10 @@ def train_ppo(task: str, cfg: PPOConfig, steps: int, seed: int, out: Path, *, th
     if found is not None:
         state = snapshot.load(found, ppo, venv)
         cb.restore(state["progress"])
-        for name, callback in kept.items():  # the checkpoints saved before it, as they were
-            snapshot.put_back(found / name, callback.folder)
-            callback.restore(state["kept"][name])
+        for name, callback in kept.items():  # the checkpoints saved before it, a discriminator's state, as they were
+            if callback.folder is not None:
+                snapshot.put_back(found / name, callback.folder)
+            callback.restore(state["kept"][name], snapshot.kept_tensors(found, name))
         digests = snapshot.kept_digests(state)
         changed = snapshot.stack_change(state)
         seconds_before = float(state.get("seconds", 0.0))  # none in a snapshot from before they were recorded

@@ -7,7 +7,8 @@ MuJoCo on one core here, 11-13 hours of Atari), and the demonstrator's PPO as lo
 needs to go on: the policy's and Adam's tensors (safetensors), the step and update counts, VecNormalize's
 statistics and a learned reward's running ones (``.npz``), the learning curve and the recent training episodes
 (JSON), and the state of the callbacks it keeps (:class:`Kept`: the demonstrator's checkpoints, their list,
-evaluations and freeze, in ``state.json``, their files under the snapshot). The snapshot lives beside the stage
+evaluations and freeze, in ``state.json``, their files under the snapshot; an adversarial method's discriminator,
+its weights, Adam's state and its batches' random stream; GIRIL's CVAE). The snapshot lives beside the stage
 (``RUN/.rl.snapshot``, ``RUN/.demonstrator.snapshot``: outside the partial folder that an interrupted stage
 loses), is replaced atomically (fsynced first), carries its files' checksums, is used only by a stage with the
 same fingerprint on inputs that hold what they held when it was written (not rebuilt since) and whose files check
@@ -28,7 +29,7 @@ import shutil
 import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeGuard
 
 import numpy as np
 import torch
@@ -47,12 +48,77 @@ _RMS = ("mean", "var", "count")
 
 
 class Kept(Protocol):
-    """A callback that a snapshot keeps beside PPO (:class:`lerp.algorithms.ppo.Checkpoints`): its :meth:`state`
-    (JSON) and the files in its :attr:`folder`, which it writes once and never changes."""
+    """A callback that a snapshot keeps beside PPO, under the name :attr:`kept_as`: its :meth:`state` (JSON), its
+    :meth:`tensors` (what changes as it trains: saved whole in every snapshot) and the files in its :attr:`folder`
+    (written once and never changed: linked into every snapshot). :meth:`restore` goes on from them. Kept so:
+    the demonstrator's checkpoints (:class:`lerp.algorithms.ppo.Checkpoints`), an adversarial method's
+    discriminator (:class:`lerp.algorithms.adversarial.DiscriminatorUpdates`), a fixed network such as GIRIL's CVAE
+    (:class:`KeptModule`)."""
 
-    folder: Path
+    kept_as: str
+    folder: Path | None
 
     def state(self) -> dict[str, Any]: ...
+
+    def tensors(self) -> dict[str, torch.Tensor]: ...
+
+    def restore(self, state: dict[str, Any], tensors: dict[str, torch.Tensor]) -> None: ...
+
+
+def is_kept(callback: object) -> TypeGuard[Kept]:
+    """Whether a snapshot keeps ``callback`` (it names itself with ``kept_as``: :class:`Kept`)."""
+    return isinstance(getattr(callback, "kept_as", None), str)
+
+
+class KeptModule(BaseCallback):
+    """A network trained before PPO and fixed while it trains (GIRIL's CVAE), kept in every snapshot with ``state``
+    (JSON: its training history), so that a stage going on from a snapshot goes on with that network rather than one
+    trained again (:func:`peek` finds it before the stage would train it)."""
+
+    folder = None
+
+    def __init__(self, kept_as: str, module: torch.nn.Module, state: dict[str, Any] | None = None) -> None:
+        super().__init__()
+        self.kept_as, self.module, self._state = kept_as, module, dict(state or {})
+
+    def state(self) -> dict[str, Any]:
+        return self._state
+
+    def tensors(self) -> dict[str, torch.Tensor]:
+        return {k: v.detach().cpu().contiguous().clone() for k, v in self.module.state_dict().items()}
+
+    def restore(self, state: dict[str, Any], tensors: dict[str, torch.Tensor]) -> None:
+        self.module.load_state_dict(tensors)
+        self._state = dict(state)
+
+    def _on_step(self) -> bool:
+        return True
+
+
+def optimizer_tensors(optimizer: torch.optim.Optimizer, prefix: str = "optim") -> tuple[dict[str, torch.Tensor],
+                                                                                        list[dict[str, Any]]]:
+    """An optimizer's state as tensors named ``{prefix}.{index}.{name}`` (CPU copies) and its param groups (JSON)."""
+    optim = optimizer.state_dict()
+    tensors = {f"{prefix}.{index}.{name}": torch.as_tensor(value).detach().cpu().contiguous().clone()
+               for index, state in optim["state"].items() for name, value in state.items()}
+    return tensors, optim["param_groups"]
+
+
+def load_optimizer(optimizer: torch.optim.Optimizer, tensors: dict[str, torch.Tensor], param_groups: list[Any],
+                   prefix: str = "optim") -> None:
+    """Put :func:`optimizer_tensors`' state back into a freshly built ``optimizer`` of the same parameters."""
+    state: dict[int, dict[str, torch.Tensor]] = {}
+    for key, value in tensors.items():
+        if key.startswith(prefix + "."):
+            _, index, name = key.split(".", 2)
+            state.setdefault(int(index), {})[name] = value
+    groups = [{k: tuple(v) if isinstance(v, list) and k != "params" else v for k, v in group.items()}
+              for group in param_groups]  # JSON gave Adam's betas back as a list
+    optimizer.load_state_dict({"state": state, "param_groups": groups})
+    for group in optimizer.param_groups:  # how it computes is the model's, not the snapshot's (same numbers)
+        for how in ("foreach", "fused"):
+            if how in optimizer.defaults:
+                group[how] = optimizer.defaults[how]
 
 
 def _running(venv: VecNormalize) -> list[tuple[str, Any]]:
@@ -121,13 +187,14 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
     digests = digests if digests is not None else {}
     with writing(folder, tmp):  # a failed write (a full disk) leaves the last good snapshot and no temp folder
         tmp.mkdir(parents=True)
-        files = [f for name, callback in (kept or {}).items() for f in _keep_files(callback.folder, tmp / name)]
+        files = [f for name, callback in (kept or {}).items() if callback.folder is not None
+                 for f in _keep_files(callback.folder, tmp / name)]
         policy, aliases = unique_tensors(model.policy.state_dict())
         tensors = {f"policy.{k}": v for k, v in policy.items()}
-        optim = model.policy.optimizer.state_dict()
-        for index, state in optim["state"].items():
-            for name, value in state.items():
-                tensors[f"optim.{index}.{name}"] = torch.as_tensor(value).detach().cpu().contiguous().clone()
+        optim, param_groups = optimizer_tensors(model.policy.optimizer)
+        tensors.update(optim)
+        for name, callback in (kept or {}).items():
+            tensors.update({f"kept.{name}.{k}": v for k, v in callback.tensors().items()})
         save_file(tensors, str(tmp / "weights.safetensors"))
         save_npz(tmp / "stats.npz", _stats(venv))
         for f in files:
@@ -136,7 +203,7 @@ def save(folder: Path, model: Any, venv: VecNormalize, fingerprint: str, progres
         write_json(tmp / "state.json", {"format": FORMAT, "fingerprint": fingerprint, "inputs": dict(inputs or {}),
                                         "timesteps": int(model.num_timesteps), "n_updates": int(model._n_updates),
                                         **({"aliases": aliases} if aliases else {}),
-                                        "param_groups": optim["param_groups"], "progress": progress,
+                                        "param_groups": param_groups, "progress": progress,
                                         "resumed": resumed,
                                         **({"kept": {name: c.state() for name, c in kept.items()}} if kept else {}),
                                         "files": {**{f: sha256_file(tmp / f) for f in FILES},
@@ -194,6 +261,27 @@ def _intact(folder: Path, state: dict[str, Any]) -> bool:
         return False
 
 
+def kept_tensors(folder: Path, name: str) -> dict[str, torch.Tensor]:
+    """The tensors the snapshot in ``folder`` (checked by :func:`find`) keeps for the callback kept as ``name``."""
+    prefix = f"kept.{name}."
+    try:
+        tensors = load_file(str(folder / "weights.safetensors"))
+    except Exception as exc:  # as load: say which snapshot, and how to go without it
+        raise LerpError(f"the snapshot {folder} cannot be read ({exc}); delete it to start the stage afresh") from None
+    return {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
+
+
+def peek(folder: Path, fingerprint: str, inputs: dict[str, str], name: str) -> tuple[dict[str, Any],
+                                                                                     dict[str, torch.Tensor]] | None:
+    """The state and tensors of the callback kept as ``name`` in the snapshot a stage will go on from (:func:`find`
+    on the same arguments), or ``None`` where it will start afresh: for what a stage builds before its PPO and
+    keeps in the snapshot (:class:`KeptModule`), so that it is not built again."""
+    found = find(folder, fingerprint, inputs, (name,))
+    if found is None:
+        return None
+    return read_json(found / "state.json")["kept"][name], kept_tensors(found, name)
+
+
 def put_back(kept: Path, folder: Path) -> None:
     """Copy the files a snapshot keeps for a callback (``kept``, checked by :func:`find`) into its ``folder``
     (copies: the snapshot stays as it is until the next one replaces it)."""
@@ -220,19 +308,7 @@ def load(folder: Path, model: Any, venv: VecNormalize) -> dict[str, Any]:
         raise LerpError(f"the snapshot {folder} names {exc} as an alias it does not hold; delete it to start the "
                         "stage afresh") from None
     model.policy.load_state_dict(policy)
-    optim_state: dict[int, dict[str, torch.Tensor]] = {}
-    for key, value in tensors.items():
-        if key.startswith("optim."):
-            _, index, name = key.split(".", 2)
-            optim_state.setdefault(int(index), {})[name] = value
-    groups = [{k: tuple(v) if isinstance(v, list) and k != "params" else v for k, v in group.items()}
-              for group in state["param_groups"]]  # JSON gave Adam's betas back as a list
-    optimizer = model.policy.optimizer
-    optimizer.load_state_dict({"state": optim_state, "param_groups": groups})
-    for group in optimizer.param_groups:  # how it computes is the model's, not the snapshot's (same numbers)
-        for how in ("foreach", "fused"):
-            if how in optimizer.defaults:
-                group[how] = optimizer.defaults[how]
+    load_optimizer(model.policy.optimizer, tensors, state["param_groups"])
     with np.load(folder / "stats.npz", allow_pickle=False) as arrays:
         _set_stats(venv, {k: arrays[k] for k in arrays.files})
     model.num_timesteps = int(state["timesteps"])

@@ -8,6 +8,7 @@ from typing import Any
 
 import torch
 
+from lerp.algorithms import snapshot
 from lerp.data.transitions import Transitions
 from lerp.envs import get_task, task_spaces
 from lerp.errors import LerpError
@@ -23,9 +24,15 @@ def train(ctx: StageContext) -> None:
     cfg, opt = ctx.cfg, ctx.cfg.method_options
     obs_space, act_space = task_spaces(cfg.task)
     demos = load_demos(ctx.run)
-    model, history = train_cvae_on(Transitions.of(demos, act_space), act_space, cfg.reward.hidden, opt.updates,
-                                   opt.batch_size, opt.learning_rate, opt.kl_weight, opt.action_weight, ctx.seed,
-                                   frame_mask=get_task(cfg.task).frame_mask)
+    snap = ctx.snapshotting(1)
+    kept = snapshot.peek(snap.folder, snap.fingerprint, snap.inputs, "cvae")  # going on: the CVAE it had
+    model, history = train_cvae_on(Transitions.of(demos, act_space), act_space, cfg.reward.hidden,
+                                   0 if kept else opt.updates, opt.batch_size, opt.learning_rate, opt.kl_weight,
+                                   opt.action_weight, ctx.seed, frame_mask=get_task(cfg.task).frame_mask)
+    if kept is not None:
+        model.load_state_dict(kept[1])
+        history = [dict(h) for h in kept[0]["history"]]
+        ctx.log("the CVAE of its snapshot, not trained again")
     if not all(torch.isfinite(p).all() for p in model.parameters()):
         raise LerpError("giril: the CVAE diverged (non-finite weights); not storing it")
     if isinstance(model, FrameCVAE):
@@ -37,7 +44,8 @@ def train(ctx: StageContext) -> None:
     save_module(ctx.out, "cvae", model.state_dict(), meta)
     write_json(ctx.out / "training.json", {"history": history})  # cvae.json is the network's description
     ctx.log(f"CVAE: {history[-1]}; PPO for {cfg.rl.steps} steps on its prediction error")
-    train_learner(ctx, "giril", reward_fn=IntrinsicReward(model, act_space, ctrl_cost(cfg)))
+    train_learner(ctx, "giril", reward_fn=IntrinsicReward(model, act_space, ctrl_cost(cfg)),
+                  extra_callbacks=[snapshot.KeptModule("cvae", model, {"history": history})])
 
 
 __all__ = ["train"]

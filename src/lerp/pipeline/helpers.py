@@ -97,13 +97,14 @@ def train_learner(ctx: StageContext, desc: str, **reward: Any) -> tuple[Any, Any
     """PPO with the learner's budget and settings (``ppo``, ``rl.steps``, the learning curve of ``rl``, the seed
     of ``rl.draw``) on the reward ``reward`` describes (:func:`~lerp.algorithms.ppo.train_ppo`'s model / reward_fn
     arguments), the ground truth hidden; saves the policy and the last training episodes into the stage folder.
-    On a fixed reward (``model``, not a ``reward_fn`` that learns beside PPO) it keeps snapshots at every point
-    of the learning curve and goes on from the last one after an interruption (:mod:`lerp.algorithms.snapshot`).
-    PPO trains on the run's device (``--device``) on a fixed reward; beside a ``reward_fn`` that learns from PPO's
-    policy (the adversarial methods' discriminators, GIRIL) on the CPU, where that reward's networks are."""
+    It keeps snapshots at every point of the learning curve and goes on from the last one after an interruption
+    (:mod:`lerp.algorithms.snapshot`); a ``reward_fn`` that learns beside PPO (an adversarial method's
+    discriminator) or was built before it (GIRIL's CVAE) must have its state kept in them by a callback among
+    ``extra_callbacks`` (:class:`~lerp.algorithms.snapshot.Kept`). PPO trains on the run's device (``--device``)
+    on a fixed reward; beside a ``reward_fn`` (the adversarial methods' discriminators, GIRIL) on the CPU, where
+    that reward's networks are."""
     cfg = ctx.cfg
-    snapshots = (ctx.snapshotting(cfg.rl.curve_every or max(cfg.rl.steps // 10, 1))
-                 if reward.get("reward_fn") is None else None)
+    snapshots = ctx.snapshotting(cfg.rl.curve_every or max(cfg.rl.steps // 10, 1))
     ppo, venv, cb = train_ppo(cfg.task, cfg.ppo, cfg.rl.steps, ctx.drawn_seed(cfg.rl.draw), ctx.out,
                               threads=cfg.threads, eval_every=cfg.rl.curve_every,
                               eval_episodes=cfg.rl.curve_episodes, desc=desc,
