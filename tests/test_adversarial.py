@@ -23,6 +23,7 @@ from lerp.config import PPOConfig, resolve
 from lerp.data.trajectories import Trajectory
 from lerp.data.transitions import Transitions
 from lerp.errors import LerpError
+from lerp.pipeline.stage import RunOptions
 
 OBS, ACT = spaces.Box(-np.inf, np.inf, (5,)), spaces.Box(-1, 1, (2,))
 
@@ -226,3 +227,48 @@ def test_an_interrupted_gail_learner_goes_on_against_the_discriminator_it_had(tm
     assert history[:2] == before["history"]
     assert json.loads((out / "gail" / "resumed.json").read_text())[0]["from_timesteps"] == 1024
     assert not (out / ".gail.snapshot").exists()
+
+
+@pytest.mark.parametrize("precision", ["float32", "bfloat16"])
+def test_a_discriminator_on_frames_learns_in_its_precision(precision):
+    """On image stacks the discriminator's updates run its CNN in the precision asked for (bfloat16: under
+    autocast, the weights and the loss float32) and tell bright demonstration frames from dark ones either way."""
+    rng = np.random.default_rng(0)
+    torch.manual_seed(0)
+    space, acts = spaces.Box(0, 255, (4, 84, 84), np.uint8), spaces.Discrete(3)
+
+    def frames(low, n):
+        return Trajectory(obs=rng.integers(low, low + 100, (n + 1, 4, 84, 84), dtype=np.uint8),
+                          acts=rng.integers(3, size=n), rews=np.zeros(n))
+
+    demos, others = [frames(150, 40)], [frames(0, 40)]
+    disc = make_discriminator(GAILDiscriminator, demos, space, acts, (32,), use_actions=False, gamma=0.99)
+    seen: list[torch.dtype] = []
+    conv = next(m for m in disc.modules() if isinstance(m, torch.nn.Conv2d))
+    conv.register_forward_hook(lambda module, inputs, output: seen.append(output.dtype))
+    opt = torch.optim.Adam(disc.parameters(), lr=1e-3)
+    d, g = Transitions.of(demos, acts), Transitions.of(others, acts)
+    for _ in range(60):  # on seeds 0-7 of both generators: every one separates them, in either precision
+        discriminator_step(disc, opt, g.take(rng.integers(len(g), size=16)), d.take(rng.integers(len(d), size=16)),
+                           precision=precision)
+    assert set(seen) == {getattr(torch, precision)}
+    assert all(p.dtype == torch.float32 for p in disc.parameters())
+    with torch.no_grad():
+        assert (disc.logit(d.take(np.arange(20)), None) > 0).all()
+        assert (disc.logit(g.take(np.arange(20)), None) < 0).all()
+
+
+def test_the_atari_presets_run_the_discriminators_updates_in_bfloat16_where_the_cpu_does_it():
+    """GAIL's, AIRL's and ME-IRL's Atari presets set ``precision`` auto (bfloat16 where the CPU does it natively);
+    elsewhere it stays float32, outside the fingerprint (a setting added after run folders existed)."""
+    from lerp.pipeline.method import get_method
+
+    for method in ("gail", "airl", "me-irl"):
+        assert resolve("ALE/Pong-v5", "quick", method=method).method_options.precision == "auto"
+        cfg = resolve("Hopper-v5", "quick", method=method)
+        assert cfg.method_options.precision == "float32"
+        stage = next(s for s in get_method(method).own_stages if s.name == method)
+        record, _ = stage.record(cfg, RunOptions())
+        assert "precision" not in record["method_options"]
+    with pytest.raises(LerpError, match="unknown precision 'half'"):
+        resolve("Hopper-v5", "smoke", method="gail", overrides={"gail": {"precision": "half"}})

@@ -130,9 +130,10 @@ class Discriminator(nn.Module):
         return F.softplus(self.logit(tr, None))
 
     def step(self, opt: torch.optim.Optimizer, gen: Transitions, demos: Transitions,
-             log_pi: tuple[torch.Tensor, torch.Tensor] | None) -> tuple[float, float, float]:
+             log_pi: tuple[torch.Tensor, torch.Tensor] | None, precision: str = "float32"
+             ) -> tuple[float, float, float]:
         """One update on the policy's transitions and the demonstrations: :func:`discriminator_step` here."""
-        return discriminator_step(self, opt, gen, demos, log_pi)
+        return discriminator_step(self, opt, gen, demos, log_pi, precision)
 
 
 class GAILDiscriminator(Discriminator):
@@ -180,8 +181,9 @@ class MaxEntDiscriminator(Discriminator):
         return self.f(tr)
 
     def step(self, opt: torch.optim.Optimizer, gen: Transitions, demos: Transitions,
-             log_pi: tuple[torch.Tensor, torch.Tensor] | None) -> tuple[float, float, float]:
-        return maxent_step(self, opt, gen, demos, log_pi)
+             log_pi: tuple[torch.Tensor, torch.Tensor] | None, precision: str = "float32"
+             ) -> tuple[float, float, float]:
+        return maxent_step(self, opt, gen, demos, log_pi, precision)
 
 
 @dataclass
@@ -223,7 +225,9 @@ class AdversarialReward:
 class DiscriminatorUpdates(BaseCallback):
     """After every PPO rollout: ``updates`` Adam steps of the discriminator on ``batch_size`` of the
     rollout's transitions against as many demonstration transitions (``demos``: each batch drawn with
-    ``take``). Keeps a history of its loss and of its accuracy on each side (``history``). A learner's snapshot
+    ``take``), in ``precision`` (float32, or bfloat16: the network's matmuls under torch autocast, as the learned
+    reward's training on frames). Keeps a history of its loss and of its accuracy on each side (``history``). A
+    learner's snapshot
     keeps it (:class:`~lerp.algorithms.snapshot.Kept`): the discriminator's weights, Adam's state, the batches'
     random stream and the history, so that an interrupted learner goes on against the discriminator it had."""
 
@@ -232,10 +236,12 @@ class DiscriminatorUpdates(BaseCallback):
 
     def __init__(self, disc: Discriminator, demos: Transitions | IndexedTransitions, act_space: Any, updates: int = 4,
                  batch_size: int = 1024, learning_rate: float = 1e-3, seed: int = 0,
-                 reward: AdversarialReward | None = None) -> None:
+                 reward: AdversarialReward | None = None, precision: str = "float32") -> None:
         super().__init__()
+        if precision not in ("float32", "bfloat16"):
+            raise ValueError(f"precision must be float32 or bfloat16 (resolved), got {precision!r}")
         self.disc, self.demos, self.act_space, self.reward = disc, demos, act_space, reward
-        self.updates, self.batch_size = updates, batch_size
+        self.updates, self.batch_size, self.precision = updates, batch_size, precision
         self.rng = np.random.default_rng(seed)
         self.opt = torch.optim.Adam(disc.parameters(), lr=learning_rate)
         self.history: list[dict[str, float]] = []
@@ -294,7 +300,7 @@ class DiscriminatorUpdates(BaseCallback):
             if self.disc.needs_log_pi:
                 log_pi = (self._log_prob(g.obs, self._env_actions(g.acts)),
                           self._log_prob(d.obs, self._env_actions(d.acts)))
-            loss, acc_gen, acc_demo = self.disc.step(self.opt, g, d, log_pi)
+            loss, acc_gen, acc_demo = self.disc.step(self.opt, g, d, log_pi, self.precision)
         self.history.append({"timesteps": int(self.num_timesteps), "loss": loss, "acc_policy": acc_gen,
                              "acc_demos": acc_demo, "transitions": len(gen)})
         self.logger.record("disc/loss", loss)
@@ -308,14 +314,23 @@ class DiscriminatorUpdates(BaseCallback):
         return feats
 
 
+def _autocast(precision: str) -> torch.autocast:
+    """bfloat16 autocast on the CPU where ``precision`` says so (the weights, the loss and Adam stay float32)."""
+    return torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bfloat16")
+
+
 def discriminator_step(disc: Discriminator, opt: torch.optim.Optimizer, gen: Transitions, demos: Transitions,
-                       log_pi: tuple[torch.Tensor, torch.Tensor] | None = None) -> tuple[float, float, float]:
+                       log_pi: tuple[torch.Tensor, torch.Tensor] | None = None, precision: str = "float32"
+                       ) -> tuple[float, float, float]:
     """One Adam step of the binary cross-entropy, demonstrations labelled 1 and the policy's transitions 0
-    (AIRL: with the policy's log pi of each side); returns the loss and the accuracy on each side."""
+    (AIRL: with the policy's log pi of each side), the network's forward in ``precision``; returns the loss and
+    the accuracy on each side."""
     both = Transitions(np.concatenate([gen.obs, demos.obs]), np.concatenate([gen.acts, demos.acts]),
                        np.concatenate([gen.next_obs, demos.next_obs]), np.concatenate([gen.dones, demos.dones]))
     labels = torch.cat([torch.zeros(len(gen)), torch.ones(len(demos))])
-    logit = disc.logit(both, torch.cat(log_pi) if log_pi is not None else None)
+    with _autocast(precision):
+        logit = disc.logit(both, torch.cat(log_pi) if log_pi is not None else None)
+    logit = logit.float()
     loss = F.binary_cross_entropy_with_logits(logit, labels)
     opt.zero_grad()
     loss.backward()
@@ -327,7 +342,8 @@ def discriminator_step(disc: Discriminator, opt: torch.optim.Optimizer, gen: Tra
 
 
 def maxent_step(disc: Discriminator, opt: torch.optim.Optimizer, gen: Transitions, demos: Transitions,
-                log_pi: tuple[torch.Tensor, torch.Tensor] | None) -> tuple[float, float, float]:
+                log_pi: tuple[torch.Tensor, torch.Tensor] | None, precision: str = "float32"
+                ) -> tuple[float, float, float]:
     """One Adam step of ME-IRL's importance-sampled negative log-likelihood (module docstring); the
     samples are the policy's transitions and the demonstrations, ``log_pi`` their log pi(a|s) under the
     policy that collected the former. Returns the loss and, as for the discriminators, the fraction of
@@ -335,7 +351,9 @@ def maxent_step(disc: Discriminator, opt: torch.optim.Optimizer, gen: Transition
     assert log_pi is not None, "ME-IRL needs the sampling policy's log pi(a|s)"
     both = Transitions(np.concatenate([gen.obs, demos.obs]), np.concatenate([gen.acts, demos.acts]),
                        np.concatenate([gen.next_obs, demos.next_obs]), np.concatenate([gen.dones, demos.dones]))
-    r = disc.f(both)
+    with _autocast(precision):
+        r = disc.f(both)
+    r = r.float()
     lq = torch.cat(log_pi)
     med = lq.median()
     lq = torch.clamp(lq, med - LOG_WEIGHT_CLIP, med + LOG_WEIGHT_CLIP)

@@ -20,7 +20,7 @@ from lerp.data.transitions import Transitions
 from lerp.envs import get_task, task_spaces
 from lerp.errors import LerpError
 from lerp.io import write_json
-from lerp.nets import save_module
+from lerp.nets import resolve_precision, save_module
 from lerp.pipeline.helpers import ctrl_cost, load_demos, load_rollouts, run_reward_metrics, train_learner
 from lerp.pipeline.stage import StageContext
 from lerp.rewards.training import output_statistics
@@ -36,10 +36,11 @@ def train(ctx: StageContext, disc_type: type[Discriminator]) -> None:
     disc = make_discriminator(disc_type, demos, obs_space, act_space, cfg.reward.hidden, opt.use_actions,
                               cfg.ppo.gamma, frame_mask=get_task(cfg.task).frame_mask)
     reward = AdversarialReward(disc, act_space, ctrl_cost(cfg), getattr(opt, "learner_reward", "softplus"))
+    precision = resolve_precision(opt.precision)
     updates = DiscriminatorUpdates(disc, Transitions.of(demos, act_space), act_space, opt.updates,
-                                   opt.batch_size, opt.learning_rate, seed=ctx.seed, reward=reward)
+                                   opt.batch_size, opt.learning_rate, seed=ctx.seed, reward=reward, precision=precision)
     ctx.log(f"PPO for {cfg.rl.steps} steps against a {kind.upper()} discriminator ({cfg.reward.hidden}, "
-            f"{opt.updates} steps of {opt.batch_size} + {opt.batch_size} transitions per rollout)")
+            f"{opt.updates} steps of {opt.batch_size} + {opt.batch_size} transitions per rollout, in {precision})")
     train_learner(ctx, kind, reward_fn=reward, record=True, extra_callbacks=[updates])
     if not all(torch.isfinite(p).all() for p in disc.parameters()):
         raise LerpError(f"{kind}: the discriminator diverged (non-finite weights); not storing it")
@@ -51,7 +52,7 @@ def train(ctx: StageContext, disc_type: type[Discriminator]) -> None:
         network = {"network": "drex-cnn", "frame_mask": [list(r) for r in model.frame_mask]} if model.is_image \
             else {"hidden": list(cfg.reward.hidden)}
         save_module(ctx.out, "potential", disc.potential.state_dict(), {"kind": "airl-potential", **network})
-    write_json(ctx.out / "discriminator.json", {"history": updates.history})
+    write_json(ctx.out / "discriminator.json", {"history": updates.history, "precision": precision})
     metrics = run_reward_metrics(ctx.run, cfg, model)
     write_json(ctx.out / "metrics.json", metrics)
     if updates.history:

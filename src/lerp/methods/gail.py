@@ -33,11 +33,16 @@ class AdversarialOptions:
     updates: int = setting(4, "discriminator Adam steps after every PPO rollout (imitation: 4)")
     batch_size: int = setting(1024, "transitions of each side per discriminator step (imitation: 1024)")
     learning_rate: float = setting(1e-3, "discriminator Adam learning rate (imitation: 1e-3)")
+    precision: str = setting("float32", "arithmetic of the discriminator's updates: float32, bfloat16 (torch autocast "
+                             "of its network; weights, loss and Adam float32) or auto (bfloat16 where the CPU does "
+                             "it natively; the Atari presets)", added=True)
 
     def check(self) -> None:
         require_at_least_one(self, "updates", "batch_size")
         if not self.learning_rate > 0:
             raise LerpError(f"learning_rate must be positive, got {self.learning_rate}")
+        if self.precision not in ("float32", "bfloat16", "auto"):
+            raise LerpError(f"unknown precision {self.precision!r}; choose float32, bfloat16 or auto")
 
 
 @dataclass(frozen=True)
@@ -59,8 +64,8 @@ def smoke_options(preset: str, spec: Any) -> dict[str, Any]:
     """Smaller discriminator steps at the smoke preset; on image observations a discriminator of states
     (the reward CNN reads frames only)."""
     out: dict[str, Any] = {"batch_size": 64, "updates": 2} if preset == "smoke" else {}
-    if families()[spec.family].image_observations:
-        out["use_actions"] = False
+    if families()[spec.family].image_observations:  # and its updates in bfloat16, as the learned reward's on frames
+        out.update(use_actions=False, precision="auto")
     return out
 
 
