@@ -227,9 +227,9 @@ class DiscriminatorUpdates(BaseCallback):
     rollout's transitions against as many demonstration transitions (``demos``: each batch drawn with
     ``take``), in ``precision`` (float32, or bfloat16: the network's matmuls under torch autocast, as the learned
     reward's training on frames). Keeps a history of its loss and of its accuracy on each side (``history``). A
-    learner's snapshot
-    keeps it (:class:`~lerp.algorithms.snapshot.Kept`): the discriminator's weights, Adam's state, the batches'
-    random stream and the history, so that an interrupted learner goes on against the discriminator it had."""
+    learner's snapshot keeps it (:class:`~lerp.algorithms.snapshot.Kept`): the discriminator's weights, Adam's
+    state, the batches' random stream and the history, so that an interrupted learner goes on against the
+    discriminator it had."""
 
     kept_as = "discriminator"
     folder = None
