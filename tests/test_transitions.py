@@ -94,9 +94,9 @@ def discriminator_run(demos, recorded, obs_space, act_space, use_actions: bool, 
     batches = []
     step = disc.step
 
-    def recording_step(opt, gen, dem, log_pi):
+    def recording_step(opt, gen, dem, log_pi, precision):
         batches.append((gen, dem))
-        return step(opt, gen, dem, log_pi)
+        return step(opt, gen, dem, log_pi, precision)
 
     disc.step = recording_step  # type: ignore[method-assign]
     for rollout in recorded:
