@@ -249,7 +249,7 @@ class DiscriminatorUpdates(BaseCallback):
     def state(self) -> dict[str, Any]:
         """What a snapshot keeps as JSON: the history, the batches' random stream, Adam's param groups."""
         return {"history": self.history, "rng": self.rng.bit_generator.state,
-                "param_groups": snapshot.optimizer_tensors(self.opt)[1]}
+                "param_groups": self.opt.state_dict()["param_groups"]}
 
     def tensors(self) -> dict[str, torch.Tensor]:
         """The discriminator's weights (``disc.``) and Adam's state (``optim.``), CPU copies."""

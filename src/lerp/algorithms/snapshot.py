@@ -33,6 +33,7 @@ from typing import Any, Protocol, TypeGuard
 
 import numpy as np
 import torch
+from safetensors import safe_open
 from safetensors.torch import load_file, save_file
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
@@ -264,11 +265,11 @@ def _intact(folder: Path, state: dict[str, Any]) -> bool:
 def kept_tensors(folder: Path, name: str) -> dict[str, torch.Tensor]:
     """The tensors the snapshot in ``folder`` (checked by :func:`find`) keeps for the callback kept as ``name``."""
     prefix = f"kept.{name}."
-    try:
-        tensors = load_file(str(folder / "weights.safetensors"))
+    try:  # its own tensors only, not the policy's and Adam's again
+        with safe_open(str(folder / "weights.safetensors"), framework="pt") as f:
+            return {k[len(prefix):]: f.get_tensor(k) for k in f.keys() if k.startswith(prefix)}  # noqa: SIM118 (no __iter__)
     except Exception as exc:  # as load: say which snapshot, and how to go without it
         raise LerpError(f"the snapshot {folder} cannot be read ({exc}); delete it to start the stage afresh") from None
-    return {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
 
 
 def peek(folder: Path, fingerprint: str, inputs: dict[str, str], name: str) -> tuple[dict[str, Any],
