@@ -397,13 +397,13 @@ def test_a_cnn_policy_is_saved_with_its_shared_cnn_once_and_loads_back_exactly(t
 
 
 def test_a_slow_game_has_its_own_quick_budget_and_the_others_keep_theirs():
-    """Pong's, Enduro's and Q*bert's quick presets (``SLOW_GAMES``): a longer demonstrator frozen at its own level,
-    checkpoints further apart, a longer learner; their paper presets and every other game's quick preset are the
-    family's."""
+    """Pong's, Enduro's, Q*bert's and Space Invaders' quick presets (``SLOW_GAMES``): a longer demonstrator frozen at
+    its own level, checkpoints further apart, a longer learner; their paper presets and every other game's quick
+    preset are the family's."""
     from lerp.config import resolve
     from lerp.envs.atari import SLOW_GAMES, TARGETS
 
-    assert set(SLOW_GAMES) == {"Pong", "Enduro", "Qbert"}
+    assert set(SLOW_GAMES) == {"Pong", "Enduro", "Qbert", "SpaceInvaders"}
     for game, slow in SLOW_GAMES.items():
         quick = resolve(f"ALE/{game}-v5", "quick")
         assert (quick.demonstrator.steps, quick.demonstrator.target_return, quick.demonstrator.checkpoint_every,

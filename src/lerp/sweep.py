@@ -531,13 +531,16 @@ STAGE_ESTIMATES: dict[tuple[str, str], dict[str, float]] = {
     ("atari", "paper"): _atari(43200.0, reward=950.0, eval=300.0),
     # the learner's 12.5M steps at 270-330 steps/s, 11-13 h (README; never run to the end), the rest as quick
     ("ALE/Pong-v5", "quick"): _atari(4400.0, demonstrator=3000.0, eval=150.0),
-    ("ALE/Enduro-v5", "quick"): _atari(5800.0, demonstrator=4000.0, eval=150.0),
+    ("ALE/Enduro-v5", "quick"): _atari(8200.0, demonstrator=10100.0, reward=1120.0, eval=125.0),
     ("ALE/Qbert-v5", "quick"): _atari(2900.0, demonstrator=1600.0, eval=100.0),
-    # the games with longer quick budgets (lerp.envs.atari.SLOW_GAMES), estimated from rates, not whole runs: PPO
-    # on the true score took 82 and 95 min for 2M steps with a checkpoint every 51.2k (results/atari-budget); Pong
-    # reached -10 at about 1.1M steps and Enduro 10 at about 1.6M; their learners' 1.5M and 2M steps at a quick
-    # learner's 364 steps/s (Kung Fu Master above), their games several times longer to evaluate; Q*bert passed 500
-    # at about 460k steps (a demonstrator of 500-600k steps at 400 steps/s), its learner's 1M steps at 364
+    ("ALE/SpaceInvaders-v5", "quick"): _atari(8200.0, demonstrator=8500.0),
+    # the games with longer quick budgets (lerp.envs.atari.SLOW_GAMES). Enduro measured: its seed-0 LERP run in
+    # results/table1-atari-quick (the demonstrator at its 2M-step cap, 198 steps/s with its checkpoints' games; the
+    # learner's 2M steps at 244 steps/s), beside another run. Pong from rates: PPO on the true score took 82 min for
+    # 2M steps with a checkpoint every 51.2k (results/atari-budget) and reached -10 at about 1.1M steps; its
+    # learner's 1.5M steps at a quick learner's 364 steps/s (Kung Fu Master above). Q*bert passed 500 at about 460k
+    # steps (a demonstrator of 500-600k steps at 400 steps/s), its learner's 1M steps at 364. Space Invaders at
+    # Enduro's rates, its demonstrator at the 2M-step cap (its 2M-step curve passes 300 late: SLOW_GAMES)
 }
 """Per-stage estimates for :func:`plan` where the sweep folder has no finished stage of the same task, preset
 and method to measure: keyed by (task, preset), else (task family, preset), else (``*``, preset). A stage without

@@ -259,26 +259,28 @@ and 5990 against 4350, 950 and 2730 (results/atari-quick.md)."""
 TARGETS: dict[str, float | None] = {"KungFuMaster": 2000.0, "SpaceInvaders": 250.0, "Qbert": 300.0,
                                     "MsPacman": 500.0, "Enduro": 85.0, "Pong": 0.0, "Seaquest": 400.0}
 """Per game, the demonstrator's freeze level: the mean score of a checkpoint (stochastic policy,
-:data:`CHECKPOINT_SCORE`: 8 full games) at which PPO on the true score stops, a clearly suboptimal level
-read off PPO's checkpoints here (seed 0, 25.6k steps apart, scored over their first 1000 agent steps,
-``results/atari-quick.md``): Kung Fu Master scored 2100 at 25.6k steps and 3133 at 154k (PPO keeps
-climbing: the game where the method can show its effect soonest); its weak full games last 1200-1900 agent
-steps and score about 1.3 times their first 1000 steps, hence 2000 here (1500 over the first 1000 steps
-before). Ms Pac-Man 243-657 over 154k steps; Space Invaders and Q*bert stayed near random for 200k steps and
-passed theirs at about 230k and 256k. With the CNN alone in bfloat16 they plateau at under twice random play's
-score from about 77k and 51k steps on (``results/atari-budget``): Space Invaders' target stays and its checkpoints
-are confirmed (:data:`CONFIRMED_GAMES`). Seaquest (seed 0, 8 full games a checkpoint every 25.6k
-steps, ``results/atari-quick.md``): 240 at 25.6k steps, 437 at 51.2k, then a plateau of 280-505 up to 300k (random
-play scores about 70, the D-REX reference's demonstrators 524), hence 400. These curves were measured with
-PPO's heads and distribution in bfloat16 too, the scope that killed Pong's CNN (``results/atari-budget``), and are
-not measured again. Enduro and Pong: their targets are the reference demonstrators' levels (Enduro 85.5, Pong
-3.7): 85 and 0; their quick presets freeze at 10 and -10 (:data:`SLOW_GAMES`)."""
+:data:`CHECKPOINT_SCORE`: 8 full games) at which PPO on the true score stops, a clearly suboptimal level read off
+PPO's checkpoints here (seed 0, 25.6k steps apart, scored over their first 1000 agent steps,
+``results/atari-quick.md``): Kung Fu Master scored 2100 at 25.6k steps and 3133 at 154k (PPO keeps climbing: the game
+where the method can show its effect soonest); its weak full games last 1200-1900 agent steps and score about 1.3
+times their first 1000 steps, hence 2000 here (1500 over the first 1000 steps before). Ms Pac-Man 243-657 over 154k
+steps; Space Invaders and Q*bert stayed near random for 200k steps and passed theirs at about 230k and 256k. With the
+CNN alone in bfloat16 they plateau at under twice random play's score from about 77k and 51k steps on
+(``results/atari-budget``): their quick presets freeze them past the plateau (:data:`SLOW_GAMES`) and confirm their
+checkpoints (:data:`CONFIRMED_GAMES`). Seaquest (seed 0, 8 full games a checkpoint every 25.6k steps,
+``results/atari-quick.md``): 240 at 25.6k steps, 437 at 51.2k, then a plateau of 280-505 up to 300k (random play
+scores about 70, the D-REX reference's demonstrators 524), hence 400. These curves were measured with PPO's heads and
+distribution in bfloat16 too, the scope that killed Pong's CNN (``results/atari-budget``), and are not measured
+again. Enduro and Pong: their targets are the reference demonstrators' levels (Enduro 85.5, Pong 3.7): 85 and 0;
+their quick presets freeze at 10 and -10 (:data:`SLOW_GAMES`)."""
 
 
 SLOW_GAMES: dict[str, dict[str, Any]] = {
     "Pong": {"target": -10.0, "demonstrator_steps": 1_500_000, "checkpoint_every": 25_600, "rl_steps": 1_500_000},
     "Enduro": {"target": 10.0, "demonstrator_steps": 2_000_000, "checkpoint_every": 25_600, "rl_steps": 2_000_000},
     "Qbert": {"target": 500.0, "demonstrator_steps": 1_000_000, "checkpoint_every": 25_600, "rl_steps": 1_000_000},
+    "SpaceInvaders": {"target": 300.0, "demonstrator_steps": 2_000_000, "checkpoint_every": 25_600,
+                      "rl_steps": 2_000_000},
 }
 """Games whose quick preset is longer than the others' (a demonstrator of at most 300k PPO steps frozen at the game's
 :data:`TARGETS` level, checkpoints every 5120 steps, a learner of 500k steps), set from PPO's curve on the true score
@@ -297,20 +299,25 @@ at the 400-450 steps/s of PPO here, about 2 and 3 hours, not measured as whole r
 Q*bert: a plateau of 259-331 within the 300k steps of the other games (under random play's 165 plus its margin of
 148.8: its random games' scores spread widely), then 494 at 307k steps, 394-397 at 358-409k and 559-628 at
 460-614k (the 2M-step run, unfinished). Its quick demonstrator is frozen at 500 within 1M steps, confirmed over 16
-more games (:data:`CONFIRMED_GAMES`), and its learner gets 1M steps: about 1.6M PPO steps a run."""
+more games (:data:`CONFIRMED_GAMES`), and its learner gets 1M steps: about 1.6M PPO steps a run.
+
+Space Invaders: a plateau of 236-284 from 76.8k steps within 300k (mean 260.6 over 10 checkpoints), climbing slowly
+after it: 192-361 over the 18 checkpoints from 1.18M steps to 2M (mean 296.9), 7 of them at 300 or more. A
+demonstrator of the plateau records demonstrations about one margin above random play (the data checks' margin:
+:mod:`lerp.data.quality`): on the Table 1 sweep's seed 0 a checkpoint confirmed at 259.0 over 24 games recorded
+demonstrations of 226.5, under random play's 156.0 plus its margin of 101.3; on seed 1 one confirmed at 252.1 recorded
+212.8, over random play's 135.0 plus 62.9. So its quick demonstrator is frozen at 300 within 2M steps, confirmed over
+16 more games (:data:`CONFIRMED_GAMES`), and its learner gets 2M steps: up to 4M PPO steps a run, as Enduro's."""
 
 
 CONFIRMED_GAMES: dict[str, int] = {"SpaceInvaders": 16, "Qbert": 16}
 """Games whose quick demonstrator scores a checkpoint that reaches the target over this many more full games before
-it freezes (``demonstrator.confirm_episodes``): those where a lucky first score froze a policy that plays about as
-random play does. Space Invaders: with the CNN in bfloat16 PPO on the true score plateaus from 76.8k steps on
-(``results/atari-budget``, seed 0: its 10 checkpoints from 76.8k to 300k steps average 260.6, 236-284), and on the
-Table 1 sweep's seed 0 the target of 250 froze a checkpoint at 15k steps that scored 303 over its 8 games
-and whose 20 demonstrations averaged 172.8, within the margin (47.0) of random play's 144.5. With 16 more games
-the freeze rests on 24, and the plateau's level (260.6) is above random play by more than that margin. (That sweep
-run, made again with it, froze at 81.9k steps after rejecting three checkpoints whose 8 games scored 254-303 and
-their 16 more 175-231; its demonstrations averaged 226.5, above the noisiest rollouts' 156.0 but not by their
-margin of 101.3.) Q*bert: its target of 500 is passed early in PPO's climb from its plateau (:data:`SLOW_GAMES`)."""
+it freezes (``demonstrator.confirm_episodes``): those whose scores spread so widely over games that one lucky
+first score can freeze a policy that plays below the target. Space Invaders (``results/atari-budget``, seed 0):
+with a target of 250 and no confirmation, a checkpoint at 15k steps that scored 303 over its 8 games recorded
+demonstrations of 172.8, within the margin (47.0) of random play's 144.5; with the confirmation, three checkpoints
+whose 8 games scored 254-303 scored 175-231 over their 16 more. Q*bert: its target of 500 is passed early in PPO's
+climb from its plateau (:data:`SLOW_GAMES`)."""
 
 
 def _presets(game: str) -> dict[str, dict[str, dict[str, Any]]]:
