@@ -653,9 +653,10 @@ def test_plan_table_takes_a_tasks_own_row_before_its_familys(tmp_path):
 def test_a_folder_made_with_other_settings_is_listed_and_remade_on_request(tmp_path, capsys):
     """A shared folder whose demonstrator was made before the preset changed (here: the sweep's own
     --demonstrator-steps) is stale: --plan lists it with the setting's old and new value and every stage built
-    on it, counted apart; the sweep keeps it by default and with --remake-stale moves it to stale/ (kept) to be
-    made again. The same folder under the settings it was made with is not stale."""
-    from lerp.sweep import Cell, SweepSpec, _handle_stale, paths, plan, plan_markdown, shared_stages
+    on it, counted apart, and estimates nothing from its stages' times; the sweep keeps it by default and with
+    --remake-stale moves it to stale/ (kept) to be made again. The same folder under the settings it was made with
+    is not stale."""
+    from lerp.sweep import Cell, SweepSpec, _handle_stale, measured, paths, plan, plan_markdown, shared_stages
 
     same = SweepSpec(("CartPole-v1",), ("drex",), (0,), "smoke")
     folder = paths(tmp_path, Cell("CartPole-v1", None, 0))[0]
@@ -666,6 +667,7 @@ def test_a_folder_made_with_other_settings_is_listed_and_remade_on_request(tmp_p
     steps = json.loads((folder / "demonstrator" / "config.json").read_text())["config"]["demonstrator"]["steps"]
     rows = {r["cell"]: r for r in plan(tmp_path, same)["rows"]}
     assert rows["CartPole-v1-shared-0"]["state"] == "interrupted" and not rows["CartPole-v1-shared-0"]["changed"]
+    assert ("CartPole-v1", "shared", "demonstrator") in measured(tmp_path, same)
 
     other = SweepSpec(("CartPole-v1",), ("drex",), (0,), "smoke", ("--demonstrator-steps", str(steps * 2)))
     p = plan(tmp_path, other)
@@ -674,6 +676,8 @@ def test_a_folder_made_with_other_settings_is_listed_and_remade_on_request(tmp_p
     assert row["changed"]["demonstrator"] == f"demonstrator.steps: {steps} -> {steps * 2}"
     assert row["changed"]["demos"] == "input stage demonstrator changed"
     assert row["stages_left"] == list(shared_stages())  # remade from nothing, counted apart from the rest
+    # its stages' times are not the new settings' (a budget changed): nothing measured, the table estimates it
+    assert measured(tmp_path, other) == {} and row["estimate"] == "table"
     assert p["cpu_hours_stale"] == pytest.approx(row["cpu_hours"]) and row["cpu_hours"] > 0
     assert p["cpu_hours_left"] == pytest.approx(sum(r["cpu_hours"] for r in p["rows"] if r is not row))
     text = plan_markdown(p)

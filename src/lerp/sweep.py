@@ -593,7 +593,12 @@ def _marker_seconds(folder: Path, stage: str) -> float | None:
 def measured(root: Path, spec: SweepSpec) -> dict[tuple[str, str, str], list[float]]:
     """The wall seconds of every finished stage a folder of the sweep made itself, by (task, method or
     ``shared``, stage), from the stages' markers (``report.json``'s ``timing`` holds the same), for the runs of
-    the grid's preset."""
+    the grid's preset; not those of a stage made with other settings than the grid's now (:func:`stale`: a
+    budget changed since, whose old times would say little of the new)."""
+    from lerp.methods import get_method
+    from lerp.pipeline.registry import get_stage
+    from lerp.pipeline.stage import changed_stages
+
     out: dict[tuple[str, str, str], list[float]] = {}
     for folder in sorted([*root.glob("shared/*"), *root.glob("runs/*")]):
         try:
@@ -606,9 +611,13 @@ def measured(root: Path, spec: SweepSpec) -> dict[tuple[str, str, str], list[flo
         cell = Cell(str(cfg.get("task")), None if shared else str(cfg.get("method")), int(cfg.get("seed", 0)))
         try:
             stages = own_stages(spec, cell)
-        except (LerpError, KeyError):  # a method no longer known
+            chain = shared_stages() if cell.method is None else get_method(cell.method).stages
+            changed = changed_stages(folder, cell_config(spec, cell), [get_stage(n) for n in chain])
+        except (LerpError, KeyError):  # a method or task no longer known
             continue
         for stage in stages:
+            if stage in changed:
+                continue
             seconds = _marker_seconds(folder, stage)
             if seconds is not None:
                 out.setdefault((cell.task, cell.method or "shared", stage), []).append(seconds)
