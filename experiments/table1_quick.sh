@@ -10,7 +10,8 @@
 #
 # Rerunning resumes: finished runs are skipped, interrupted ones go on from their last stage (the demonstrator
 # and the learner from their snapshots). Phases run in order of what the table rests on; all share SWEEP's
-# shared stages. An Atari run at the quick preset takes 40-90 minutes on one core here.
+# shared stages. An Atari run at the quick preset takes 40-90 minutes on one core here, one of the games with
+# longer quick budgets (lerp.envs.atari.SLOW_GAMES) hours: Enduro's seed-0 LERP run 5.7.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TABLE=${TABLE:-mujoco}
