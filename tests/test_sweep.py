@@ -187,6 +187,23 @@ def test_table_names_each_learner_and_the_cells_that_mix_two():
     assert "- PPO 16 envs x 128 steps, minibatch 256, 10 epochs, lr 0.0003, MLP 64 x 64, from scratch: B lerp" in md
     assert "- not recorded: A drex" in md  # drex seed 1's report predates the key
     assert "Mixed learner settings within a cell (its Avg. mixes them): A drex." in md
+    # the same PPO on two budgets (the steps each policy trained, rounded to its budget) is two learners
+    reps[0]["rl"]["timesteps"], reps[1]["rl"]["timesteps"] = 500_736, 2_000_896
+    md = markdown(build(reps, reps=50))
+    assert "MLP 64 x 64, from BC (log std -1), 500k steps: A lerp" in md
+    assert "MLP 64 x 64, from BC (log std -1), 2M steps: A lerp" in md
+    assert "Mixed learner settings within a cell (its Avg. mixes them): A drex, A lerp." in md
+
+
+def test_a_learners_budget_is_the_roundest_number_its_steps_allow():
+    """PPO stops at the first whole rollout past its budget: the budget shown is the roundest number within one
+    rollout under the steps trained."""
+    from lerp.analysis.table import step_budget
+
+    assert step_budget(500_736, 1024) == "500k" and step_budget(2_000_896, 1024) == "2M"
+    assert step_budget(1_500_160, 1024) == "1.5M" and step_budget(12_500_992, 1024) == "12.5M"
+    assert step_budget(600_064, 2048) == "600k" and step_budget(10_000_384, 2048) == "10M"
+    assert step_budget(1_234_567, 1) == "1.234567M" and step_budget(640, 32) == "640"
 
 
 def test_a_cnn_learner_is_named_as_one_in_the_table():

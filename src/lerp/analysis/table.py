@@ -78,8 +78,25 @@ def _ci(interval: Sequence[float], digits: int = 2) -> str:
     return f"[{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
-def learner_label(learner: dict[str, Any] | None) -> str:
-    """One line for a report's ``learner`` (the PPO that trained the evaluated policy)."""
+def step_budget(timesteps: int, rollout: int) -> str:
+    """The budget a PPO of ``rollout`` steps a rollout (envs x steps) trained ``timesteps`` for, as its roundest
+    number: PPO ends at the first whole rollout past its budget, so the budget is in (timesteps - rollout,
+    timesteps]. 500736 steps of 1024 a rollout: '500k'; 12500992: '12.5M'."""
+    digits = len(str(timesteps))
+    for keep in range(1, digits + 1):
+        unit = 10 ** (digits - keep)
+        budget = timesteps // unit * unit
+        if budget > timesteps - max(rollout, 1):
+            break
+    for div, suffix in ((1_000_000, "M"), (1_000, "k")):
+        if budget >= div:
+            return f"{budget / div:.12g}{suffix}"
+    return str(budget)
+
+
+def learner_label(learner: dict[str, Any] | None, timesteps: int | None = None) -> str:
+    """One line for a report's ``learner`` (the PPO that trained the evaluated policy), with its budget where
+    ``timesteps`` (the steps it trained, ``rl.timesteps``) are known (:func:`step_budget`)."""
     if not learner:
         return "not recorded"
     warm = f", critic warm-up {learner['critic_warmup']} rollouts" if learner.get("critic_warmup") else ""
@@ -93,9 +110,11 @@ def learner_label(learner: dict[str, Any] | None) -> str:
     net = (f"the Nature CNN, {'hidden ' + arch if arch else 'linear heads'}" if policy == "CnnPolicy"
            else f"MLP {arch}")
     kl = f", target KL {learner['target_kl']:g}" if learner.get("target_kl") is not None else ""
+    budget = (f", {step_budget(int(timesteps), int(learner['n_envs']) * int(learner['n_steps']))} steps"
+              if timesteps else "")
     return (f"{learner['algorithm']} {learner['n_envs']} envs x {learner['n_steps']} steps, minibatch "
             f"{learner['batch_size']}, {learner['n_epochs']} epochs, lr {learner['learning_rate']:g}, {net}"
-            f"{kl}, {start}")
+            f"{kl}, {start}{budget}")
 
 
 def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
@@ -142,7 +161,8 @@ def build(reports: list[dict[str, Any]], seed: int = 0, reps: int = 2000,
                                  "beats_demos": sum(r["rl"]["mean"] > r["demos"]["mean"] for r in rs),
                                  "beats_with_progress": sum(beats_with_progress(r) for r in rs),
                                  "progress": _ms([r["rl"].get("mean_progress") for r in rs])[0],
-                                 "learners": sorted({learner_label(r.get("learner")) for r in rs
+                                 "learners": sorted({learner_label(r.get("learner"), r["rl"].get("timesteps"))
+                                                     for r in rs
                                                      if r.get("learner") or "learner" not in r}),
                                  "machines": machines(rs),
                                  "normalized": [stats.normalized(r["rl"]["mean"], r["random"]["mean"],
