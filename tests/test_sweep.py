@@ -290,7 +290,7 @@ def test_smoke_grid_on_local_ray_stopped_and_resumed(tmp_path, capsys, own_ray_t
         time.sleep(0.2)
     if driver.poll() is None:
         os.killpg(driver.pid, signal.SIGINT)  # stopped part-way, with runs under way
-    driver.wait(timeout=120)
+    driver.wait(timeout=300)  # its runs and Ray's workers stop first: over 120 s on a 2-core machine under load
     finished = {p: p.stat().st_mtime_ns for p in out.glob("*/*/[!.]*/DONE")}  # stages finished at the stop
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=900, env=own_ray_tmp)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
