@@ -246,11 +246,16 @@ def stale(root: Path, spec: SweepSpec, cell: Cell) -> dict[str, str]:
     ``lerp run`` on such a folder goes on with the settings saved in it, and the methods' runs do not copy a
     stale shared folder's stages (their fingerprints differ) but make them again themselves; ``--remake-stale``
     moves the folder aside (:func:`set_aside`) and makes it again."""
+
+    return changed_in(paths(root, cell)[0], spec, cell)
+
+
+def changed_in(folder: Path, spec: SweepSpec, cell: Cell) -> dict[str, str]:
+    """:func:`stale` for the cell's stages in ``folder``."""
     from lerp.methods import get_method
     from lerp.pipeline.registry import get_stage
     from lerp.pipeline.stage import changed_stages
 
-    folder = paths(root, cell)[0]
     if not (folder / "config.json").exists():
         return {}
     names = shared_stages() if cell.method is None else get_method(cell.method).stages
@@ -595,10 +600,6 @@ def measured(root: Path, spec: SweepSpec) -> dict[tuple[str, str, str], list[flo
     ``shared``, stage), from the stages' markers (``report.json``'s ``timing`` holds the same), for the runs of
     the grid's preset; not those of a stage made with other settings than the grid's now (:func:`stale`: a
     budget changed since, whose old times would say little of the new)."""
-    from lerp.methods import get_method
-    from lerp.pipeline.registry import get_stage
-    from lerp.pipeline.stage import changed_stages
-
     out: dict[tuple[str, str, str], list[float]] = {}
     for folder in sorted([*root.glob("shared/*"), *root.glob("runs/*")]):
         try:
@@ -611,8 +612,7 @@ def measured(root: Path, spec: SweepSpec) -> dict[tuple[str, str, str], list[flo
         cell = Cell(str(cfg.get("task")), None if shared else str(cfg.get("method")), int(cfg.get("seed", 0)))
         try:
             stages = own_stages(spec, cell)
-            chain = shared_stages() if cell.method is None else get_method(cell.method).stages
-            changed = changed_stages(folder, cell_config(spec, cell), [get_stage(n) for n in chain])
+            changed = changed_in(folder, spec, cell)
         except (LerpError, KeyError):  # a method or task no longer known
             continue
         for stage in stages:
